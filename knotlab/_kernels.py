@@ -1,0 +1,273 @@
+"""Compiled hot loops (numba): the one basis evaluator and the curve/surface kernels built on it.
+
+Private. Everything here is the *trusted* path: inputs are assumed validated (float64,
+C-contiguous, knots non-decreasing, parameters inside the domain). The public, checked entry
+points live in :mod:`knotlab.nurbs`.
+
+Conventions
+-----------
+* ``knots`` has ``n_basis + degree + 1`` entries; the domain is
+  ``[knots[degree], knots[n_basis]]``.
+* Homogeneous control points ``cpw`` have shape ``(n_basis, dim + 1)``: ``(w*P, w)``.
+* The right end of the domain belongs to the last non-empty span, so it evaluates to the last
+  control point of a clamped curve.
+* Basis functions follow de Boor's triangular scheme (The NURBS Book, A2.2/A2.3). Evaluated on a
+  non-empty span, none of its denominators vanish, which is the 0/0 := 0 convention of Cox-de Boor.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = [
+    "basis_ders",
+    "basis_ders_batch",
+    "basis_funs",
+    "curve_ders",
+    "curve_points",
+    "find_span",
+    "surface_ders1",
+    "surface_points",
+]
+
+
+@njit(cache=True, nogil=True)
+def find_span(knots, degree, u):
+    """Index ``i`` of the non-empty span ``knots[i] <= u < knots[i+1]`` (right end included)."""
+    n_basis = knots.shape[0] - degree - 1
+    if u >= knots[n_basis]:
+        i = n_basis - 1
+        while i > degree and knots[i] >= knots[i + 1]:
+            i -= 1
+        return i
+    if u <= knots[degree]:
+        i = degree
+        while i < n_basis - 1 and knots[i + 1] <= knots[degree]:
+            i += 1
+        return i
+    lo = degree
+    hi = n_basis
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if u < knots[mid]:
+            hi = mid
+        else:
+            lo = mid
+    return lo
+
+
+@njit(cache=True, nogil=True)
+def basis_funs(knots, degree, span, u, out, work):
+    """The ``degree + 1`` non-zero basis values at ``u`` on ``span`` into ``out``.
+
+    ``work`` is scratch space of shape ``(2, degree + 1)`` (no allocation in hot loops).
+    """
+    left = work[0]
+    right = work[1]
+    out[0] = 1.0
+    for j in range(1, degree + 1):
+        left[j] = u - knots[span + 1 - j]
+        right[j] = knots[span + j] - u
+        saved = 0.0
+        for r in range(j):
+            temp = out[r] / (right[r + 1] + left[j - r])
+            out[r] = saved + right[r + 1] * temp
+            saved = left[j - r] * temp
+        out[j] = saved
+
+
+@njit(cache=True, nogil=True)
+def basis_ders(knots, degree, span, u, nder, out):
+    """Basis values and derivatives up to ``nder`` at ``u``: ``out[k, j]`` = d^k N_{span-degree+j}."""
+    p = degree
+    ndu = np.empty((p + 1, p + 1))
+    left = np.empty(p + 1)
+    right = np.empty(p + 1)
+    ndu[0, 0] = 1.0
+    for j in range(1, p + 1):
+        left[j] = u - knots[span + 1 - j]
+        right[j] = knots[span + j] - u
+        saved = 0.0
+        for r in range(j):
+            ndu[j, r] = right[r + 1] + left[j - r]
+            temp = ndu[r, j - 1] / ndu[j, r]
+            ndu[r, j] = saved + right[r + 1] * temp
+            saved = left[j - r] * temp
+        ndu[j, j] = saved
+    for j in range(p + 1):
+        out[0, j] = ndu[j, p]
+    for k in range(1, nder + 1):
+        for j in range(p + 1):
+            out[k, j] = 0.0
+    if nder == 0:
+        return
+    a = np.empty((2, p + 1))
+    for r in range(p + 1):
+        s1 = 0
+        s2 = 1
+        a[0, 0] = 1.0
+        for k in range(1, min(nder, p) + 1):
+            d = 0.0
+            rk = r - k
+            pk = p - k
+            if r >= k:
+                a[s2, 0] = a[s1, 0] / ndu[pk + 1, rk]
+                d = a[s2, 0] * ndu[rk, pk]
+            j1 = 1 if rk >= -1 else -rk
+            j2 = k - 1 if r - 1 <= pk else p - r
+            for j in range(j1, j2 + 1):
+                a[s2, j] = (a[s1, j] - a[s1, j - 1]) / ndu[pk + 1, rk + j]
+                d += a[s2, j] * ndu[rk + j, pk]
+            if r <= pk:
+                a[s2, k] = -a[s1, k - 1] / ndu[pk + 1, r]
+                d += a[s2, k] * ndu[r, pk]
+            out[k, r] = d
+            s1, s2 = s2, s1
+    r = p
+    for k in range(1, min(nder, p) + 1):
+        for j in range(p + 1):
+            out[k, j] *= r
+        r *= p - k
+
+
+@njit(cache=True, nogil=True)
+def basis_ders_batch(knots, degree, u, nder):
+    """Spans ``(m,)`` and basis derivatives ``(nder + 1, m, degree + 1)`` at every ``u``."""
+    m = u.shape[0]
+    spans = np.empty(m, dtype=np.int64)
+    vals = np.empty((nder + 1, m, degree + 1))
+    buf = np.empty((nder + 1, degree + 1))
+    for i in range(m):
+        s = find_span(knots, degree, u[i])
+        spans[i] = s
+        basis_ders(knots, degree, s, u[i], nder, buf)
+        for k in range(nder + 1):
+            for j in range(degree + 1):
+                vals[k, i, j] = buf[k, j]
+    return spans, vals
+
+
+@njit(cache=True, nogil=True)
+def curve_points(knots, degree, cpw, u, out):
+    """Points of the rational curve at ``u`` into ``out`` ``(m, dim)``; ``cpw`` homogeneous."""
+    dimw = cpw.shape[1]
+    dim = dimw - 1
+    nb = np.empty(degree + 1)
+    work = np.empty((2, degree + 1))
+    acc = np.empty(dimw)
+    for i in range(u.shape[0]):
+        s = find_span(knots, degree, u[i])
+        basis_funs(knots, degree, s, u[i], nb, work)
+        for c in range(dimw):
+            acc[c] = 0.0
+        for j in range(degree + 1):
+            b = nb[j]
+            row = s - degree + j
+            for c in range(dimw):
+                acc[c] += b * cpw[row, c]
+        inv = 1.0 / acc[dim]
+        for c in range(dim):
+            out[i, c] = acc[c] * inv
+
+
+@njit(cache=True, nogil=True)
+def _binom(n, k):
+    r = 1.0
+    for i in range(1, k + 1):
+        r = r * (n - k + i) / i
+    return r
+
+
+@njit(cache=True, nogil=True)
+def curve_ders(knots, degree, cpw, u, nder, out):
+    """Rational curve and its derivatives up to ``nder`` into ``out`` ``(nder + 1, m, dim)``.
+
+    Homogeneous derivatives ``A^(k), w^(k)`` first, then the quotient rule
+    ``C^(k) = (A^(k) - sum_{i=1..k} binom(k, i) w^(i) C^(k-i)) / w``.
+    """
+    dimw = cpw.shape[1]
+    dim = dimw - 1
+    ders = np.empty((nder + 1, degree + 1))
+    hom = np.empty((nder + 1, dimw))
+    for i in range(u.shape[0]):
+        s = find_span(knots, degree, u[i])
+        basis_ders(knots, degree, s, u[i], nder, ders)
+        for k in range(nder + 1):
+            for c in range(dimw):
+                acc = 0.0
+                for j in range(degree + 1):
+                    acc += ders[k, j] * cpw[s - degree + j, c]
+                hom[k, c] = acc
+        w0 = hom[0, dim]
+        for k in range(nder + 1):
+            for c in range(dim):
+                v = hom[k, c]
+                for r in range(1, k + 1):
+                    v -= _binom(k, r) * hom[r, dim] * out[k - r, i, c]
+                out[k, i, c] = v / w0
+
+
+@njit(cache=True, nogil=True)
+def surface_points(knots_u, degree_u, knots_v, degree_v, cpw, u, v, out):
+    """Points of the rational tensor-product surface on the grid ``u x v`` into ``out``.
+
+    ``cpw`` has shape ``(nu, nv, dim + 1)``; ``out`` ``(len(u), len(v), dim)``.
+    """
+    dimw = cpw.shape[2]
+    dim = dimw - 1
+    su, bu = basis_ders_batch(knots_u, degree_u, u, 0)
+    sv, bv = basis_ders_batch(knots_v, degree_v, v, 0)
+    acc = np.empty(dimw)
+    for a in range(u.shape[0]):
+        ru = su[a] - degree_u
+        for b in range(v.shape[0]):
+            rv = sv[b] - degree_v
+            for c in range(dimw):
+                acc[c] = 0.0
+            for i in range(degree_u + 1):
+                ni = bu[0, a, i]
+                for j in range(degree_v + 1):
+                    nij = ni * bv[0, b, j]
+                    for c in range(dimw):
+                        acc[c] += nij * cpw[ru + i, rv + j, c]
+            inv = 1.0 / acc[dim]
+            for c in range(dim):
+                out[a, b, c] = acc[c] * inv
+
+
+@njit(cache=True, nogil=True)
+def surface_ders1(knots_u, degree_u, knots_v, degree_v, cpw, u, v, out):
+    """Surface point and first partials on the grid into ``out`` ``(3, len(u), len(v), dim)``.
+
+    ``out[0]`` = S, ``out[1]`` = dS/du, ``out[2]`` = dS/dv (rational quotient rule).
+    """
+    dimw = cpw.shape[2]
+    dim = dimw - 1
+    su, bu = basis_ders_batch(knots_u, degree_u, u, 1)
+    sv, bv = basis_ders_batch(knots_v, degree_v, v, 1)
+    h = np.empty((3, dimw))
+    for a in range(u.shape[0]):
+        ru = su[a] - degree_u
+        for b in range(v.shape[0]):
+            rv = sv[b] - degree_v
+            for q in range(3):
+                for c in range(dimw):
+                    h[q, c] = 0.0
+            for i in range(degree_u + 1):
+                n0 = bu[0, a, i]
+                n1 = bu[1, a, i]
+                for j in range(degree_v + 1):
+                    m0 = bv[0, b, j]
+                    m1 = bv[1, b, j]
+                    for c in range(dimw):
+                        p = cpw[ru + i, rv + j, c]
+                        h[0, c] += n0 * m0 * p
+                        h[1, c] += n1 * m0 * p
+                        h[2, c] += n0 * m1 * p
+            w = h[0, dim]
+            for c in range(dim):
+                sc = h[0, c] / w
+                out[0, a, b, c] = sc
+                out[1, a, b, c] = (h[1, c] - h[1, dim] * sc) / w
+                out[2, a, b, c] = (h[2, c] - h[2, dim] * sc) / w
