@@ -24,6 +24,7 @@ __all__ = [
     "basis_ders",
     "basis_ders_batch",
     "basis_funs",
+    "check_params",
     "curve_ders",
     "curve_points",
     "find_span",
@@ -34,27 +35,43 @@ __all__ = [
 
 @njit(cache=True, nogil=True)
 def find_span(knots, degree, u):
-    """Index ``i`` of the non-empty span ``knots[i] <= u < knots[i+1]`` (right end included)."""
+    """Index ``i`` of the non-empty span ``knots[i] <= u < knots[i+1]`` (right end included).
+
+    A fixed-length bisection over ``knots[degree:n_basis]`` (its trip count depends on the
+    number of spans only, so it is branch-predictable on unsorted input); parameters below the
+    domain take its first span, the right end of the domain the last non-empty span.
+    """
     n_basis = knots.shape[0] - degree - 1
-    if u >= knots[n_basis]:
-        i = n_basis - 1
-        while i > degree and knots[i] >= knots[i + 1]:
-            i -= 1
-        return i
-    if u <= knots[degree]:
-        i = degree
-        while i < n_basis - 1 and knots[i + 1] <= knots[degree]:
-            i += 1
-        return i
+    if u < knots[degree]:
+        u = knots[degree]
     lo = degree
-    hi = n_basis
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if u < knots[mid]:
-            hi = mid
-        else:
+    n = n_basis - degree
+    while n > 1:
+        half = n >> 1
+        mid = lo + half
+        if knots[mid] <= u:
             lo = mid
+        n -= half
+    # only at the right end (or on repeated end knots) can ``lo`` land on an empty span
+    while lo > degree and knots[lo] >= knots[lo + 1]:
+        lo -= 1
     return lo
+
+
+@njit(cache=True, nogil=True)
+def check_params(u, lo, hi, tol):
+    """One pass over ``u``: ``-1`` if all lie in ``[lo, hi]``, ``-2`` if some lie within ``tol``
+    outside (to be clipped), else the index of the first non-finite or out-of-domain value."""
+    code = -1
+    for i in range(u.shape[0]):
+        x = u[i]
+        if x >= lo and x <= hi:
+            continue
+        if x >= lo - tol and x <= hi + tol:
+            code = -2
+        else:
+            return i  # NaN fails every comparison and lands here
+    return code
 
 
 @njit(cache=True, nogil=True)
@@ -79,7 +96,10 @@ def basis_funs(knots, degree, span, u, out, work):
 
 @njit(cache=True, nogil=True)
 def basis_ders(knots, degree, span, u, nder, out):
-    """Basis values and derivatives up to ``nder`` at ``u``: ``out[k, j]`` = d^k N_{span-degree+j}."""
+    """Basis values and derivatives up to ``nder`` at ``u``.
+
+    ``out[k, j]`` = d^k N_{span-degree+j}(u), shape ``(nder + 1, degree + 1)``.
+    """
     p = degree
     ndu = np.empty((p + 1, p + 1))
     left = np.empty(p + 1)
@@ -148,14 +168,58 @@ def basis_ders_batch(knots, degree, u, nder):
     return spans, vals
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _basis3(knots, s, x):
+    """The four cubic basis values on span ``s`` at ``x``: :func:`basis_funs` for degree 3,
+    unrolled into scalars (same operations in the same order, so bit-identical)."""
+    l1 = x - knots[s]
+    l2 = x - knots[s - 1]
+    l3 = x - knots[s - 2]
+    r1 = knots[s + 1] - x
+    r2 = knots[s + 2] - x
+    r3 = knots[s + 3] - x
+    t = 1.0 / (r1 + l1)
+    n0 = r1 * t
+    n1 = l1 * t
+    t = n0 / (r1 + l2)
+    m0 = r1 * t
+    sv = l2 * t
+    t = n1 / (r2 + l1)
+    m1 = sv + r2 * t
+    m2 = l1 * t
+    t = m0 / (r1 + l3)
+    b0 = r1 * t
+    sv = l3 * t
+    t = m1 / (r2 + l2)
+    b1 = sv + r2 * t
+    sv = l2 * t
+    t = m2 / (r3 + l1)
+    b2 = sv + r3 * t
+    b3 = l1 * t
+    return b0, b1, b2, b3
+
+
 @njit(cache=True, nogil=True)
 def curve_points(knots, degree, cpw, u, out):
     """Points of the rational curve at ``u`` into ``out`` ``(m, dim)``; ``cpw`` homogeneous."""
     dimw = cpw.shape[1]
     dim = dimw - 1
+    acc = np.empty(dimw)
+    if degree == 3:  # the default degree: unrolled basis, values kept in registers
+        for i in range(u.shape[0]):
+            x = u[i]
+            s = find_span(knots, 3, x)
+            b0, b1, b2, b3 = _basis3(knots, s, x)
+            r = s - 3
+            for c in range(dimw):
+                acc[c] = (b0 * cpw[r, c] + b1 * cpw[r + 1, c] + b2 * cpw[r + 2, c]
+                          + b3 * cpw[r + 3, c])
+            inv = 1.0 / acc[dim]
+            for c in range(dim):
+                out[i, c] = acc[c] * inv
+        return
     nb = np.empty(degree + 1)
     work = np.empty((2, degree + 1))
-    acc = np.empty(dimw)
     for i in range(u.shape[0]):
         s = find_span(knots, degree, u[i])
         basis_funs(knots, degree, s, u[i], nb, work)

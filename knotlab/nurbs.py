@@ -118,22 +118,34 @@ def validate_knots(knots: Any, n_basis: int, degree: int, name: str = "knots") -
 
 
 def _params(u: Any, domain: tuple[float, float], name: str = "u") -> np.ndarray:
-    """Parameters as a contiguous float array inside ``domain`` (see module docstring)."""
-    a = np.ascontiguousarray(np.atleast_1d(np.asarray(u, dtype=float)))
+    """Parameters as a contiguous float array inside ``domain`` (see module docstring).
+
+    The common case (a float64 array already inside the domain) costs one compiled pass and no
+    copy; the caller's array is returned as is and must not be written to.
+    """
+    try:
+        a = np.asarray(u, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(
+            f"{name} must be a number or an array of numbers, got {u!r}: {exc}"
+        ) from None
     if a.ndim != 1:
-        raise ValueError(f"{name} must be a scalar or one-dimensional, got shape {a.shape}")
+        if a.ndim == 0:
+            a = a.reshape(1)
+        else:
+            raise ValueError(f"{name} must be a scalar or one-dimensional, got shape {a.shape}")
+    if not a.flags.c_contiguous:
+        a = np.ascontiguousarray(a)
     lo, hi = domain
-    if not np.isfinite(a).all():
-        i = int(np.argmax(~np.isfinite(a)))
-        raise ValueError(f"{name} must be finite; {name}[{i}]={a[i]}")
     tol = _DOMAIN_RTOL * (hi - lo)
-    out = (a < lo - tol) | (a > hi + tol)
-    if out.any():
-        i = int(np.argmax(out))
-        raise ValueError(f"{name} must lie in the domain [{lo}, {hi}]; {name}[{i}]={a[i]}")
-    if (a < lo).any() or (a > hi).any():
-        a = np.clip(a, lo, hi)
-    return a
+    code = K.check_params(a, lo, hi, tol)
+    if code == -1:
+        return a
+    if code == -2:
+        return np.clip(a, lo, hi)
+    if not np.isfinite(a[code]):
+        raise ValueError(f"{name} must be finite; {name}[{code}]={a[code]}")
+    raise ValueError(f"{name} must lie in the domain [{lo}, {hi}]; {name}[{code}]={a[code]}")
 
 
 def design_matrix(knots: Any, degree: int, u: Any, derivative: int = 0) -> sp.csr_array:
@@ -157,7 +169,8 @@ def design_matrix(knots: Any, degree: int, u: Any, derivative: int = 0) -> sp.cs
     t = np.asarray(knots, dtype=float)
     n_basis = t.shape[0] - degree - 1
     t = validate_knots(t, n_basis, degree)
-    if isinstance(derivative, bool) or not isinstance(derivative, int | np.integer) or derivative < 0:
+    if (isinstance(derivative, bool) or not isinstance(derivative, int | np.integer)
+            or derivative < 0):
         raise ValueError(f"derivative must be a non-negative integer, got {derivative!r}")
     x = _params(u, (t[degree], t[n_basis]))
     spans, vals = K.basis_ders_batch(t, degree, x, int(derivative))
@@ -237,7 +250,7 @@ class NurbsCurve:
     Parameters outside the domain raise ``ValueError``.
     """
 
-    __slots__ = ("_cpw", "control_points", "degree", "knots", "weights")
+    __slots__ = ("_cpw", "_domain", "control_points", "degree", "knots", "weights")
 
     control_points: np.ndarray
     weights: np.ndarray
@@ -273,6 +286,7 @@ class NurbsCurve:
         object.__setattr__(self, "knots", _frozen(t))
         object.__setattr__(self, "degree", degree)
         object.__setattr__(self, "_cpw", _frozen(np.hstack([p * w[:, None], w[:, None]])))
+        object.__setattr__(self, "_domain", (float(t[degree]), float(t[p.shape[0]])))
 
     @classmethod
     def _trusted(cls, p: np.ndarray, w: np.ndarray, t: np.ndarray, degree: int) -> NurbsCurve:
@@ -298,7 +312,7 @@ class NurbsCurve:
     @property
     def domain(self) -> tuple[float, float]:
         """``(knots[degree], knots[n_basis])``."""
-        return float(self.knots[self.degree]), float(self.knots[self.n_basis])
+        return self._domain
 
     @property
     def homogeneous(self) -> np.ndarray:
@@ -307,7 +321,7 @@ class NurbsCurve:
 
     @property
     def interior_knots(self) -> np.ndarray:
-        """The knots strictly between the first and last ``degree + 1``, shape ``(n - degree - 1,)``."""
+        """Knots strictly between the first and last ``degree + 1``: ``(n - degree - 1,)``."""
         return self.knots[self.degree + 1 : self.n_basis]
 
     @property
@@ -327,8 +341,8 @@ class NurbsCurve:
         -------
         ndarray, shape (m, dim)
         """
-        x = _params(u, self.domain)
-        out = np.empty((x.shape[0], self.dim))
+        x = _params(u, self._domain)
+        out = np.empty((x.shape[0], self._cpw.shape[1] - 1))
         K.curve_points(self.knots, self.degree, self._cpw, x, out)
         return out
 
@@ -569,7 +583,7 @@ class NurbsSurface:
         return out[0], out[1], out[2]
 
     def normals(self, u: Any, v: Any) -> np.ndarray:
-        """Unit normals ``Su x Sv / |Su x Sv|`` on the grid (3-D surfaces); zero where degenerate."""
+        """Unit normals ``Su x Sv / |Su x Sv|`` on the grid (3-D surfaces); 0 where degenerate."""
         if self.dim != 3:
             raise ValueError(f"normals need a 3-D surface, this one has dim={self.dim}")
         _, su, sv = self.derivatives(u, v)
