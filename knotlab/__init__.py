@@ -1,6 +1,7 @@
 """knotlab: fast, exact knot-vector optimisation for NURBS curves and surfaces."""
 
 from .nurbs import NurbsCurve, NurbsSurface, default_knots, design_matrix, validate_knots
+from .sweep import sweep, sweep_pivot
 
 __version__ = "0.1.0"
 
@@ -10,5 +11,7 @@ __all__ = [
     "__version__",
     "default_knots",
     "design_matrix",
+    "sweep",
+    "sweep_pivot",
     "validate_knots",
 ]

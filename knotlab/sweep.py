@@ -1,0 +1,655 @@
+"""Parameter sweeps: a grid of ``fair``/``fit`` configurations times seeds -> one tidy table.
+
+A sweep runs every configuration of a grid (the Cartesian product of the given parameter
+values) once per seed and returns a :class:`pandas.DataFrame` with one row per run: the
+parameters, the ``seed``, the result (``energy``/``initial_energy`` for fairing,
+``rss``/``initial_rss`` for fitting), ``iterations``, ``evaluations``, ``seconds``, the final
+free ``knots`` (JSON) and ``error`` (empty unless the run failed).
+
+The runs go in-process (tiny grids, ``workers=0``), to a local process pool (the default;
+``spawn`` workers, so numba never runs in a forked child) or to a Dask distributed cluster
+(``scheduler="tcp://host:port"`` or ``client=``). Every task carries its own seed and is
+submitted with ``pure=False``. A run that raises becomes a row with its error. With ``out=``
+every row is appended to a CSV file as soon as it finishes (one ``write`` per row, flushed), so
+an interrupted sweep keeps what it finished and a rerun skips the configurations already in the
+file (the key is the parameters plus the seed).
+
+Examples
+--------
+>>> import knotlab as kl
+>>> df = kl.sweep({"shape": "wave", "cooling": [0.95, 0.99]}, seeds=2)  # doctest: +SKIP
+>>> kl.sweep_pivot(df, "cooling", "seed")  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import itertools
+import json
+import math
+import multiprocessing
+import numbers
+import os
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["RESULT_COLUMNS", "read_results", "run_one", "sweep", "sweep_pivot"]
+
+#: Columns of the result part of a row, per task (the parameters and ``seed`` come first).
+RESULT_COLUMNS: dict[str, tuple[str, ...]] = {
+    "fair": ("energy", "initial_energy", "iterations", "evaluations", "seconds", "knots", "error"),
+    "fit": ("rss", "initial_rss", "iterations", "evaluations", "seconds", "knots", "error"),
+}
+
+# parameters whose values must be real numbers (checked before anything runs)
+_REAL = {"cooling", "k", "bound", "t_min", "alpha", "eps", "noise", "step"}
+_INT = {"n_knots", "degree", "sweeps", "every", "n_walkers", "n", "max_iterations"}
+# below this many pending runs, ``workers=None`` runs in-process (a pool costs ~1-2 s to start)
+_IN_PROCESS_BELOW = 4
+
+
+# --------------------------------------------------------------------------------------------
+# one run
+# --------------------------------------------------------------------------------------------
+
+
+def _shape(name: str, kind: str | None, shape_seed: Any):
+    from . import shapes
+
+    if kind not in (None, "curve", "surface"):
+        raise ValueError(f"kind must be 'curve' or 'surface', got {kind!r}")
+    if kind == "surface" or (kind is None and name not in shapes.CURVES):
+        return shapes.surface(name, rng=shape_seed)
+    return shapes.curve(name, rng=shape_seed)
+
+
+def _fit_data(name: str, options: dict, data_seed: Any):
+    from . import data
+
+    if name == "titanium":
+        x, y = data.titanium()
+        return np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if name in ("w_form", "w-form"):
+        kw = {k: options.pop(k) for k in ("n", "noise") if k in options}
+        return data.w_form(rng=data_seed, **kw)
+    return data.read_csv(name)
+
+
+def _interior(shape) -> np.ndarray:
+    k = shape.interior_knots
+    if isinstance(k, tuple):
+        return np.concatenate([np.asarray(a, dtype=float) for a in k])
+    return np.asarray(k, dtype=float)
+
+
+def _summary(result: Any) -> dict[str, Any]:
+    """The row fields of a ``FairingResult``, a ``FitResult`` or a mapping."""
+    if isinstance(result, Mapping):
+        return dict(result)
+    trace = getattr(result, "trace", None) or {}
+    out: dict[str, Any] = {}
+    if hasattr(result, "rss"):  # FitResult
+        out["rss"] = float(result.rss)
+        rss = trace.get("rss")
+        if rss is not None and len(rss):
+            out["initial_rss"] = float(rss[0])
+        it = trace.get("iteration")
+        out["iterations"] = int(it[-1]) if it is not None and len(it) else None
+        out["evaluations"] = int(result.n_evaluations)
+        curve = getattr(result, "curve", None)
+        if curve is not None:
+            out["knots"] = _interior(curve)
+        return out
+    out["energy"] = float(result.energy)
+    out["initial_energy"] = float(result.initial_energy)
+    out["iterations"] = int(result.n_iterations)
+    out["evaluations"] = int(result.n_evaluations)
+    shape = getattr(result, "shape", None)
+    if shape is not None:
+        out["knots"] = _interior(shape)
+    return out
+
+
+def _call(task: str | Callable, params: Mapping[str, Any], seed: int) -> Any:
+    options = dict(params)
+    if callable(task):
+        return task(rng=seed, **options)
+    if task == "fair":
+        from .fairing import fair
+
+        name = options.pop("shape", "wave")
+        kind = options.pop("kind", None)
+        shape = _shape(name, kind, options.pop("shape_seed", None))
+        return fair(shape, rng=seed, **options)
+    if task == "fit":
+        from .fit import fit
+
+        name = options.pop("data", "titanium")
+        params_, points = _fit_data(name, options, options.pop("data_seed", 0))
+        return fit(params_, points, rng=seed, **options)
+    raise ValueError(f"task must be 'fair', 'fit' or a callable, got {task!r}")
+
+
+def run_one(task: str | Callable, params: Mapping[str, Any], seed: int) -> dict[str, Any]:
+    """Run one configuration and return its row; an exception becomes the row's ``error``.
+
+    Parameters
+    ----------
+    task : {"fair", "fit"} or callable
+        ``"fair"``: ``kl.fair(kl.shapes.curve(shape) or surface(shape), rng=seed, **rest)``
+        (``kind="curve"|"surface"`` picks between a curve and a patch of the same name, e.g.
+        ``"gauss"``; default: a curve if there is one). ``"fit"``: ``kl.fit(t, points,
+        rng=seed, **rest)`` on ``data="titanium"`` (default), ``"w_form"`` or a CSV path.
+        A callable is called as ``task(rng=seed, **params)`` and returns a result object
+        or a mapping of row fields.
+    params : mapping
+        The configuration (keyword arguments).
+    seed : int
+        The run's seed, passed as ``rng``.
+
+    Returns
+    -------
+    dict
+        The parameters, ``seed``, the result fields, ``seconds`` and ``error`` ("" on success).
+    """
+    row: dict[str, Any] = dict(params)
+    row["seed"] = seed
+    start = time.perf_counter()
+    try:
+        row.update(_summary(_call(task, params, seed)))
+        row["error"] = ""
+    except Exception as exc:  # a failed run is a row, not the end of the sweep
+        msg = str(exc).splitlines()[0] if str(exc) else ""
+        row["error"] = f"{type(exc).__name__}: {msg}" if msg else type(exc).__name__
+    row["seconds"] = time.perf_counter() - start
+    if isinstance(row.get("knots"), np.ndarray | list | tuple):
+        row["knots"] = json.dumps([float(v) for v in np.ravel(row["knots"])])
+    return row
+
+
+# --------------------------------------------------------------------------------------------
+# grid, keys and files
+# --------------------------------------------------------------------------------------------
+
+
+def _as_values(name: str, values: Any) -> list[Any]:
+    if isinstance(values, str) or not isinstance(values, Iterable):
+        values = [values]
+    values = [v.item() if isinstance(v, np.generic) else v for v in values]
+    if not values:
+        raise ValueError(f"grid[{name!r}] is empty")
+    for v in values:
+        ok = True
+        if name in _REAL:
+            ok = isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
+        elif name in _INT:
+            ok = isinstance(v, numbers.Integral) and not isinstance(v, bool)
+        elif name == "t0":
+            ok = v == "auto" or (
+                isinstance(v, numbers.Real) and not isinstance(v, bool) and v > 0
+            )
+        if not ok:
+            raise ValueError(f"grid[{name!r}] has a bad value {v!r}")
+    return values
+
+
+def _grid(grid: Mapping[str, Any]) -> tuple[list[str], list[dict[str, Any]]]:
+    if not isinstance(grid, Mapping):
+        raise TypeError(f"grid must be a mapping of parameter -> values, got {type(grid).__name__}")
+    names = list(grid)
+    for name in names:
+        if not isinstance(name, str) or not name.isidentifier():
+            raise ValueError(f"grid parameter names must be identifiers, got {name!r}")
+        if name in ("seed", "rng") or any(name in cols for cols in RESULT_COLUMNS.values()):
+            raise ValueError(f"grid parameter {name!r} clashes with a result column; use seeds=")
+    axes = [_as_values(n, grid[n]) for n in names]
+    return names, [dict(zip(names, combo, strict=True)) for combo in itertools.product(*axes)]
+
+
+def _seeds(seeds: Any) -> list[int]:
+    if isinstance(seeds, numbers.Integral) and not isinstance(seeds, bool):
+        if seeds < 1:
+            raise ValueError(f"seeds must be >= 1 (a count) or a list of ints, got {seeds!r}")
+        return list(range(int(seeds)))
+    if isinstance(seeds, str) or not isinstance(seeds, Iterable):
+        raise TypeError(f"seeds must be an int count or a list of ints, got {seeds!r}")
+    out = list(seeds)
+    bad = [s for s in out if not isinstance(s, numbers.Integral) or isinstance(s, bool) or s < 0]
+    if bad or not out:
+        raise ValueError(f"seeds must be non-negative ints, got {bad[0] if bad else out!r}")
+    if len(set(out)) != len(out):
+        raise ValueError(f"seeds must be distinct, got {out!r}")
+    return [int(s) for s in out]
+
+
+def _canon(v: Any) -> str:
+    """A value's key form, equal for 1, 1.0, "1" and numpy scalars; "" for None/NaN."""
+    if v is None:
+        return ""
+    if isinstance(v, bool | np.bool_):
+        return str(bool(v))
+    if isinstance(v, str):
+        s = v.strip()
+        if s in ("True", "False", ""):
+            return s
+        try:
+            v = float(s)
+        except ValueError:
+            return s
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return str(v)
+    if math.isnan(f):
+        return ""
+    return repr(f)
+
+
+def _key(params: Mapping[str, Any], names: Sequence[str], seed: Any) -> tuple[str, ...]:
+    return (*(_canon(params.get(n)) for n in names), _canon(seed))
+
+
+def _parse(v: Any) -> Any:
+    if not isinstance(v, str):
+        return v
+    if v in ("True", "False"):
+        return v == "True"
+    for conv in (int, float):
+        try:
+            return conv(v)
+        except ValueError:
+            pass
+    return v
+
+
+def read_results(path: str | os.PathLike) -> Any:
+    """Read a sweep's CSV file into a DataFrame (one row per configuration and seed).
+
+    Values that look like numbers become numbers (so a ``t0`` column holds ``"auto"`` and
+    floats); an empty ``error`` is ``""``. When the file holds several rows for one key (a
+    failed run that was retried), the last one is kept.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file a sweep wrote with ``out=``.
+
+    Returns
+    -------
+    pandas.DataFrame
+    """
+    import pandas as pd
+
+    path = Path(path)
+    if not path.is_file():
+        raise OSError(f"sweep results {str(path)!r} not found")
+    df = pd.read_csv(path, dtype=str, keep_default_na=False)
+    if "seed" not in df.columns or "error" not in df.columns:
+        raise ValueError(f"{str(path)!r} is not a sweep results file (no seed/error columns)")
+    for col in df.columns:
+        if col in ("error", "knots"):
+            continue
+        vals = [_parse(v) if v != "" else np.nan for v in df[col]]
+        df[col] = pd.Series(vals, index=df.index, dtype=object).infer_objects()
+    names = _param_names(df.columns)
+    keys = [_key(r, names, r["seed"]) for r in df.to_dict("records")]
+    keep = ~pd.Series(keys, index=df.index).duplicated(keep="last")
+    return df[keep].reset_index(drop=True)
+
+
+def _param_names(columns: Iterable[str]) -> list[str]:
+    cols = list(columns)
+    return cols[: cols.index("seed")] if "seed" in cols else []
+
+
+def _repair_tail(path: Path) -> None:
+    """Drop a partial last line (a write cut short by a kill) so appends start clean."""
+    with open(path, "rb+") as f:
+        f.seek(0, os.SEEK_END)
+        size = f.tell()
+        if size == 0:
+            return
+        f.seek(size - 1)
+        if f.read(1) == b"\n":
+            return
+        f.seek(0)
+        data = f.read()
+        f.truncate(data.rfind(b"\n") + 1)
+
+
+class _Writer:
+    """Appends rows to a CSV file, one ``write`` and flush per row."""
+
+    def __init__(self, path: Path, columns: list[str]):
+        self.path, self.columns = path, columns
+        new = not path.exists() or path.stat().st_size == 0
+        if not new:
+            _repair_tail(path)
+        self.file = open(path, "a", newline="", encoding="utf-8")
+        if new:
+            self._write(columns)
+
+    def _write(self, values: Sequence[Any]) -> None:
+        buf = io.StringIO()
+        csv.writer(buf, lineterminator="\n").writerow(values)
+        self.file.write(buf.getvalue())
+        self.file.flush()
+        os.fsync(self.file.fileno())
+
+    def write(self, row: Mapping[str, Any]) -> None:
+        self._write(["" if row.get(c) is None else row.get(c) for c in self.columns])
+
+    def close(self) -> None:
+        self.file.close()
+
+
+# --------------------------------------------------------------------------------------------
+# progress
+# --------------------------------------------------------------------------------------------
+
+
+class _Progress:
+    def __init__(self, total: int, done: int, enabled: bool):
+        self.total, self.done, self.failed, self.bar = total, done, 0, None
+        self.enabled = enabled
+        if not enabled:
+            return
+        try:
+            from tqdm.auto import tqdm
+
+            self.bar = tqdm(total=total, initial=done, unit="run", desc="sweep", file=sys.stderr)
+        except ImportError:
+            self._line()
+
+    def _line(self) -> None:
+        end = "\n" if self.done >= self.total else "\r"
+        sys.stderr.write(f"sweep: {self.done}/{self.total} runs, {self.failed} failed{end}")
+        sys.stderr.flush()
+
+    def update(self, row: Mapping[str, Any]) -> None:
+        self.done += 1
+        self.failed += bool(row.get("error"))
+        if not self.enabled:
+            return
+        if self.bar is not None:
+            self.bar.update(1)
+            self.bar.set_postfix(failed=self.failed, refresh=False)
+        else:
+            self._line()
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+# --------------------------------------------------------------------------------------------
+# runners
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Job:
+    params: dict[str, Any]
+    seed: int
+
+
+def _run_local(task, jobs: list[_Job]) -> Iterator[dict[str, Any]]:
+    for job in jobs:
+        yield run_one(task, job.params, job.seed)
+
+
+def _run_executor(task, jobs: list[_Job], executor: Executor) -> Iterator[dict[str, Any]]:
+    futures = [executor.submit(run_one, task, j.params, j.seed) for j in jobs]
+    try:
+        for fut in as_completed(futures):
+            yield _result_or_row(fut, futures, jobs)
+    finally:
+        for fut in futures:
+            fut.cancel()
+
+
+def _result_or_row(fut, futures, jobs) -> dict[str, Any]:
+    try:
+        return fut.result()
+    except Exception as exc:  # a worker died (BrokenProcessPool, KilledWorker, ...)
+        job = jobs[futures.index(fut)]
+        row = dict(job.params)
+        row.update(seed=job.seed, error=f"{type(exc).__name__}: {exc}".splitlines()[0])
+        return row
+
+
+def _run_dask(task, jobs: list[_Job], client) -> Iterator[dict[str, Any]]:
+    from distributed import as_completed as dask_as_completed
+
+    futures = [
+        client.submit(run_one, task, j.params, j.seed, pure=False, key=f"knotlab-sweep-{i}-"
+                      f"{os.getpid()}-{time.time_ns()}")
+        for i, j in enumerate(jobs)
+    ]
+    try:
+        for fut in dask_as_completed(futures):
+            yield _result_or_row(fut, futures, jobs)
+    finally:
+        client.cancel(futures)
+
+
+def _pool(workers: int) -> ProcessPoolExecutor:
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+
+
+# --------------------------------------------------------------------------------------------
+# the sweep
+# --------------------------------------------------------------------------------------------
+
+
+def sweep(
+    grid: Mapping[str, Any],
+    *,
+    task: str | Callable = "fair",
+    seeds: int | Sequence[int] = 1,
+    out: str | os.PathLike | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    client: Any = None,
+    executor: Executor | None = None,
+    progress: bool = False,
+    retry_failed: bool = False,
+) -> Any:
+    """Run every configuration of ``grid`` once per seed; return one tidy row per run.
+
+    Parameters
+    ----------
+    grid : mapping of str -> value or sequence of values
+        Keyword arguments of the task; a scalar is one value, a list is an axis of the grid
+        (the Cartesian product of all axes is run). For ``task="fair"``: ``shape`` (a name in
+        ``kl.shapes.CURVES`` or ``SURFACES``), ``kind`` ("curve"/"surface", for names that are
+        both), ``shape_seed``, and any keyword of :func:`knotlab.fair` (``cooling``, ``t0``,
+        ``k``, ``t_min``, ``bound``, ``metric``, ``sampler``, ...). For ``task="fit"``:
+        ``data`` ("titanium", "w_form" or a CSV path), ``data_seed``, ``n``/``noise`` (W-form)
+        and any keyword of :func:`knotlab.fit` (``n_knots``, ``alpha``, ``eps``, ...).
+    task : {"fair", "fit"} or callable, default "fair"
+        What a run does; a callable ``f(rng=seed, **params)`` returns a result object or a
+        mapping of row fields (it must be importable by name to run in worker processes).
+    seeds : int or sequence of int, default 1
+        A count ``n`` (seeds ``0..n-1``) or the seeds themselves; each run gets its own seed.
+    out : str or path-like, optional
+        A CSV file. Every row is appended as soon as its run finishes; rows already in the
+        file (same parameters and seed) are skipped, so a rerun resumes an interrupted sweep.
+    workers : int, optional
+        Local worker processes. ``0`` runs in this process; the default is in-process for
+        fewer than 4 pending runs, else a pool of ``min(os.cpu_count(), pending)``.
+    scheduler : str, optional
+        Address of a Dask distributed scheduler (``"tcp://host:port"``); runs go there.
+    client : distributed.Client, optional
+        A connected Dask client to submit to (instead of ``scheduler``).
+    executor : concurrent.futures.Executor, optional
+        An executor of yours to submit to (kept open).
+    progress : bool, default False
+        Show a progress bar (tqdm if installed, else one status line) on stderr.
+    retry_failed : bool, default False
+        Rerun configurations whose row in ``out`` carries an error.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per configuration and seed (including those found in ``out``): the grid's
+        parameters, ``seed``, then :data:`RESULT_COLUMNS` of the task (``energy``,
+        ``initial_energy`` for "fair" and callables, ``rss``, ``initial_rss`` for "fit";
+        ``iterations``, ``evaluations``, ``seconds``, ``knots`` as JSON, ``error``).
+
+    Raises
+    ------
+    ValueError
+        A bad grid value (e.g. ``cooling="x"``), bad seeds, an ``out`` file of another sweep,
+        or more than one of ``scheduler``/``client``/``executor``/``workers``.
+    """
+    import pandas as pd
+
+    if not (callable(task) or task in RESULT_COLUMNS):
+        raise ValueError(f"task must be 'fair', 'fit' or a callable, got {task!r}")
+    names, configs = _grid(grid)
+    seed_list = _seeds(seeds)
+    given = [n for n, v in (("scheduler", scheduler), ("client", client),
+                            ("executor", executor)) if v is not None]
+    if len(given) > 1 or (given and workers is not None):
+        raise ValueError(f"give at most one of workers/scheduler/client/executor, got {given}")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or workers < 0):
+        raise ValueError(f"workers must be an int >= 0, got {workers!r}")
+    if scheduler is not None and (not isinstance(scheduler, str) or not scheduler):
+        raise ValueError(f"scheduler must be an address like 'tcp://host:8786', got {scheduler!r}")
+
+    result_cols = RESULT_COLUMNS["fit" if task == "fit" else "fair"]
+    columns = [*names, "seed", *result_cols]
+    jobs = [_Job(c, s) for c in configs for s in seed_list]
+    wanted = {_key(j.params, names, j.seed) for j in jobs}
+
+    done: dict[tuple[str, ...], dict[str, Any]] = {}
+    writer = None
+    if out is not None:
+        out = Path(out)
+        if out.exists() and out.stat().st_size > 0:
+            prev = read_results(out)
+            if list(prev.columns) != columns:
+                raise ValueError(f"out={str(out)!r} holds another sweep (columns "
+                                 f"{list(prev.columns)}, this sweep: {columns})")
+            for r in prev.to_dict("records"):
+                if retry_failed and r.get("error"):
+                    continue
+                done[_key(r, names, r["seed"])] = r
+        writer = _Writer(out, columns)
+    pending = [j for j in jobs if _key(j.params, names, j.seed) not in done]
+
+    rows = [r for k, r in done.items() if k in wanted]
+    bar = _Progress(len(jobs), len(jobs) - len(pending), progress)
+    own_pool = own_client = None
+    try:
+        if not pending:
+            stream: Iterator[dict[str, Any]] = iter(())
+        elif client is not None:
+            stream = _run_dask(task, pending, client)
+        elif scheduler is not None:
+            from distributed import Client
+
+            own_client = Client(scheduler)
+            stream = _run_dask(task, pending, own_client)
+        elif executor is not None:
+            stream = _run_executor(task, pending, executor)
+        else:
+            n = workers
+            if n is None:
+                n = 0 if len(pending) < _IN_PROCESS_BELOW else min(os.cpu_count() or 1,
+                                                                   len(pending))
+            if n == 0:
+                stream = _run_local(task, pending)
+            else:
+                own_pool = _pool(n)
+                stream = _run_executor(task, pending, own_pool)
+        for row in stream:
+            if writer is not None:
+                writer.write(row)
+            rows.append(row)
+            bar.update(row)
+    finally:
+        bar.close()
+        if writer is not None:
+            writer.close()
+        if own_pool is not None:
+            own_pool.shutdown(wait=True, cancel_futures=True)
+        if own_client is not None:
+            own_client.close()
+
+    if out is not None:
+        df = read_results(out)
+        keys = [_key(r, names, r["seed"]) for r in df.to_dict("records")]
+        return df[[k in wanted for k in keys]].reset_index(drop=True)
+    order = {_key(j.params, names, j.seed): i for i, j in enumerate(jobs)}
+    rows.sort(key=lambda r: order[_key(r, names, r["seed"])])
+    return pd.DataFrame(rows, columns=columns)
+
+
+# --------------------------------------------------------------------------------------------
+# views of a result table
+# --------------------------------------------------------------------------------------------
+
+
+def _order(values: Iterable[Any]) -> list[Any]:
+    """Numbers first in numeric order, then strings alphabetically."""
+    def key(v):
+        if isinstance(v, numbers.Real) and not isinstance(v, bool):
+            return (0, float(v), "")
+        return (1, 0.0, str(v))
+
+    return sorted(set(values), key=key)
+
+
+def sweep_pivot(df: Any, x: str, y: str, value: str = "energy", *, agg: str = "mean",
+                **fixed: Any) -> Any:
+    """The table of ``value`` over two parameters: rows ``y``, columns ``x``.
+
+    Failed runs are left out; runs that share ``(x, y)`` (the seeds, and any parameter not
+    fixed) are combined with ``agg``.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        A sweep's table (from :func:`sweep` or :func:`read_results`).
+    x, y : str
+        Column names (parameters, or ``"seed"``).
+    value : str, default "energy"
+        The column to tabulate ("energy", "rss", "seconds", "iterations", ...).
+    agg : str, default "mean"
+        A pandas aggregation ("mean", "median", "min", "max", "std", "count").
+    **fixed
+        Other parameters held at one value, e.g. ``k=1.0`` or ``t0="auto"``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Shape ``(n_y, n_x)``; index the ``y`` values, columns the ``x`` values (numbers in
+        order, then strings); NaN where no successful run exists.
+    """
+    for name in (x, y, value, *fixed):
+        if name not in df.columns:
+            raise ValueError(f"{name!r} is not a column of the sweep table: {list(df.columns)}")
+    if x == y:
+        raise ValueError(f"x and y must differ, got x=y={x!r}")
+    mask = np.ones(len(df), dtype=bool)
+    if "error" in df.columns:
+        mask &= ~df["error"].fillna("").astype(str).str.len().gt(0).to_numpy()
+    for name, val in fixed.items():
+        want = _canon(val)
+        mask &= np.array([_canon(v) == want for v in df[name]], dtype=bool)
+    sub = df[mask]
+    xs, ys = _order(df[x]), _order(df[y])
+    table = (sub.assign(**{value: sub[value].astype(float)})
+             .groupby([y, x], sort=False)[value].agg(agg).unstack(x))
+    return table.reindex(index=ys, columns=xs)

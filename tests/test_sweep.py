@@ -1,0 +1,233 @@
+"""Parameter sweeps: grid -> tidy table, local pools, Dask, resume, pivot."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import knotlab as kl
+from knotlab import cli
+from knotlab.sweep import RESULT_COLUMNS, read_results, sweep, sweep_pivot
+
+CALLS: list[tuple] = []
+
+
+def standin(rng=None, a=1.0, b="x", fail=False):
+    """A cheap run: energy depends on the parameters and the seed."""
+    CALLS.append((a, b, rng))
+    if fail:
+        raise RuntimeError("boom\nsecond line")
+    g = np.random.default_rng(rng)
+    return {"energy": a + g.random(), "initial_energy": a + 1.0, "iterations": 7,
+            "evaluations": 11, "knots": g.random(3)}
+
+
+LIMIT = [10**6]
+
+
+def standin_interrupt_after(rng=None, a=1.0, b="x"):
+    if len(CALLS) >= LIMIT[0]:
+        raise KeyboardInterrupt  # like Ctrl-C in the middle of a sweep
+    return standin(rng=rng, a=a, b=b)
+
+
+@pytest.fixture(autouse=True)
+def _clear():
+    CALLS.clear()
+
+
+def test_exported():
+    assert kl.sweep is sweep and kl.sweep_pivot is sweep_pivot
+
+
+def test_one_row_per_configuration_and_seed():
+    df = sweep({"a": [1, 2, 3], "b": ["x", "auto"]}, task=standin, seeds=4, workers=0)
+    assert len(df) == 3 * 2 * 4 == len(CALLS)
+    assert list(df.columns) == ["a", "b", "seed", *RESULT_COLUMNS["fair"]]
+    assert not df.duplicated(["a", "b", "seed"]).any()
+    assert (df["error"] == "").all()
+    # different seeds -> different energies; same seed -> same energy for every (a, b) offset
+    e = df[(df.a == 1) & (df.b == "x")]["energy"].to_numpy()
+    assert len(np.unique(e)) == 4
+    knots = json.loads(df["knots"].iloc[0])
+    assert len(knots) == 3
+    assert (df["seconds"] >= 0).all()
+
+
+def test_failed_run_is_a_row_with_its_error():
+    df = sweep({"a": 1.0, "fail": [False, True]}, task=standin, seeds=2, workers=0)
+    assert len(df) == 4
+    failed = df[df["fail"]]
+    assert (failed["error"] == "RuntimeError: boom").all()
+    assert failed["energy"].isna().all()
+    assert (df[~df["fail"]]["error"] == "").all()
+
+
+def test_process_pool_matches_in_process(tmp_path):
+    grid = {"a": [1.0, 2.0], "b": ["x", "y"]}
+    local = sweep(grid, task=standin, seeds=3, workers=0)
+    pooled = sweep(grid, task=standin, seeds=3, workers=2, out=tmp_path / "r.csv")
+    key = ["a", "b", "seed"]
+    m = local.merge(pooled, on=key, suffixes=("_l", "_p"))
+    assert len(m) == len(local) == len(pooled) == 12
+    np.testing.assert_array_equal(m["energy_l"].to_numpy(), m["energy_p"].to_numpy())
+
+
+def test_dask_local_cluster_two_workers():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        assert len(client.scheduler_info()["workers"]) == 2
+        df = sweep({"a": [1.0, 2.0, 3.0], "b": "x"}, task=standin, seeds=5, client=client)
+    assert len(df) == 15
+    assert not df.duplicated(["a", "seed"]).any()
+    for _, g in df.groupby("a"):
+        assert g["energy"].nunique() == 5  # pure=False and one seed per task: no merging
+    # the same seeds give the same results as a local run
+    local = sweep({"a": [1.0, 2.0, 3.0], "b": "x"}, task=standin, seeds=5, workers=0)
+    m = local.merge(df, on=["a", "seed"])
+    np.testing.assert_array_equal(m["energy_x"].to_numpy(), m["energy_y"].to_numpy())
+
+
+def test_rerun_skips_finished_configurations(tmp_path):
+    out = tmp_path / "results.csv"
+    part = sweep({"a": [1, 2], "b": "x"}, task=standin, seeds=3, out=out, workers=0)
+    assert len(part) == len(CALLS) == 6
+    CALLS.clear()
+    full = sweep({"a": [1, 2, 3], "b": "x"}, task=standin, seeds=3, out=out, workers=0)
+    assert len(CALLS) == 3  # only a=3 ran
+    assert {c[0] for c in CALLS} == {3}
+    assert len(full) == 9
+    assert len(pd.read_csv(out)) == 9
+    # the finished rows are the same values as before
+    m = part.merge(full, on=["a", "b", "seed"])
+    np.testing.assert_array_equal(m["energy_x"].to_numpy(), m["energy_y"].to_numpy())
+    CALLS.clear()
+    again = sweep({"a": [1, 2, 3], "b": "x"}, task=standin, seeds=3, out=out, workers=0)
+    assert CALLS == [] and len(again) == 9
+
+
+def test_interrupted_sweep_keeps_rows_and_resumes(tmp_path):
+    out = tmp_path / "results.csv"
+    grid = {"a": [1.0, 2.0, 3.0], "b": "x"}
+    LIMIT[0] = 4
+    with pytest.raises(KeyboardInterrupt):
+        sweep(grid, task=standin_interrupt_after, seeds=2, out=out, workers=0)
+    LIMIT[0] = 10**6
+    kept = pd.read_csv(out)
+    assert len(kept) == 4  # the rows that finished before the interrupt are on disk
+    # a kill mid-write leaves a partial line: it is dropped, the rest is kept
+    with open(out, "a") as f:
+        f.write("3.0,x,4,1.2")
+    CALLS.clear()
+    df = sweep(grid, task=standin_interrupt_after, seeds=2, out=out, workers=0)
+    assert len(CALLS) == 2 and len(df) == 6
+    assert not df.duplicated(["a", "seed"]).any()
+
+
+def test_failed_rows_are_kept_unless_retried(tmp_path):
+    out = tmp_path / "r.csv"
+    sweep({"a": 1.0, "fail": True}, task=standin, seeds=2, out=out, workers=0)
+    CALLS.clear()
+    df = sweep({"a": 1.0, "fail": True}, task=standin, seeds=2, out=out, workers=0)
+    assert CALLS == [] and (df["error"] != "").all()
+    df = sweep({"a": 1.0, "fail": True}, task=standin, seeds=2, out=out, workers=0,
+                  retry_failed=True)
+    assert len(CALLS) == 2 and len(df) == 2  # the retried rows replace the old ones
+
+
+def test_out_of_another_sweep_is_refused(tmp_path):
+    out = tmp_path / "r.csv"
+    sweep({"a": 1.0}, task=standin, seeds=1, out=out, workers=0)
+    with pytest.raises(ValueError, match="another sweep"):
+        sweep({"a": 1.0, "b": "x"}, task=standin, seeds=1, out=out, workers=0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"grid": {"cooling": ["fast"]}}, "cooling"),
+        ({"grid": {"t0": [-1.0]}}, "t0"),
+        ({"grid": {"n_knots": [2.5]}}, "n_knots"),
+        ({"grid": {"a": []}}, "empty"),
+        ({"grid": {"seed": [1]}}, "seed"),
+        ({"grid": {"a": 1}, "seeds": 0}, "seeds"),
+        ({"grid": {"a": 1}, "seeds": [1, 1]}, "distinct"),
+        ({"grid": {"a": 1}, "workers": -1}, "workers"),
+        ({"grid": {"a": 1}, "task": "paint"}, "task"),
+        ({"grid": {"a": 1}, "workers": 2, "scheduler": "tcp://x:1"}, "at most one"),
+    ],
+)
+def test_bad_input(kwargs, match):
+    kwargs.setdefault("task", standin)
+    with pytest.raises(ValueError, match=match):
+        sweep(**kwargs)
+
+
+def test_pivot_over_two_parameters():
+    df = sweep({"a": [1.0, 2.0], "b": ["x", "auto"], "c": [0.5, 1.5]},
+                  task=lambda rng=None, a=1, b="x", c=0: {"energy": a * 10 + c + (b == "x")},
+                  seeds=2, workers=0)
+    p = sweep_pivot(df, "a", "b", c=0.5)
+    assert p.shape == (2, 2)
+    assert list(p.columns) == [1.0, 2.0] and list(p.index) == ["auto", "x"]
+    assert p.loc["x", 2.0] == 21.5 and p.loc["auto", 1.0] == 10.5
+    # unfixed parameters are averaged
+    assert sweep_pivot(df, "a", "b").loc["auto", 1.0] == 11.0
+    with pytest.raises(ValueError, match="column"):
+        sweep_pivot(df, "a", "nope")
+
+
+def test_pivot_mixed_t0_column_from_file(tmp_path):
+    out = tmp_path / "r.csv"
+    sweep({"t0": ["auto", 1.0, 10.0], "a": [1.0, 2.0]},
+             task=lambda rng=None, t0=0, a=0: {"energy": a + (0 if t0 == "auto" else t0)},
+             seeds=1, workers=0, out=out)
+    df = read_results(out)
+    p = sweep_pivot(df, "t0", "a")
+    assert list(p.columns) == [1.0, 10.0, "auto"]
+    assert p.loc[2.0, 10.0] == 12.0 and p.loc[1.0, "auto"] == 1.0
+    assert sweep_pivot(df, "a", "seed", t0="auto").loc[0, 2.0] == 2.0
+
+
+def test_fair_sweep_different_seeds_differ():
+    pytest.importorskip("knotlab.fairing")
+    pytest.importorskip("knotlab.shapes")
+    df = sweep({"shape": "wave", "cooling": [0.9], "t_min": 1e-3}, seeds=3, workers=0)
+    assert (df["error"] == "").all(), df["error"].tolist()
+    assert df["energy"].nunique() == 3
+    assert (df["energy"] <= df["initial_energy"] + 1e-12).all()
+    assert (df["evaluations"] > 0).all()
+
+
+def test_cli_sweep(tmp_path, capsys):
+    pytest.importorskip("knotlab.fairing")
+    out = tmp_path / "r.csv"
+    rc = cli.main(["sweep", "--shape", "wave", "--cooling", "0.9,0.95", "--t-min", "1e-3",
+                   "--seeds", "2", "--workers", "0", "--out", str(out)])
+    assert rc == 0
+    df = read_results(out)
+    assert len(df) == 4 and (df["error"] == "").all()
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["sweep", "--cooling", "abc", "--out", "x.csv"],
+        ["sweep", "--seeds", "0", "--out", "x.csv"],
+        ["sweep", "--set", "novalue", "--out", "x.csv"],
+        ["sweep", "--shape", "wave"],
+    ],
+)
+def test_cli_bad_input_exit_2(argv, tmp_path, capsys):
+    os.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exc:
+        raise SystemExit(cli.main(argv))
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "error" in err
