@@ -27,3 +27,15 @@ bench: $(STAMP)
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis build *.egg-info
+
+notebooks: $(STAMP)
+	mkdir -p notebooks/_build
+	for f in notebooks/[0-9][0-9]_*.py; do \
+	  nb=$${f%.py}.ipynb; \
+	  $(VENV)/bin/jupytext --quiet --to ipynb --output $$nb $$f || exit 1; \
+	  $(VENV)/bin/jupyter nbconvert --execute --to html --ExecutePreprocessor.kernel_name=python3 \
+	    --ExecutePreprocessor.timeout=300 --output-dir notebooks/_build $$nb || exit 1; \
+	done
+
+report: $(STAMP)
+	$(PY) -m knotlab.cli report --out report.html
