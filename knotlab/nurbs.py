@@ -95,7 +95,7 @@ def validate_knots(knots: Any, n_basis: int, degree: int, name: str = "knots") -
     if dec.any():
         i = int(np.argmax(dec))
         raise ValueError(
-            f"{name} must be non-decreasing; {name}[{i}]={t[i]!r} > {name}[{i + 1}]={t[i + 1]!r}"
+            f"{name} must be non-decreasing; {name}[{i}]={t[i]} > {name}[{i + 1}]={t[i + 1]}"
         )
     if not t[degree] < t[n_basis]:
         raise ValueError(
@@ -439,7 +439,7 @@ class NurbsCurve:
         """A ``geomdl.NURBS.Curve`` with the same data (geomdl imported here only)."""
         from geomdl import NURBS
 
-        c = NURBS.Curve()
+        c = NURBS.Curve(normalize_kv=False)
         c.degree = self.degree
         c.ctrlpts = self.control_points.tolist()
         c.weights = self.weights.tolist()
@@ -606,7 +606,7 @@ class NurbsSurface:
         from geomdl import NURBS
 
         nu, nv = self.shape
-        s = NURBS.Surface()
+        s = NURBS.Surface(normalize_kv=False)
         s.degree_u, s.degree_v = self.degree_u, self.degree_v
         s.ctrlpts_size_u, s.ctrlpts_size_v = nu, nv
         s.ctrlpts = self.control_points.reshape(nu * nv, self.dim).tolist()
