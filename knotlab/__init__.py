@@ -1,16 +1,24 @@
 """knotlab: fast, exact knot-vector optimisation for NURBS curves and surfaces."""
 
+from . import shapes
+from .energy import energy
+from .fairing import FairingResult, fair, fair_states
 from .nurbs import NurbsCurve, NurbsSurface, default_knots, design_matrix, validate_knots
 from .sweep import sweep, sweep_pivot
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "FairingResult",
     "NurbsCurve",
     "NurbsSurface",
     "__version__",
     "default_knots",
     "design_matrix",
+    "energy",
+    "fair",
+    "fair_states",
+    "shapes",
     "sweep",
     "sweep_pivot",
     "validate_knots",

@@ -1,0 +1,295 @@
+"""Fairing by knot-vector annealing: :func:`fair` and its generator :func:`fair_states`.
+
+``python -m knotlab.fairing`` prints the results table of the paper's Tables 1 and 2 (see
+:func:`results_table`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .anneal import GeometricCooling, Metropolis, State, auto_temperature
+from .nurbs import NurbsCurve, NurbsSurface
+from .problem import FairingProblem
+
+__all__ = ["SAMPLERS", "FairingResult", "fair", "fair_states", "results_table"]
+
+SAMPLERS = ("metropolis", "emcee")
+
+
+@dataclass(frozen=True)
+class FairingResult:
+    """The outcome of :func:`fair`.
+
+    Attributes
+    ----------
+    shape : NurbsCurve or NurbsSurface
+        The shape with the best knots found.
+    energy : float
+        Its energy (the best seen).
+    initial_energy : float
+        The energy of the starting knots.
+    n_iterations : int
+        Temperature steps done.
+    n_evaluations : int
+        Energy evaluations.
+    trace : dict of ndarray
+        Equal-length arrays, one entry per yielded state: ``iteration``, ``temperature``,
+        ``energy``, ``best_energy``, ``acceptance``, ``n_evaluations``.
+    knots : ndarray, shape (n,)
+        The best free knots.
+    initial_knots : ndarray, shape (n,)
+    t0 : float
+        The initial temperature used (``t0="auto"`` resolved).
+    initial_acceptance : float
+        Acceptance of the first chunk of iterations (the ``t0="auto"`` target is about 0.8 for
+        uphill moves; this counts all proposals).
+    seconds : float
+        Wall time.
+    problem : FairingProblem
+    """
+
+    shape: NurbsCurve | NurbsSurface
+    energy: float
+    initial_energy: float
+    n_iterations: int
+    n_evaluations: int
+    trace: dict[str, np.ndarray]
+    knots: np.ndarray
+    initial_knots: np.ndarray
+    t0: float
+    initial_acceptance: float
+    seconds: float
+    problem: FairingProblem = field(repr=False)
+
+    @property
+    def improvement(self) -> float:
+        """Relative decrease ``1 - energy / initial_energy``."""
+        return 1.0 - self.energy / self.initial_energy if self.initial_energy else 0.0
+
+
+def _sampler(sampler: Any, move: str, sweeps: int, step: float | None, blocks: Any) -> Any:
+    if isinstance(sampler, str):
+        if sampler == "metropolis":
+            return Metropolis(move=move, sweeps=sweeps, step=step, blocks=blocks)
+        if sampler == "emcee":
+            from .ensemble import EnsembleSampler
+
+            return EnsembleSampler()
+        raise ValueError(f"unknown sampler {sampler!r}; valid samplers: {', '.join(SAMPLERS)} "
+                         "or an object with a .states(problem, schedule, rng, every, k) method")
+    if callable(getattr(sampler, "states", None)):
+        return sampler
+    raise ValueError(f"unknown sampler {sampler!r}; valid samplers: {', '.join(SAMPLERS)} "
+                     "or an object with a .states(problem, schedule, rng, every, k) method")
+
+
+def _setup(shape, metric, sampler, cooling, t0, k, t_min, bound, rng, every, move, sweeps, step,
+           blocks, options):
+    rng = np.random.default_rng(rng)
+    problem = FairingProblem(shape, metric, bound=bound, **options)
+    for name, val in (("cooling", cooling), ("k", k)):
+        if isinstance(val, bool) or not isinstance(val, int | float | np.integer | np.floating):
+            raise TypeError(f"{name} must be a number, got {val!r}")
+    if not 0.0 < cooling < 1.0:
+        raise ValueError(f"cooling must lie in (0, 1), got {cooling!r}")
+    if not np.isfinite(k) or k <= 0:
+        raise ValueError(f"k must be finite and > 0, got {k!r}")
+    if isinstance(every, bool) or not isinstance(every, int | np.integer) or every < 1:
+        raise ValueError(f"every must be an integer >= 1, got {every!r}")
+    smp = _sampler(sampler, move, sweeps, step, blocks)
+    if isinstance(t0, str):
+        if t0 != "auto":
+            raise ValueError(f"t0 must be 'auto' or a number > 0, got {t0!r}")
+        if t_min is not None and (not isinstance(t_min, int | float | np.integer | np.floating)
+                                  or t_min <= 0):
+            raise ValueError(f"t_min must be a number > 0, got {t_min!r}")
+        t0v = auto_temperature(problem, rng, 0.8, k, move=move, step=step)
+        if t_min is not None and t_min >= t0v:
+            raise ValueError(
+                f"t_min={t_min!r} must be below t0; t0='auto' chose t0={t0v!r} for this shape")
+    else:
+        t0v = t0
+    schedule = GeometricCooling(t0v, cooling, t_min)
+    return rng, problem, smp, schedule
+
+
+def fair_states(
+    shape: NurbsCurve | NurbsSurface,
+    *,
+    metric: str | Callable = "curvature",
+    sampler: Any = "metropolis",
+    cooling: float = 0.999,
+    t0: float | str = "auto",
+    k: float = 1.0,
+    t_min: float | None = None,
+    bound: float = 0.5,
+    rng: Any = None,
+    every: int = 100,
+    move: str = "single",
+    sweeps: int = 1,
+    step: float | None = None,
+    blocks: Any = None,
+    **options: Any,
+) -> Iterator[State]:
+    """The annealing run of :func:`fair` as a generator of :class:`~knotlab.anneal.State`.
+
+    The inputs are checked when this is called (not at the first ``next``). See :func:`fair`
+    for the parameters.
+    """
+    rng, problem, smp, schedule = _setup(shape, metric, sampler, cooling, t0, k, t_min, bound,
+                                         rng, every, move, sweeps, step, blocks, options)
+    return smp.states(problem, schedule, rng, every, k)
+
+
+def fair(
+    shape: NurbsCurve | NurbsSurface,
+    *,
+    metric: str | Callable = "curvature",
+    sampler: Any = "metropolis",
+    cooling: float = 0.999,
+    t0: float | str = "auto",
+    k: float = 1.0,
+    t_min: float | None = None,
+    bound: float = 0.5,
+    rng: Any = None,
+    every: int = 100,
+    move: str = "single",
+    sweeps: int = 1,
+    step: float | None = None,
+    blocks: Any = None,
+    **options: Any,
+) -> FairingResult:
+    """Fair a curve or patch by annealing its interior knots.
+
+    Parameters
+    ----------
+    shape : NurbsCurve or NurbsSurface
+        Control points and weights stay fixed; the interior knots move.
+    metric : str or callable, optional
+        See :mod:`knotlab.energy` (default ``"curvature"``), or ``f(shape) -> float``.
+    sampler : {"metropolis", "emcee"} or object, optional
+        ``"emcee"`` uses :class:`knotlab.ensemble.EnsembleSampler`; any object with
+        ``.states(problem, schedule, rng, every, k)`` works.
+    cooling : float, optional
+        Geometric cooling factor in ``(0, 1)``, default 0.999.
+    t0 : "auto" or float, optional
+        Initial temperature; ``"auto"`` (default) targets 80 % acceptance of uphill moves
+        (:func:`~knotlab.anneal.auto_temperature`).
+    k : float, optional
+        Boltzmann constant (only ``k * T`` matters), default 1.
+    t_min : float, optional
+        Final temperature; default ``t0 * 1e-4``.
+    bound : float, optional
+        Each knot stays within ``bound`` of its start (default 0.5); knots never reorder.
+    rng : numpy.random.Generator, int or None
+    every : int, optional
+        Iterations per trace entry (and per compiled chunk), default 100.
+    move, sweeps, step, blocks
+        :class:`~knotlab.anneal.Metropolis` options (``sampler="metropolis"`` only).
+    **options
+        Metric options (``dt``, ``tessellation``, ``point``, ...).
+
+    Returns
+    -------
+    FairingResult
+
+    Raises
+    ------
+    ValueError
+        Unknown metric or sampler (listing the valid names), cooling outside (0, 1),
+        ``t0 <= 0``, ``t_min >= t0``, ``bound <= 0``, a NaN energy.
+    """
+    start = time.perf_counter()
+    rng, problem, smp, schedule = _setup(shape, metric, sampler, cooling, t0, k, t_min, bound,
+                                         rng, every, move, sweeps, step, blocks, options)
+    e0 = problem.energy(problem.x0)
+    rows: list[State] = []
+    for st in smp.states(problem, schedule, rng, every, k):
+        rows.append(st)
+    if not rows:
+        raise ValueError("the sampler yielded no states")
+    last = rows[-1]
+    best_x = np.array(last.best_knots)
+    trace = {
+        "iteration": np.array([s.iteration for s in rows], dtype=np.int64),
+        "temperature": np.array([s.temperature for s in rows]),
+        "energy": np.array([s.energy for s in rows]),
+        "best_energy": np.array([s.best_energy for s in rows]),
+        "acceptance": np.array([s.acceptance for s in rows]),
+        "n_evaluations": np.array([s.n_evaluations for s in rows], dtype=np.int64),
+    }
+    return FairingResult(
+        shape=problem.shape_at(best_x),
+        energy=float(last.best_energy),
+        initial_energy=float(e0),
+        n_iterations=int(last.iteration),
+        n_evaluations=int(last.n_evaluations),
+        trace=trace,
+        knots=best_x,
+        initial_knots=np.array(problem.x0),
+        t0=float(schedule.t0),
+        initial_acceptance=float(rows[0].acceptance),
+        seconds=time.perf_counter() - start,
+        problem=problem,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# the paper's tables
+# --------------------------------------------------------------------------------------------
+#: Cooling used by :func:`results_table` for patches (faster than the curves' 0.999).
+TABLE_PATCH_COOLING = 0.997
+
+
+def results_table(rng: Any = 0, *, curve_cooling: float = 0.999,
+                  patch_cooling: float = TABLE_PATCH_COOLING) -> list[dict[str, Any]]:
+    """Fair every shape of :mod:`knotlab.shapes`: rows like the paper's Tables 1 and 2.
+
+    Curves cool at ``curve_cooling`` (the paper's 0.999), patches at ``patch_cooling`` (faster,
+    default 0.997, to keep the whole table under a minute), both from ``t0="auto"`` down to
+    ``t0 * 1e-4``. Returns one dict per shape: kind, name, original, improved, iterations,
+    seconds.
+    """
+    from . import shapes
+
+    base = np.random.default_rng(rng)
+    out = []
+    for kind, names, cool in (("curve", shapes.CURVES, curve_cooling),
+                              ("surface", shapes.SURFACES, patch_cooling)):
+        for name in names:
+            shp = shapes.curve(name) if kind == "curve" else shapes.surface(name)
+            res = fair(shp, cooling=cool, rng=base.integers(2**63), every=500)
+            out.append(dict(kind=kind, name=name, original=res.initial_energy,
+                            improved=res.energy, iterations=res.n_iterations,
+                            seconds=res.seconds))
+    return out
+
+
+def format_table(rows: list[dict[str, Any]]) -> str:
+    """The rows of :func:`results_table` as two plain-text tables."""
+    lines = []
+    for kind, title in (("curve", "Table 1: curvature integral of curves (degrees)"),
+                        ("surface", "Table 2: curvature integral of patches (degrees)")):
+        sel = [r for r in rows if r["kind"] == kind]
+        if not sel:
+            continue
+        lines.append(title)
+        lines.append(f"{'Name':<14}{'Original':>10}{'Improved':>10}{'Change':>8}"
+                     f"{'Iterations':>12}{'Seconds':>9}")
+        for r in sel:
+            ch = 100.0 * (r["improved"] / r["original"] - 1.0) if r["original"] else math.nan
+            lines.append(f"{r['name']:<14}{r['original']:>10.2f}{r['improved']:>10.2f}"
+                         f"{ch:>7.1f}%{r['iterations']:>12d}{r['seconds']:>9.2f}")
+        lines.append("")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    print(format_table(results_table()))
