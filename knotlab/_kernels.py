@@ -168,32 +168,50 @@ def basis_ders_batch(knots, degree, u, nder):
     return spans, vals
 
 
+@njit(cache=True, nogil=True)
+def _cubic_inverses(knots):
+    """Per span ``s`` the six reciprocal knot differences of the cubic triangular scheme,
+    ``(n_basis, 6)`` (rows of empty spans stay zero). Evaluation then needs no division but
+    the final one by the weight."""
+    n_basis = knots.shape[0] - 4
+    inv = np.zeros((n_basis, 6))
+    for s in range(3, n_basis):
+        if knots[s + 1] > knots[s]:
+            inv[s, 0] = 1.0 / (knots[s + 1] - knots[s])
+            inv[s, 1] = 1.0 / (knots[s + 1] - knots[s - 1])
+            inv[s, 2] = 1.0 / (knots[s + 2] - knots[s])
+            inv[s, 3] = 1.0 / (knots[s + 1] - knots[s - 2])
+            inv[s, 4] = 1.0 / (knots[s + 2] - knots[s - 1])
+            inv[s, 5] = 1.0 / (knots[s + 3] - knots[s])
+    return inv
+
+
 @njit(cache=True, nogil=True, inline="always")
-def _basis3(knots, s, x):
-    """The four cubic basis values on span ``s`` at ``x``: :func:`basis_funs` for degree 3,
-    unrolled into scalars (same operations in the same order, so bit-identical)."""
+def _basis3(knots, inv, s, x):
+    """The four cubic basis values on span ``s`` at ``x``: :func:`basis_funs` for degree 3
+    unrolled into scalars, with the denominators taken from :func:`_cubic_inverses`."""
     l1 = x - knots[s]
     l2 = x - knots[s - 1]
     l3 = x - knots[s - 2]
     r1 = knots[s + 1] - x
     r2 = knots[s + 2] - x
     r3 = knots[s + 3] - x
-    t = 1.0 / (r1 + l1)
+    t = inv[s, 0]
     n0 = r1 * t
     n1 = l1 * t
-    t = n0 / (r1 + l2)
+    t = n0 * inv[s, 1]
     m0 = r1 * t
     sv = l2 * t
-    t = n1 / (r2 + l1)
+    t = n1 * inv[s, 2]
     m1 = sv + r2 * t
     m2 = l1 * t
-    t = m0 / (r1 + l3)
+    t = m0 * inv[s, 3]
     b0 = r1 * t
     sv = l3 * t
-    t = m1 / (r2 + l2)
+    t = m1 * inv[s, 4]
     b1 = sv + r2 * t
     sv = l2 * t
-    t = m2 / (r3 + l1)
+    t = m2 * inv[s, 5]
     b2 = sv + r3 * t
     b3 = l1 * t
     return b0, b1, b2, b3
@@ -205,18 +223,19 @@ def curve_points(knots, degree, cpw, u, out):
     dimw = cpw.shape[1]
     dim = dimw - 1
     acc = np.empty(dimw)
-    if degree == 3:  # the default degree: unrolled basis, values kept in registers
+    if degree == 3:  # the default degree: unrolled basis in registers, no division
+        rec = _cubic_inverses(knots)
         for i in range(u.shape[0]):
             x = u[i]
             s = find_span(knots, 3, x)
-            b0, b1, b2, b3 = _basis3(knots, s, x)
+            b0, b1, b2, b3 = _basis3(knots, rec, s, x)
             r = s - 3
             for c in range(dimw):
                 acc[c] = (b0 * cpw[r, c] + b1 * cpw[r + 1, c] + b2 * cpw[r + 2, c]
                           + b3 * cpw[r + 3, c])
-            inv = 1.0 / acc[dim]
+            iw = 1.0 / acc[dim]
             for c in range(dim):
-                out[i, c] = acc[c] * inv
+                out[i, c] = acc[c] * iw
         return
     nb = np.empty(degree + 1)
     work = np.empty((2, degree + 1))
