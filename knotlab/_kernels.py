@@ -27,6 +27,7 @@ __all__ = [
     "check_params",
     "curve_ders",
     "curve_points",
+    "curve_points_checked",
     "find_span",
     "surface_ders1",
     "surface_points",
@@ -217,9 +218,9 @@ def _basis3(knots, inv, s, x):
     return b0, b1, b2, b3
 
 
-@njit(cache=True, nogil=True)
-def curve_points(knots, degree, cpw, u, out):
-    """Points of the rational curve at ``u`` into ``out`` ``(m, dim)``; ``cpw`` homogeneous."""
+@njit(cache=True, nogil=True, inline="always")
+def _curve_points(knots, degree, cpw, u, out, check, lo, hi, tol):
+    """Shared body of :func:`curve_points` and :func:`curve_points_checked`."""
     dimw = cpw.shape[1]
     dim = dimw - 1
     acc = np.empty(dimw)
@@ -227,6 +228,11 @@ def curve_points(knots, degree, cpw, u, out):
         rec = _cubic_inverses(knots)
         for i in range(u.shape[0]):
             x = u[i]
+            if check and not (x >= lo and x <= hi):
+                if x >= lo - tol and x <= hi + tol:
+                    x = min(max(x, lo), hi)
+                else:
+                    return i
             s = find_span(knots, 3, x)
             b0, b1, b2, b3 = _basis3(knots, rec, s, x)
             r = s - 3
@@ -236,12 +242,18 @@ def curve_points(knots, degree, cpw, u, out):
             iw = 1.0 / acc[dim]
             for c in range(dim):
                 out[i, c] = acc[c] * iw
-        return
+        return -1
     nb = np.empty(degree + 1)
     work = np.empty((2, degree + 1))
     for i in range(u.shape[0]):
-        s = find_span(knots, degree, u[i])
-        basis_funs(knots, degree, s, u[i], nb, work)
+        x = u[i]
+        if check and not (x >= lo and x <= hi):
+            if x >= lo - tol and x <= hi + tol:
+                x = min(max(x, lo), hi)
+            else:
+                return i
+        s = find_span(knots, degree, x)
+        basis_funs(knots, degree, s, x, nb, work)
         for c in range(dimw):
             acc[c] = 0.0
         for j in range(degree + 1):
@@ -249,9 +261,26 @@ def curve_points(knots, degree, cpw, u, out):
             row = s - degree + j
             for c in range(dimw):
                 acc[c] += b * cpw[row, c]
-        inv = 1.0 / acc[dim]
+        iw = 1.0 / acc[dim]
         for c in range(dim):
-            out[i, c] = acc[c] * inv
+            out[i, c] = acc[c] * iw
+    return -1
+
+
+@njit(cache=True, nogil=True)
+def curve_points(knots, degree, cpw, u, out):
+    """Points of the rational curve at ``u`` into ``out`` ``(m, dim)``; ``cpw`` homogeneous."""
+    _curve_points(knots, degree, cpw, u, out, False, 0.0, 0.0, 0.0)
+
+
+@njit(cache=True, nogil=True)
+def curve_points_checked(knots, degree, cpw, u, lo, hi, tol, out):
+    """:func:`curve_points` with the parameter check of :func:`check_params` fused in.
+
+    Values within ``tol`` outside ``[lo, hi]`` are evaluated at that end. Returns ``-1``, or
+    the index of the first non-finite or out-of-domain parameter (``out`` is then incomplete).
+    """
+    return _curve_points(knots, degree, cpw, u, out, True, lo, hi, tol)
 
 
 @njit(cache=True, nogil=True)

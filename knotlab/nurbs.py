@@ -14,7 +14,7 @@ nothing further is clipped silently.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 import scipy.sparse as sp
@@ -117,12 +117,8 @@ def validate_knots(knots: Any, n_basis: int, degree: int, name: str = "knots") -
     return t
 
 
-def _params(u: Any, domain: tuple[float, float], name: str = "u") -> np.ndarray:
-    """Parameters as a contiguous float array inside ``domain`` (see module docstring).
-
-    The common case (a float64 array already inside the domain) costs one compiled pass and no
-    copy; the caller's array is returned as is and must not be written to.
-    """
+def _as_params(u: Any, name: str = "u") -> np.ndarray:
+    """``u`` as a contiguous one-dimensional float array (no copy when it already is one)."""
     try:
         a = np.asarray(u, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -131,21 +127,33 @@ def _params(u: Any, domain: tuple[float, float], name: str = "u") -> np.ndarray:
         ) from None
     if a.ndim != 1:
         if a.ndim == 0:
-            a = a.reshape(1)
-        else:
-            raise ValueError(f"{name} must be a scalar or one-dimensional, got shape {a.shape}")
+            return a.reshape(1)
+        raise ValueError(f"{name} must be a scalar or one-dimensional, got shape {a.shape}")
     if not a.flags.c_contiguous:
         a = np.ascontiguousarray(a)
+    return a
+
+
+def _raise_param(a: np.ndarray, i: int, lo: float, hi: float, name: str = "u") -> NoReturn:
+    if not np.isfinite(a[i]):
+        raise ValueError(f"{name} must be finite; {name}[{i}]={a[i]}")
+    raise ValueError(f"{name} must lie in the domain [{lo}, {hi}]; {name}[{i}]={a[i]}")
+
+
+def _params(u: Any, domain: tuple[float, float], name: str = "u") -> np.ndarray:
+    """Parameters as a contiguous float array inside ``domain`` (see module docstring).
+
+    The common case (a float64 array already inside the domain) costs one compiled pass and no
+    copy; the caller's array is returned as is and must not be written to.
+    """
+    a = _as_params(u, name)
     lo, hi = domain
-    tol = _DOMAIN_RTOL * (hi - lo)
-    code = K.check_params(a, lo, hi, tol)
+    code = K.check_params(a, lo, hi, _DOMAIN_RTOL * (hi - lo))
     if code == -1:
         return a
     if code == -2:
         return np.clip(a, lo, hi)
-    if not np.isfinite(a[code]):
-        raise ValueError(f"{name} must be finite; {name}[{code}]={a[code]}")
-    raise ValueError(f"{name} must lie in the domain [{lo}, {hi}]; {name}[{code}]={a[code]}")
+    _raise_param(a, code, lo, hi, name)
 
 
 def design_matrix(knots: Any, degree: int, u: Any, derivative: int = 0) -> sp.csr_array:
@@ -341,9 +349,13 @@ class NurbsCurve:
         -------
         ndarray, shape (m, dim)
         """
-        x = _params(u, self._domain)
+        x = _as_params(u)
+        lo, hi = self._domain
         out = np.empty((x.shape[0], self._cpw.shape[1] - 1))
-        K.curve_points(self.knots, self.degree, self._cpw, x, out)
+        bad = K.curve_points_checked(self.knots, self.degree, self._cpw, x, lo, hi,
+                                     _DOMAIN_RTOL * (hi - lo), out)
+        if bad >= 0:
+            _raise_param(x, bad, lo, hi)
         return out
 
     __call__ = evaluate

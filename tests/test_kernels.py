@@ -173,3 +173,26 @@ def test_trusted_path_equals_checked():
     u = np.linspace(*c.domain, 17)
     np.testing.assert_array_equal(d.evaluate(u), c.evaluate(u))
     assert d.domain == c.domain and d == c
+
+
+@pytest.mark.parametrize("degree", [2, 3])
+def test_curve_points_checked(degree):
+    rng = np.random.default_rng(12 + degree)
+    c = random_curve(rng, degree)
+    lo, hi = c.domain
+    u = np.linspace(lo, hi, 9)
+    ref = np.empty((9, 2))
+    K.curve_points(c.knots, degree, c.homogeneous, u, ref)
+    out = np.empty((9, 2))
+    assert K.curve_points_checked(c.knots, degree, c.homogeneous, u, lo, hi, 1e-12, out) == -1
+    np.testing.assert_array_equal(out, ref)
+    # within tol: evaluated at the end itself
+    v = u.copy()
+    v[0], v[-1] = lo - 1e-13, hi + 1e-13
+    assert K.curve_points_checked(c.knots, degree, c.homogeneous, v, lo, hi, 1e-12, out) == -1
+    np.testing.assert_array_equal(out, ref)
+    np.testing.assert_array_equal(v[1:-1], u[1:-1])  # the input is not modified
+    for i, bad in ((4, np.nan), (8, hi + 1e-6), (0, -np.inf)):
+        w = u.copy()
+        w[i] = bad
+        assert K.curve_points_checked(c.knots, degree, c.homogeneous, w, lo, hi, 1e-12, out) == i
