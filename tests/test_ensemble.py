@@ -1,0 +1,247 @@
+"""Tests of :mod:`knotlab.ensemble`: the emcee sampler behind the annealing interface."""
+
+from __future__ import annotations
+
+import emcee
+import numpy as np
+import pytest
+from scipy import stats
+
+import knotlab as kl
+from knotlab.anneal import GeometricCooling, State
+from knotlab.ensemble import EnsembleSampler, EnsembleState, integrated_time, make_moves
+from knotlab.problem import FairingProblem
+
+
+class Quadratic:
+    """Stand-in problem: ``E(x) = a * sum((x - c)**2)`` on a box; counts energy rows."""
+
+    def __init__(self, ndim=1, c=0.0, a=1.0, lower=-10.0, upper=10.0):
+        self.ndim = ndim
+        self.c, self.a = c, a
+        self.x0 = np.full(ndim, float(c))
+        self.lower = np.full(ndim, float(lower))
+        self.upper = np.full(ndim, float(upper))
+        self.rows = 0
+
+    def energy(self, x):
+        self.rows += 1
+        return float(self.a * np.sum((np.asarray(x) - self.c) ** 2))
+
+    def energy_batch(self, X):
+        X = np.asarray(X)
+        self.rows += len(X)
+        return self.a * np.sum((X - self.c) ** 2, axis=1)
+
+    def in_bounds(self, x):
+        return bool(np.all((x >= self.lower) & (x <= self.upper)))
+
+    def shape_at(self, x):
+        return x
+
+
+class Constant:
+    """A schedule at one fixed temperature for ``n_iterations`` ticks."""
+
+    def __init__(self, t, n_iterations):
+        self.t, self.n_iterations = t, n_iterations
+
+    def temperatures(self, start, stop):
+        stop = min(stop, self.n_iterations)
+        return np.full(max(0, stop - start), self.t)
+
+
+def _samples(problem, sampler, t, steps, rng, burn=200):
+    """Walker positions of every step after ``burn``; (n, ndim)."""
+    sched = Constant(t, 10**9)
+    s = EnsembleSampler(
+        sampler.n_walkers, sampler.moves, init_scale=1.0, max_evaluations=sampler.n_walkers * steps
+    )
+    states = list(s.states(problem, sched, rng=rng, every=1))
+    return np.concatenate([st.walkers for st in states[burn:]])
+
+
+@pytest.mark.parametrize(
+    ("moves", "steps"),
+    [
+        ("stretch", 1500),
+        ("de", 1500),
+        ([("de", 0.8), ("desnooker", 0.2)], 1500),
+        ("walk", 300),  # slower per step, mixes faster
+        ("kde", 120),  # independence proposals: slow per step (scipy KDE), nearly uncorrelated
+    ],
+)
+def test_fixed_temperature_gaussian(moves, steps):
+    # E = a (x - c)^2 at temperature T (k = 1): x ~ N(c, T / (2a)); emcee's own style of test
+    a, c, t = 2.0, 0.7, 0.5
+    problem = Quadratic(1, c=c, a=a, lower=c - 5.0, upper=c + 5.0)
+    x = _samples(problem, EnsembleSampler(32, moves), t, steps, rng=42, burn=20)[:, 0]
+    var = t / (2 * a)
+    assert abs(x.mean() - c) < 0.1 * np.sqrt(var)
+    assert abs(x.var() / var - 1) < 0.1
+
+
+def test_fixed_temperature_truncated():
+    # the box cuts the Gaussian: samples follow the truncated normal and never leave the box
+    a, t = 0.5, 1.0  # N(0, 1)
+    problem = Quadratic(1, c=0.0, a=a, lower=-0.5, upper=1.5)
+    problem.x0 = np.array([0.5])
+    x = _samples(problem, EnsembleSampler(32), t, 1500, rng=3)[:, 0]
+    assert x.min() >= -0.5 and x.max() <= 1.5
+    ref = stats.truncnorm(-0.5, 1.5)
+    assert abs(x.mean() - ref.mean()) < 0.03
+    assert abs(x.var() / ref.var() - 1) < 0.08
+
+
+def test_fixed_temperature_2d_k():
+    # k and T enter as k * T; in 2-D both coordinates have variance k T / (2a)
+    a, t, kb = 1.0, 0.25, 4.0
+    problem = Quadratic(2, c=1.0, a=a)
+    s = EnsembleSampler(16, init_scale=1.0, max_evaluations=16 * 1500)
+    states = list(s.states(problem, Constant(t, 10**9), rng=5, every=1, k=kb))
+    x = np.concatenate([st.walkers for st in states[200:]])
+    assert np.allclose(x.mean(axis=0), 1.0, atol=0.1)
+    assert np.allclose(x.var(axis=0), kb * t / (2 * a), rtol=0.1)
+    assert abs(np.corrcoef(x.T)[0, 1]) < 0.1
+
+
+def test_same_seed_same_states():
+    problem = Quadratic(3, c=0.5, a=1.0, lower=0.0, upper=1.0)
+    sched = GeometricCooling(1.0, 0.99, 1e-3)
+    s = EnsembleSampler(moves=[("de", 0.8), ("desnooker", 0.2)])
+    a = list(s.states(problem, sched, rng=7, every=10))
+    b = list(s.states(problem, sched, rng=np.random.default_rng(7), every=10))
+    c = list(s.states(problem, sched, rng=8, every=10))
+    assert len(a) == len(b)
+    for x, y in zip(a, b, strict=True):
+        assert np.array_equal(x.walkers, y.walkers)
+        assert x.best_energy == y.best_energy and x.acceptance == y.acceptance
+    assert not np.array_equal(a[-1].walkers, c[-1].walkers)
+
+
+def test_global_numpy_state_untouched():
+    np.random.seed(0)
+    before = np.random.get_state()[1].copy()
+    list(EnsembleSampler().states(Quadratic(2), GeometricCooling(1.0, 0.9, 1e-2), rng=1))
+    assert np.array_equal(np.random.get_state()[1], before)
+
+
+def test_counts_schedule_and_best():
+    problem = Quadratic(4, c=0.3, a=1.0, lower=0.0, upper=1.0)
+    sched = GeometricCooling(2.0, 0.995, 1e-3)
+    s = EnsembleSampler()
+    w = s.walkers_for(4)
+    assert w == 8
+    states = list(s.states(problem, sched, rng=0, every=7))
+    last = states[-1]
+    assert all(isinstance(st, EnsembleState) and isinstance(st, State) for st in states)
+    # one iteration = one ensemble step = n_walkers proposals, plus the initial ensemble
+    assert [st.n_evaluations for st in states] == [w * (st.iteration + 1) for st in states]
+    assert problem.rows <= last.n_evaluations
+    # the schedule is indexed by evaluations: ceil(n_iterations / w) steps in all
+    assert last.iteration == -(-sched.n_iterations // w)
+    assert [st.iteration for st in states[:-1]] == list(range(7, last.iteration, 7))
+    temps = [st.temperature for st in states]
+    assert temps == sorted(temps, reverse=True)
+    assert temps[-1] == pytest.approx(sched.temperatures(w * (last.iteration - 1), 10**9)[0])
+    best = [st.best_energy for st in states]
+    assert best == sorted(best, reverse=True)
+    assert last.best_energy == pytest.approx(problem.energy(last.best_knots), rel=1e-12)
+    assert last.best_energy <= last.energy <= last.mean_energy
+    assert last.best_energy < 1e-3  # annealed to the minimum
+    assert all(0 <= st.acceptance <= 1 for st in states)
+
+
+def test_max_evaluations_and_step_unit():
+    problem = Quadratic(2)
+    sched = GeometricCooling(1.0, 0.999, 1e-3)
+    states = list(EnsembleSampler(max_evaluations=1000).states(problem, sched, rng=0, every=50))
+    assert states[-1].n_evaluations <= 1000
+    assert states[-1].n_evaluations > 1000 - 8
+    sched = GeometricCooling(1.0, 0.99, 1e-3)
+    states = list(EnsembleSampler(schedule_unit="step").states(problem, sched, rng=0, every=500))
+    assert states[-1].iteration == sched.n_iterations
+    assert len(states) == 2
+
+
+def test_autocorr_time():
+    rng = np.random.default_rng(0)
+    # AR(1) chains, rho = 0.8: tau = (1 + rho) / (1 - rho) = 9
+    n, w = 20000, 4
+    x = np.zeros((n, w, 1))
+    eps = rng.standard_normal((n, w, 1))
+    for i in range(1, n):
+        x[i] = 0.8 * x[i - 1] + eps[i]
+    assert integrated_time(x) == pytest.approx(9.0, rel=0.15)
+    assert np.isnan(integrated_time(x[:5]))
+    assert np.isnan(integrated_time(np.ones((100, 4, 2))))
+    states = list(
+        EnsembleSampler(8, init_scale=1.0, max_evaluations=8 * 400).states(
+            Quadratic(2), Constant(1.0, 10**9), rng=1, every=200
+        )
+    )
+    assert all(1.0 < st.autocorr_time < 200 for st in states)
+
+
+def _wave():
+    x = np.arange(9.0)
+    return kl.NurbsCurve(np.c_[x, 2 * np.sin(x)])
+
+
+def test_fairing_problem_bounds_and_order():
+    # bound 0.8 > 0.5: the boxes overlap, so the order constraint bites
+    problem = FairingProblem(_wave(), bound=0.8)
+    sched = GeometricCooling(5.0, 0.99, 1e-2)
+    states = list(EnsembleSampler(init_scale=1.0).states(problem, sched, rng=2, every=5))
+    for st in states:
+        for x in np.vstack([st.walkers, st.best_knots]):
+            assert np.all(x >= problem.lower) and np.all(x <= problem.upper)
+            assert np.all(np.diff(np.r_[0.0, x, 6.0]) > 0)
+            assert problem.in_bounds(x)
+    last = states[-1]
+    assert last.best_energy == problem.energy(last.best_knots)
+    assert last.best_energy < problem.energy(problem.x0)
+
+
+def test_vectorize_false_matches():
+    problem = FairingProblem(_wave())
+    sched = GeometricCooling(1.0, 0.98, 1e-2)
+    a = list(EnsembleSampler().states(problem, sched, rng=4))[-1]
+    b = list(EnsembleSampler(vectorize=False).states(problem, sched, rng=4))[-1]
+    assert np.allclose(a.walkers, b.walkers, rtol=0, atol=1e-9)
+    assert a.best_energy == pytest.approx(b.best_energy, rel=1e-12)
+
+
+def test_make_moves():
+    m = make_moves([("de", 0.8), ("desnooker", 0.2)])
+    assert [type(x) for x, _ in m] == [emcee.moves.DEMove, emcee.moves.DESnookerMove]
+    assert [w for _, w in m] == [0.8, 0.2]
+    own = emcee.moves.StretchMove(a=3.0)
+    assert make_moves(own)[0][0] is own
+    assert isinstance(make_moves(None)[0][0], emcee.moves.StretchMove)
+    assert isinstance(make_moves("DE-Snooker")[0][0], emcee.moves.DESnookerMove)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "exc", "match"),
+    [
+        ({"n_walkers": 7}, ValueError, "n_walkers"),
+        ({"n_walkers": 2.0}, TypeError, "n_walkers"),
+        ({"moves": "hmc"}, ValueError, "unknown move 'hmc'"),
+        ({"moves": [("de", -1.0)]}, ValueError, "weight"),
+        ({"moves": 3}, TypeError, "moves"),
+        ({"init_scale": 0.0}, ValueError, "init_scale"),
+        ({"stage_steps": 0}, ValueError, "stage_steps"),
+        ({"schedule_unit": "sweep"}, ValueError, "schedule_unit"),
+    ],
+)
+def test_bad_arguments(kwargs, exc, match):
+    with pytest.raises(exc, match=match):
+        EnsembleSampler(**kwargs)
+
+
+def test_too_few_walkers_for_problem():
+    with pytest.raises(ValueError, match=r"n_walkers must be >= 2 \* ndim = 8"):
+        list(EnsembleSampler(4).states(Quadratic(4), GeometricCooling(1.0, 0.9, 0.1)))
+    with pytest.raises(ValueError, match="every"):
+        list(EnsembleSampler().states(Quadratic(1), GeometricCooling(1.0, 0.9, 0.1), every=0))
