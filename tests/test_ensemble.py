@@ -120,10 +120,10 @@ def test_same_seed_same_states():
 
 
 def test_global_numpy_state_untouched():
-    np.random.seed(0)
-    before = np.random.get_state()[1].copy()
+    np.random.seed(0)  # noqa: NPY002 - the point: emcee must not touch it
+    before = np.random.get_state()[1].copy()  # noqa: NPY002
     list(EnsembleSampler().states(Quadratic(2), GeometricCooling(1.0, 0.9, 1e-2), rng=1))
-    assert np.array_equal(np.random.get_state()[1], before)
+    assert np.array_equal(np.random.get_state()[1], before)  # noqa: NPY002
 
 
 def test_counts_schedule_and_best():
