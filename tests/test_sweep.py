@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 
+import distributed
 import numpy as np
 import pandas as pd
 import pytest
@@ -78,12 +79,16 @@ def test_process_pool_matches_in_process(tmp_path):
 
 
 def test_dask_local_cluster_two_workers():
-    distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
                                   dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
         assert len(client.scheduler_info()["workers"]) == 2
         df = sweep({"a": [1.0, 2.0, 3.0], "b": "x"}, task=standin, seeds=5, client=client)
+        real = sweep({"shape": "wave", "cooling": [0.9, 0.95], "t_min": 1e-3}, seeds=3,
+                     client=client)
+    assert len(real) == 6 and (real["error"] == "").all(), real["error"].tolist()
+    for _, g in real.groupby("cooling"):
+        assert g["energy"].nunique() == 3 and g["knots"].nunique() == 3
     assert len(df) == 15
     assert not df.duplicated(["a", "seed"]).any()
     for _, g in df.groupby("a"):
@@ -196,8 +201,6 @@ def test_pivot_mixed_t0_column_from_file(tmp_path):
 
 
 def test_fair_sweep_different_seeds_differ():
-    pytest.importorskip("knotlab.fairing")
-    pytest.importorskip("knotlab.shapes")
     df = sweep({"shape": "wave", "cooling": [0.9], "t_min": 1e-3}, seeds=3, workers=0)
     assert (df["error"] == "").all(), df["error"].tolist()
     assert df["energy"].nunique() == 3
@@ -206,7 +209,6 @@ def test_fair_sweep_different_seeds_differ():
 
 
 def test_cli_sweep(tmp_path, capsys):
-    pytest.importorskip("knotlab.fairing")
     out = tmp_path / "r.csv"
     rc = cli.main(["sweep", "--shape", "wave", "--cooling", "0.9,0.95", "--t-min", "1e-3",
                    "--seeds", "2", "--workers", "0", "--out", str(out)])
