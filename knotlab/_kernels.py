@@ -21,8 +21,10 @@ import numpy as np
 from numba import njit
 
 __all__ = [
+    "alloc_ders_work",
     "basis_ders",
     "basis_ders_batch",
+    "basis_ders_work",
     "basis_funs",
     "check_params",
     "curve_ders",
@@ -96,23 +98,22 @@ def basis_funs(knots, degree, span, u, out, work):
 
 
 @njit(cache=True, nogil=True)
-def basis_ders(knots, degree, span, u, nder, out):
-    """Basis values and derivatives up to ``nder`` at ``u``.
+def basis_ders_work(knots, degree, span, u, nder, out, ndu, a, left, right):
+    """:func:`basis_ders` with caller-owned scratch (no allocation; for hot loops).
 
-    ``out[k, j]`` = d^k N_{span-degree+j}(u), shape ``(nder + 1, degree + 1)``.
+    ``ndu`` ``(degree + 1, degree + 1)``, ``a`` ``(2, degree + 1)``, ``left`` and ``right``
+    ``(degree + 1,)``; see :func:`alloc_ders_work`.
     """
     p = degree
-    ndu = np.empty((p + 1, p + 1))
-    left = np.empty(p + 1)
-    right = np.empty(p + 1)
     ndu[0, 0] = 1.0
     for j in range(1, p + 1):
         left[j] = u - knots[span + 1 - j]
         right[j] = knots[span + j] - u
         saved = 0.0
         for r in range(j):
-            ndu[j, r] = right[r + 1] + left[j - r]
-            temp = ndu[r, j - 1] / ndu[j, r]
+            # the lower triangle keeps reciprocal knot differences: one division each
+            ndu[j, r] = 1.0 / (right[r + 1] + left[j - r])
+            temp = ndu[r, j - 1] * ndu[j, r]
             ndu[r, j] = saved + right[r + 1] * temp
             saved = left[j - r] * temp
         ndu[j, j] = saved
@@ -123,7 +124,6 @@ def basis_ders(knots, degree, span, u, nder, out):
             out[k, j] = 0.0
     if nder == 0:
         return
-    a = np.empty((2, p + 1))
     for r in range(p + 1):
         s1 = 0
         s2 = 1
@@ -133,15 +133,15 @@ def basis_ders(knots, degree, span, u, nder, out):
             rk = r - k
             pk = p - k
             if r >= k:
-                a[s2, 0] = a[s1, 0] / ndu[pk + 1, rk]
+                a[s2, 0] = a[s1, 0] * ndu[pk + 1, rk]
                 d = a[s2, 0] * ndu[rk, pk]
             j1 = 1 if rk >= -1 else -rk
             j2 = k - 1 if r - 1 <= pk else p - r
             for j in range(j1, j2 + 1):
-                a[s2, j] = (a[s1, j] - a[s1, j - 1]) / ndu[pk + 1, rk + j]
+                a[s2, j] = (a[s1, j] - a[s1, j - 1]) * ndu[pk + 1, rk + j]
                 d += a[s2, j] * ndu[rk + j, pk]
             if r <= pk:
-                a[s2, k] = -a[s1, k - 1] / ndu[pk + 1, r]
+                a[s2, k] = -a[s1, k - 1] * ndu[pk + 1, r]
                 d += a[s2, k] * ndu[r, pk]
             out[k, r] = d
             s1, s2 = s2, s1
@@ -153,16 +153,35 @@ def basis_ders(knots, degree, span, u, nder, out):
 
 
 @njit(cache=True, nogil=True)
+def basis_ders(knots, degree, span, u, nder, out):
+    """Basis values and derivatives up to ``nder`` at ``u``.
+
+    ``out[k, j]`` = d^k N_{span-degree+j}(u), shape ``(nder + 1, degree + 1)``.
+    Allocates its scratch; loops should call :func:`basis_ders_work`.
+    """
+    ndu, a, left, right = alloc_ders_work(degree)
+    basis_ders_work(knots, degree, span, u, nder, out, ndu, a, left, right)
+
+
+@njit(cache=True, nogil=True)
+def alloc_ders_work(degree):
+    """Scratch ``(ndu, a, left, right)`` for :func:`basis_ders_work`."""
+    p = degree
+    return np.empty((p + 1, p + 1)), np.empty((2, p + 1)), np.empty(p + 1), np.empty(p + 1)
+
+
+@njit(cache=True, nogil=True)
 def basis_ders_batch(knots, degree, u, nder):
     """Spans ``(m,)`` and basis derivatives ``(nder + 1, m, degree + 1)`` at every ``u``."""
     m = u.shape[0]
     spans = np.empty(m, dtype=np.int64)
     vals = np.empty((nder + 1, m, degree + 1))
     buf = np.empty((nder + 1, degree + 1))
+    ndu, a, left, right = alloc_ders_work(degree)
     for i in range(m):
         s = find_span(knots, degree, u[i])
         spans[i] = s
-        basis_ders(knots, degree, s, u[i], nder, buf)
+        basis_ders_work(knots, degree, s, u[i], nder, buf, ndu, a, left, right)
         for k in range(nder + 1):
             for j in range(degree + 1):
                 vals[k, i, j] = buf[k, j]
@@ -302,9 +321,10 @@ def curve_ders(knots, degree, cpw, u, nder, out):
     dim = dimw - 1
     ders = np.empty((nder + 1, degree + 1))
     hom = np.empty((nder + 1, dimw))
+    ndu, a, left, right = alloc_ders_work(degree)
     for i in range(u.shape[0]):
         s = find_span(knots, degree, u[i])
-        basis_ders(knots, degree, s, u[i], nder, ders)
+        basis_ders_work(knots, degree, s, u[i], nder, ders, ndu, a, left, right)
         for k in range(nder + 1):
             for c in range(dimw):
                 acc = 0.0
