@@ -77,31 +77,67 @@ def _curve_point(knots, p, cpw, dim, u, out, i, nb, work, acc):
 
 
 @njit(cache=True, nogil=True)
-def _polyline_turning(pts, m, closed):
-    """Sum of the turning angles (degrees) of the polyline ``pts[:m]``.
+def _chord_angle(px, py, pz, dx, dy, dz, planar):
+    """Angle between two chords in radians (the planar case without the 3-D cross product)."""
+    if planar:
+        return math.atan2(abs(px * dy - py * dx), px * dx + py * dy)
+    cx = py * dz - pz * dy
+    cy = pz * dx - px * dz
+    cz = px * dy - py * dx
+    return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), px * dx + py * dy + pz * dz)
 
-    Zero-length segments are skipped: the angle is measured between the neighbouring non-zero
-    segments. ``closed`` adds the angle at the joint between the last and the first segment.
+
+@njit(cache=True, nogil=True)
+def _curve_turning(knots, p, cpw, dim, ug, closed, nb, work):
+    """Phi: the total turning (degrees) of the polyline through the curve at ``ug``.
+
+    One fused pass (points are not stored; the span walks along the sorted grid). Zero-length
+    chords are skipped: the angle is measured between the neighbouring non-zero chords.
+    ``closed`` adds the angle at the joint between the last and the first chord.
     """
+    m = ug.shape[0]
+    n_basis = knots.shape[0] - p - 1
+    planar = dim < 3
     total = 0.0
     have = False
-    px = py = pz = 0.0
-    fx = fy = fz = 0.0
-    for i in range(m - 1):
-        dx = pts[i + 1, 0] - pts[i, 0]
-        dy = pts[i + 1, 1] - pts[i, 1]
-        dz = pts[i + 1, 2] - pts[i, 2]
-        if dx * dx + dy * dy + dz * dz == 0.0:
-            continue
-        if have:
-            total += _angle(px, py, pz, dx, dy, dz)
-        else:
-            fx, fy, fz = dx, dy, dz
-            have = True
-        px, py, pz = dx, dy, dz
+    qx = qy = qz = 0.0  # previous point
+    px = py = pz = 0.0  # previous non-zero chord
+    fx = fy = fz = 0.0  # first non-zero chord
+    s = find_span(knots, p, ug[0])
+    for i in range(m):
+        u = ug[i]
+        while s < n_basis - 1 and u >= knots[s + 1]:
+            s += 1
+        basis_funs(knots, p, s, u, nb, work)
+        ax = ay = az = aw = 0.0
+        for j in range(p + 1):
+            b = nb[j]
+            r = s - p + j
+            aw += b * cpw[r, dim]
+            ax += b * cpw[r, 0]
+            if dim > 1:
+                ay += b * cpw[r, 1]
+                if dim > 2:
+                    az += b * cpw[r, 2]
+        inv = 1.0 / aw
+        x = ax * inv
+        y = ay * inv
+        z = az * inv
+        if i > 0:
+            dx = x - qx
+            dy = y - qy
+            dz = z - qz
+            if dx * dx + dy * dy + dz * dz != 0.0:
+                if have:
+                    total += _chord_angle(px, py, pz, dx, dy, dz, planar)
+                else:
+                    fx, fy, fz = dx, dy, dz
+                    have = True
+                px, py, pz = dx, dy, dz
+        qx, qy, qz = x, y, z
     if closed and have:
-        total += _angle(px, py, pz, fx, fy, fz)
-    return total
+        total += _chord_angle(px, py, pz, fx, fy, fz, planar)
+    return total * _DEG
 
 
 @njit(cache=True, nogil=True)
@@ -475,11 +511,11 @@ def energy_of(P, W):
     pts, grid, nbu, wu, nbv, wv, acc, ders, su, bu, sv, bv = W
     if kind == 0:
         cpw = P[9]
-        if code == CURVATURE or code == DISTANCE:
+        if code == CURVATURE:
+            return _curve_turning(ku, pu, cpw, dim, ug, closed, nbu, wu)
+        if code == DISTANCE:
             for i in range(ug.shape[0]):
                 _curve_point(ku, pu, cpw, dim, ug[i], pts, i, nbu, wu, acc)
-            if code == CURVATURE:
-                return _polyline_turning(pts, ug.shape[0], closed)
             return _curve_distance(ku, pu, cpw, dim, ug, point, pts, nbu, wu, acc, n_refine)
         return _curve_gauss(code, ku, pu, cpw, dim, gx, gw, ders)
     cpw3 = P[10]
