@@ -1,0 +1,94 @@
+"""`knotlab fair`: the readable table, --json, --table, and exit status 2 on bad input."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import knotlab as kl
+from knotlab import cli, shapes
+from knotlab.fairing import format_table, results_table
+
+
+def run(capsys, *argv):
+    code = cli.main(["fair", *argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_json_is_one_object_with_the_contract_fields(capsys):
+    code, out, err = run(capsys, "--shape", "gauss", "--seed", "3", "--cooling", "0.99",
+                         "--json")
+    assert code == 0 and err == ""
+    lines = out.strip().splitlines()
+    assert len(lines) == 1
+    d = json.loads(lines[0])
+    for key in ("initial_energy", "energy", "iterations", "evaluations", "knots", "seconds"):
+        assert key in d
+    res = kl.fair(shapes.curve("gauss"), rng=3, cooling=0.99)
+    assert d["energy"] == res.energy and d["initial_energy"] == res.initial_energy
+    assert d["knots"] == res.knots.tolist() and d["iterations"] == res.n_iterations
+    assert d["evaluations"] == res.n_evaluations and d["seconds"] > 0
+
+
+def test_readable_output_and_options(capsys):
+    code, out, _ = run(capsys, "--shape", "gauss", "--kind", "surface", "--cooling", "0.9",
+                       "--t0", "5", "--t-min", "0.5", "--bound", "0.3", "--k", "2",
+                       "--metric", "length")
+    assert code == 0
+    assert "surface gauss" in out and "iterations" in out and "knots" in out
+    # 5 * 0.9**21 >= 0.5 > 5 * 0.9**22: 22 temperature steps
+    assert re.search(r"^iterations\s+22$", out, re.MULTILINE)
+    code, out, _ = run(capsys, "--shape", "wave", "--metric", "distance", "--point", "3,0.5",
+                       "--cooling", "0.9", "--json")
+    assert code == 0 and json.loads(out)["energy"] >= 0
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--shape", "spiral"], "valid curves: wave"),
+        (["--metric", "wiggle"], "valid metrics: curvature"),
+        (["--sampler", "gibbs"], "valid samplers: metropolis, emcee"),
+        (["--cooling", "1.5"], "cooling must lie in (0, 1)"),
+        (["--t0", "-1"], "t0 must be finite and > 0"),
+        (["--t0", "warm"], "--t0 must be 'auto' or a number"),
+        (["--t0", "1", "--t-min", "2"], "t_min must satisfy"),
+        (["--bound", "0"], "bound must be finite and > 0"),
+        (["--metric", "distance"], "needs point"),
+        (["--metric", "distance", "--point", "a,b"], "--point must be numbers"),
+        (["--cooling", "fast"], "invalid float value"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(capsys, argv, needle):
+    with pytest.raises(SystemExit) as exc:  # argparse errors exit directly
+        code = cli.main(["fair", *argv])
+        raise SystemExit(code)
+    out, err = capsys.readouterr()
+    assert exc.value.code == 2 and out == ""
+    assert len(err.strip().splitlines()) == 1 and needle in err
+
+
+def test_the_real_command_exits_2_without_traceback():
+    p = subprocess.run([sys.executable, "-m", "knotlab.cli", "fair", "--shape", "nope"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and p.stdout == ""
+    assert p.stderr.count("\n") == 1 and "Traceback" not in p.stderr
+    assert "unknown shape 'nope'" in p.stderr
+
+
+def test_results_table_has_every_shape():
+    rows = results_table(0, curve_cooling=0.9, patch_cooling=0.8)
+    assert [r["name"] for r in rows] == [*shapes.CURVES, *shapes.SURFACES]
+    for r in rows:
+        assert r["improved"] <= r["original"] and r["iterations"] > 0
+        kind = shapes.curve if r["kind"] == "curve" else shapes.surface
+        assert r["original"] == kl.energy(kind(r["name"]))
+    text = format_table(rows)
+    assert "Table 1" in text and "Table 2" in text and "question-mark" in text
+    assert np.isfinite([r["improved"] for r in rows]).all()
