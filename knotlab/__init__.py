@@ -1,6 +1,7 @@
 """knotlab: fast, exact knot-vector optimisation for NURBS curves and surfaces."""
 
 from . import shapes
+from .compare import compare_samplers
 from .energy import energy
 from .fairing import FairingResult, fair, fair_states
 from .nurbs import NurbsCurve, NurbsSurface, default_knots, design_matrix, validate_knots
@@ -13,6 +14,7 @@ __all__ = [
     "NurbsCurve",
     "NurbsSurface",
     "__version__",
+    "compare_samplers",
     "default_knots",
     "design_matrix",
     "energy",
