@@ -22,6 +22,10 @@ __all__ = ["SAMPLERS", "FairingResult", "fair", "fair_states", "results_table"]
 
 SAMPLERS = ("metropolis", "emcee")
 
+#: Optional scalar fields of a sampler's states copied into ``FairingResult.trace`` when present
+#: (:class:`knotlab.ensemble.EnsembleState`).
+_EXTRA_TRACE = ("autocorr_time", "mean_energy")
+
 
 @dataclass(frozen=True)
 class FairingResult:
@@ -225,6 +229,9 @@ def fair(
         "acceptance": np.array([s.acceptance for s in rows]),
         "n_evaluations": np.array([s.n_evaluations for s in rows], dtype=np.int64),
     }
+    for name in _EXTRA_TRACE:  # sampler-specific scalars (emcee: autocorrelation time, ...)
+        if all(hasattr(s, name) for s in rows):
+            trace[name] = np.array([getattr(s, name) for s in rows], dtype=float)
     return FairingResult(
         shape=problem.shape_at(best_x),
         energy=float(last.best_energy),

@@ -245,3 +245,22 @@ def test_too_few_walkers_for_problem():
         list(EnsembleSampler(4).states(Quadratic(4), GeometricCooling(1.0, 0.9, 0.1)))
     with pytest.raises(ValueError, match="every"):
         list(EnsembleSampler().states(Quadratic(1), GeometricCooling(1.0, 0.9, 0.1), every=0))
+
+
+@pytest.mark.parametrize("name", ["gauss", "wave"])
+def test_fair_with_emcee(name):
+    shape = kl.shapes.curve(name)
+    res = kl.fair(shape, sampler="emcee", cooling=0.99, rng=11, every=5)
+    assert isinstance(res, kl.FairingResult)
+    assert res.energy < res.initial_energy
+    assert res.energy == pytest.approx(kl.energy(res.shape), rel=1e-9)
+    tr = res.trace
+    n = len(tr["iteration"])
+    assert n >= 2 and all(len(v) == n for v in tr.values())
+    assert {"autocorr_time", "mean_energy"} <= set(tr)
+    assert np.all(np.diff(tr["best_energy"]) <= 0)
+    w = EnsembleSampler().walkers_for(res.problem.ndim)
+    assert res.n_evaluations == w * (res.n_iterations + 1)
+    # the same seed gives the same result through fair(); a sampler object works too
+    again = kl.fair(shape, sampler=EnsembleSampler(), cooling=0.99, rng=11, every=5)
+    assert np.array_equal(again.knots, res.knots) and again.energy == res.energy
