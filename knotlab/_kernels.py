@@ -341,31 +341,63 @@ def curve_ders(knots, degree, cpw, u, nder, out):
 
 
 @njit(cache=True, nogil=True)
+def _contract_v(cpw, sv, bv, degree_v, k, row0, row1):
+    """``q[r, c, b] = sum_j d^k N_j(v_b) cpw[row0 + r, sv[b] - degree_v + j, c]``: the net
+    contracted along ``v`` for rows ``row0 <= row < row1``, shape ``(rows, dim + 1, len(v))``
+    (``v`` last, so the ``u`` contraction runs over contiguous memory)."""
+    dimw = cpw.shape[2]
+    mv = sv.shape[0]
+    q = np.zeros((row1 - row0, dimw, mv))
+    for r in range(row1 - row0):
+        for b in range(mv):
+            rv = sv[b] - degree_v
+            for j in range(degree_v + 1):
+                nj = bv[k, b, j]
+                for c in range(dimw):
+                    q[r, c, b] += nj * cpw[row0 + r, rv + j, c]
+    return q
+
+
+@njit(cache=True, nogil=True)
+def _rows(su, degree_u):
+    lo = su[0]
+    hi = su[0]
+    for a in range(su.shape[0]):
+        lo = min(lo, su[a])
+        hi = max(hi, su[a])
+    return lo - degree_u, hi + 1
+
+
+@njit(cache=True, nogil=True)
 def surface_points(knots_u, degree_u, knots_v, degree_v, cpw, u, v, out):
     """Points of the rational tensor-product surface on the grid ``u x v`` into ``out``.
 
-    ``cpw`` has shape ``(nu, nv, dim + 1)``; ``out`` ``(len(u), len(v), dim)``.
+    ``cpw`` has shape ``(nu, nv, dim + 1)``; ``out`` ``(len(u), len(v), dim)``. The net is
+    contracted along ``v`` first, then along ``u`` (``Bu @ (Pw @ Bv^T)``).
     """
     dimw = cpw.shape[2]
     dim = dimw - 1
+    mu = u.shape[0]
+    mv = v.shape[0]
+    if mu == 0 or mv == 0:
+        return
     su, bu = basis_ders_batch(knots_u, degree_u, u, 0)
     sv, bv = basis_ders_batch(knots_v, degree_v, v, 0)
-    acc = np.empty(dimw)
-    for a in range(u.shape[0]):
-        ru = su[a] - degree_u
-        for b in range(v.shape[0]):
-            rv = sv[b] - degree_v
+    row0, row1 = _rows(su, degree_u)
+    q = _contract_v(cpw, sv, bv, degree_v, 0, row0, row1)
+    acc = np.empty((dimw, mv))
+    for a in range(mu):
+        ru = su[a] - degree_u - row0
+        acc[:] = 0.0
+        for i in range(degree_u + 1):
+            ni = bu[0, a, i]
             for c in range(dimw):
-                acc[c] = 0.0
-            for i in range(degree_u + 1):
-                ni = bu[0, a, i]
-                for j in range(degree_v + 1):
-                    nij = ni * bv[0, b, j]
-                    for c in range(dimw):
-                        acc[c] += nij * cpw[ru + i, rv + j, c]
-            inv = 1.0 / acc[dim]
+                for b in range(mv):
+                    acc[c, b] += ni * q[ru + i, c, b]
+        for b in range(mv):
+            inv = 1.0 / acc[dim, b]
             for c in range(dim):
-                out[a, b, c] = acc[c] * inv
+                out[a, b, c] = acc[c, b] * inv
 
 
 @njit(cache=True, nogil=True)
@@ -376,30 +408,32 @@ def surface_ders1(knots_u, degree_u, knots_v, degree_v, cpw, u, v, out):
     """
     dimw = cpw.shape[2]
     dim = dimw - 1
+    mu = u.shape[0]
+    mv = v.shape[0]
+    if mu == 0 or mv == 0:
+        return
     su, bu = basis_ders_batch(knots_u, degree_u, u, 1)
     sv, bv = basis_ders_batch(knots_v, degree_v, v, 1)
-    h = np.empty((3, dimw))
-    for a in range(u.shape[0]):
-        ru = su[a] - degree_u
-        for b in range(v.shape[0]):
-            rv = sv[b] - degree_v
-            for q in range(3):
-                for c in range(dimw):
-                    h[q, c] = 0.0
-            for i in range(degree_u + 1):
-                n0 = bu[0, a, i]
-                n1 = bu[1, a, i]
-                for j in range(degree_v + 1):
-                    m0 = bv[0, b, j]
-                    m1 = bv[1, b, j]
-                    for c in range(dimw):
-                        p = cpw[ru + i, rv + j, c]
-                        h[0, c] += n0 * m0 * p
-                        h[1, c] += n1 * m0 * p
-                        h[2, c] += n0 * m1 * p
-            w = h[0, dim]
+    row0, row1 = _rows(su, degree_u)
+    q0 = _contract_v(cpw, sv, bv, degree_v, 0, row0, row1)
+    q1 = _contract_v(cpw, sv, bv, degree_v, 1, row0, row1)
+    h = np.empty((3, dimw, mv))
+    for a in range(mu):
+        ru = su[a] - degree_u - row0
+        h[:] = 0.0
+        for i in range(degree_u + 1):
+            n0 = bu[0, a, i]
+            n1 = bu[1, a, i]
+            for c in range(dimw):
+                for b in range(mv):
+                    p0 = q0[ru + i, c, b]
+                    h[0, c, b] += n0 * p0
+                    h[1, c, b] += n1 * p0
+                    h[2, c, b] += n0 * q1[ru + i, c, b]
+        for b in range(mv):
+            w = h[0, dim, b]
             for c in range(dim):
-                sc = h[0, c] / w
+                sc = h[0, c, b] / w
                 out[0, a, b, c] = sc
-                out[1, a, b, c] = (h[1, c] - h[1, dim] * sc) / w
-                out[2, a, b, c] = (h[2, c] - h[2, dim] * sc) / w
+                out[1, a, b, c] = (h[1, c, b] - h[1, dim, b] * sc) / w
+                out[2, a, b, c] = (h[2, c, b] - h[2, dim, b] * sc) / w

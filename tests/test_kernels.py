@@ -196,3 +196,20 @@ def test_curve_points_checked(degree):
         w = u.copy()
         w[i] = bad
         assert K.curve_points_checked(c.knots, degree, c.homogeneous, w, lo, hi, 1e-12, out) == i
+
+
+def test_surface_subgrids_and_empty():
+    """The v-contraction covers only the rows the u parameters touch: sub-grids must agree."""
+    rng = np.random.default_rng(31)
+    s = random_surface(rng, 3, 2, nu=9, nv=6)
+    (u0, u1), (v0, v1) = s.domain
+    u, v = np.linspace(u0, u1, 15), np.linspace(v0, v1, 8)
+    full = s.evaluate(u, v)
+    _, fu, fv = s.derivatives(u, v)
+    for idx in ([0], [14], [3, 4], [7, 1, 12]):
+        np.testing.assert_allclose(s.evaluate(u[idx], v), full[idx], rtol=0, atol=1e-14)
+        _, su, sv = s.derivatives(u[idx], v[::-1])
+        np.testing.assert_allclose(su, fu[idx][:, ::-1], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(sv, fv[idx][:, ::-1], rtol=0, atol=1e-12)
+    assert s.evaluate([], v).shape == (0, 8, 3)
+    assert s.derivatives(u, [])[1].shape == (15, 0, 3)
