@@ -30,7 +30,7 @@ from scipy.optimize import brentq
 
 from . import _fair_kernels as FK
 from .energy import call_user
-from .problem import FairingProblem
+from .problem import FairingProblem, private_copy
 
 __all__ = ["GeometricCooling", "Metropolis", "State", "auto_temperature"]
 
@@ -301,7 +301,7 @@ class Metropolis:
         n_eval = 1
         move_all = self.move == "all"
         ncol = (n + 1) if move_all else 3
-        P = _private_copy(problem._P)
+        P = private_copy(problem._P)
         total = schedule.n_iterations
         done = 0
         while done < total:
@@ -329,11 +329,6 @@ class Metropolis:
                 best_knots=best_x.copy(),
                 n_evaluations=n_eval,
             )
-
-
-def _private_copy(P: tuple) -> tuple:
-    """The problem tuple with its own working knot vectors (runs do not share scratch)."""
-    return (*P[:7], P[7].copy(), P[8].copy(), *P[9:])
 
 
 def _python_chunk(problem, P, x, e, best_x, best_e, temps, kb, draws, sweeps, move_all, step,

@@ -28,6 +28,15 @@ from .nurbs import NurbsCurve, NurbsSurface
 __all__ = ["FairingProblem"]
 
 
+def private_copy(P: tuple) -> tuple:
+    """The problem tuple with its own working knot vectors.
+
+    The kernels write the free knots into ``P[7]``/``P[8]`` in place; every call and every run
+    works on its own copy, so threads sharing a problem do not race.
+    """
+    return (*P[:7], P[7].copy(), P[8].copy(), *P[9:])
+
+
 class FairingProblem:
     """Energy of a curve or patch as a function of its free knots.
 
@@ -121,7 +130,8 @@ class FairingProblem:
         if not self.in_bounds(a):
             return float("inf")
         if self.compiled:
-            return float(FK.energy_batch(self._P, a[None, :], self.lower, self.upper)[0])
+            return float(FK.energy_batch(private_copy(self._P), a[None, :], self.lower,
+                                         self.upper)[0])
         return call_user(self.metric, self.shape_at(a))
 
     def energy_batch(self, X: Any) -> np.ndarray:
@@ -134,7 +144,7 @@ class FairingProblem:
             raise ValueError(f"X must have shape (m, {self.ndim}), got {A.shape}")
         if self.compiled:
             A = np.where(np.isfinite(A), A, np.nan)  # NaN fails every comparison: infeasible
-            return FK.energy_batch(self._P, A, self.lower, self.upper)
+            return FK.energy_batch(private_copy(self._P), A, self.lower, self.upper)
         return np.array([self.energy(row) for row in A])
 
     def shape_at(self, x: Any) -> NurbsCurve | NurbsSurface:
