@@ -1,0 +1,289 @@
+"""The machinery behind :mod:`knotlab.fit`: checked data, the variable-projection problem over
+the knots, Levenberg-Marquardt, and the polish of a NURBS on the true residual.
+
+Private. Inside, parameters are mapped to the unit interval (the paper's domain, Remark 1) and
+the points to zero mean and unit RMS; ``alpha`` and ``eps`` act in these units.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from . import _fit_kernels as FK
+from .nurbs import NurbsCurve
+
+#: weights must exceed this fraction of the largest weight in Elsässer's solve
+WTOL = 1e-3
+#: lambda (relative to trace(A)/trace(B)) that Elsässer's solve starts from
+LAMBDA0 = 1e-2
+#: forward-difference step of the knot Jacobian, in unit-interval knot units
+FD_STEP = 1e-7
+
+
+# --------------------------------------------------------------------------------------------
+# data
+# --------------------------------------------------------------------------------------------
+def check_data(params: Any, points: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Validated ``(t (m,), points (m, dim))`` as float arrays (copies)."""
+    try:
+        p = np.array(points, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"points must be an array of numbers: {exc}") from None
+    if p.ndim == 1:
+        p = p[:, None]
+    if p.ndim != 2 or p.shape[1] < 1:
+        raise ValueError(f"points must have shape (m,) or (m, dim), got {p.shape}")
+    try:
+        t = np.array(params, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"params must be an array of numbers: {exc}") from None
+    if t.ndim != 1:
+        raise ValueError(f"params must be one-dimensional, got shape {t.shape}")
+    if t.shape[0] != p.shape[0]:
+        raise ValueError(
+            f"params and points must have the same length, got {t.shape[0]} and {p.shape[0]}"
+        )
+    for name, a in (("params", t), ("points", p)):
+        bad = ~np.isfinite(a)
+        if bad.any():
+            idx = np.unravel_index(int(np.argmax(bad)), a.shape)
+            raise ValueError(
+                f"{name} must be finite; {name}[{', '.join(map(str, idx))}]={a[idx]}"
+            )
+    if t.shape[0] < 2:
+        raise ValueError(f"need at least 2 data points, got {t.shape[0]}")
+    if not np.ptp(t) > 0:
+        raise ValueError(f"params are all equal ({t[0]}); they must span an interval")
+    return t, p
+
+
+def check_schoenberg_whitney(u: np.ndarray, knots: np.ndarray, degree: int) -> None:
+    """Raise ``ValueError`` unless sorted ``u`` has a subsequence with ``u_j`` inside supp N_j."""
+    n = knots.shape[0] - degree - 1
+    uniq = np.unique(u)
+    if uniq.shape[0] < n:
+        raise ValueError(
+            f"too few distinct parameters for the basis: {uniq.shape[0]} < n_basis={n} "
+            f"(n_knots + degree + 1); the fit needs at least one data point per basis function"
+        )
+    i = 0
+    for j in range(n):
+        lo, hi = knots[j], knots[j + degree + 1]
+        # open support, closed at the ends of the domain
+        while i < uniq.shape[0] and not (
+            (uniq[i] > lo or (j == 0 and uniq[i] >= lo))
+            and (uniq[i] < hi or (j == n - 1 and uniq[i] <= hi))
+        ):
+            if uniq[i] >= hi:
+                break
+            i += 1
+        if i >= uniq.shape[0] or not (uniq[i] < hi or (j == n - 1 and uniq[i] <= hi)):
+            raise ValueError(
+                f"the knots violate the Schoenberg-Whitney condition: no data parameter left "
+                f"inside the support [{lo:g}, {hi:g}] of basis function {j}"
+            )
+        i += 1
+
+
+class Data:
+    """Sorted, normalised data: ``u`` in [0, 1] (m,), ``y`` (m, dim) zero mean, unit RMS."""
+
+    def __init__(self, t: np.ndarray, p: np.ndarray, domain: tuple[float, float] | None = None):
+        order = np.argsort(t, kind="stable")
+        self.t = t[order]
+        self.p = p[order]
+        a, b = (float(self.t[0]), float(self.t[-1])) if domain is None else domain
+        self.a, self.width = a, b - a
+        self.u = np.ascontiguousarray(np.clip((self.t - a) / self.width, 0.0, 1.0))
+        self.center = self.p.mean(axis=0)
+        d = self.p - self.center
+        s = float(np.sqrt(np.mean(np.sum(d * d, axis=1))))
+        self.scale = s if s > 0 else 1.0
+        self.y = np.ascontiguousarray(d / self.scale)
+        self.m, self.dim = self.y.shape
+        self._z: dict[bool, np.ndarray] = {}
+
+    def z(self, rational: bool) -> np.ndarray:
+        """Per-point blocks ``Z_i`` (F and c of the paper, eq. 19), computed once per data set."""
+        if rational not in self._z:
+            if rational:
+                h = np.hstack([self.y, np.ones((self.m, 1))])
+                c = 1.0 / (1.0 + np.sum(self.y**2, axis=1))
+                z = np.eye(self.dim + 1)[None] - c[:, None, None] * h[:, :, None] * h[:, None, :]
+            else:
+                z = np.zeros((self.m, 1, 1))
+            self._z[rational] = np.ascontiguousarray(z)
+        return self._z[rational]
+
+    def full_knots(self, theta: np.ndarray, degree: int) -> np.ndarray:
+        """Clamped unit-interval knot vector around the interior knots ``theta``."""
+        return np.concatenate([np.zeros(degree + 1), theta, np.ones(degree + 1)])
+
+    def curve(self, theta: np.ndarray, y: np.ndarray, degree: int, rational: bool) -> NurbsCurve:
+        """The fitted curve in the caller's units from unit-interval knots and coefficients."""
+        q = self.dim + (1 if rational else 0)
+        c = y.reshape(-1, q)
+        if rational:
+            w = c[:, -1]
+            pts = c[:, :-1] / w[:, None]
+            w = w / np.exp(np.mean(np.log(w)))
+        else:
+            w = np.ones(c.shape[0])
+            pts = c
+        knots = self.full_knots(theta, degree) * self.width + self.a
+        return NurbsCurve._trusted(pts * self.scale + self.center, w, knots, degree)
+
+    def rss_units(self, rss_unit: float) -> float:
+        """An rss of the normalised data in the caller's units."""
+        return float(rss_unit * self.scale**2)
+
+
+# --------------------------------------------------------------------------------------------
+# the knot problem (variable projection)
+# --------------------------------------------------------------------------------------------
+def knots_to_jupp(theta: np.ndarray) -> np.ndarray:
+    """Jupp's log gaps ``z_j = log(g_j / g_{j-1})`` of interior knots strictly inside (0, 1)."""
+    g = np.diff(np.concatenate([[0.0], theta, [1.0]]))
+    return np.diff(np.log(g))
+
+
+def jupp_to_knots(z: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`knots_to_jupp`."""
+    out = np.empty(z.shape[0])
+    FK.jupp_to_knots(np.ascontiguousarray(z, dtype=float), out)
+    return out
+
+
+def elsasser_lambda0(data: Data, kn: np.ndarray, degree: int) -> float:
+    """Starting ``lambda``: ``LAMBDA0 * trace(A) / trace(B)`` at the knot vector ``kn``."""
+    m = data.m
+    spans = np.empty(m, dtype=np.int64)
+    vals = np.empty((m, degree + 1))
+    FK.basis_rows(kn, degree, data.u, spans, vals)
+    a, b, _ = FK.assemble(spans, vals, degree, kn.shape[0] - degree - 1, data.y, data.z(True),
+                          True, data.dim + 1)
+    return LAMBDA0 * float(a[:, 0].sum() / max(b[:, 0].sum(), 1e-300))
+
+
+class KnotProblem:
+    """Residuals ``S(T) + alpha * Tail(T)`` (eq. 17/18) over the interior knots.
+
+    ``mode="raw"``: the variables are the knots themselves (the paper); the basis uses them
+    sorted and clipped to [0, 1] while ``Tail`` sees them as they are. ``mode="jupp"``: the
+    variables are Jupp's log gaps, so the knots stay ordered and ``Tail`` keeps them ``eps``
+    apart. ``Tail`` includes the gaps to the domain ends.
+    """
+
+    def __init__(self, data: Data, n_knots: int, degree: int, rational: bool, alpha: float,
+                 eps: float, mode: str = "jupp"):
+        self.data, self.k, self.degree, self.rational = data, n_knots, degree, rational
+        self.alpha, self.eps, self.mode = float(alpha), float(eps), mode
+        self.z = data.z(rational)
+        self.n_solves = 0
+        equi = np.arange(1, n_knots + 1) / (n_knots + 1)
+        self.lam0 = elsasser_lambda0(data, data.full_knots(equi, degree), degree) \
+            if rational else 0.0
+
+    def knots_of(self, x: np.ndarray) -> np.ndarray:
+        """Interior unit-interval knots (sorted, clipped) for the variables ``x``."""
+        if self.mode == "jupp":
+            return jupp_to_knots(x)
+        return np.sort(np.clip(x, 0.0, 1.0))
+
+    def variables_of(self, theta: np.ndarray) -> np.ndarray:
+        """Variables for the interior knots ``theta`` (strictly inside (0, 1), increasing)."""
+        if self.mode == "jupp":
+            return knots_to_jupp(theta)
+        return np.array(theta, dtype=float)
+
+    def tail(self, x: np.ndarray) -> float:
+        """``Tail`` (eq. 18, ends included) at the variables ``x``."""
+        raw = jupp_to_knots(x) if self.mode == "jupp" else np.asarray(x, dtype=float)
+        return float(FK.tail(np.ascontiguousarray(raw), self.eps, np.empty(self.k)))
+
+    def run(self, x0: np.ndarray, *, ftol: float = 1e-10, max_iter: int = 200,
+            max_solves: int = 10**9) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Levenberg-Marquardt from ``x0``: accepted iterates ``(xs, costs, rss, n_solves)``."""
+        d = self.data
+        xs, costs, rss, solves = FK.lm(
+            np.ascontiguousarray(x0, dtype=float), self.mode == "jupp", self.degree, d.u, d.y,
+            self.z, self.rational, self.lam0, WTOL, self.alpha, self.eps, FD_STEP, ftol,
+            max_iter, max_solves)
+        solves = solves + self.n_solves
+        if solves.size:
+            self.n_solves = int(solves[-1])
+        return xs, costs, rss, solves
+
+
+# --------------------------------------------------------------------------------------------
+# fixed knots
+# --------------------------------------------------------------------------------------------
+def solve_fixed(data: Data, kn: np.ndarray, degree: int, rational: bool, lam0: float | None = None
+                ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+    """Coefficients, rss (normalised) and the basis at the unit-interval knot vector ``kn``."""
+    m = data.m
+    spans = np.empty(m, dtype=np.int64)
+    vals = np.empty((m, degree + 1))
+    res = np.empty((m, data.dim))
+    n = kn.shape[0] - degree - 1
+    q = data.dim + (1 if rational else 0)
+    y = np.empty(n * q)
+    z = data.z(rational)
+    if rational and lam0 is None:
+        FK.basis_rows(kn, degree, data.u, spans, vals)
+        a, b, _ = FK.assemble(spans, vals, degree, n, data.y, z, True, q)
+        lam0 = LAMBDA0 * float(a[:, 0].sum() / max(b[:, 0].sum(), 1e-300))
+    lam = FK.evaluate(kn, degree, data.u, data.y, z, rational, lam0 or 0.0, WTOL, spans, vals,
+                      y, res)
+    if lam < 0:
+        raise ValueError("the least-squares system is singular for these knots and parameters")
+    return y, float(np.sum(res**2)), spans, vals
+
+
+def polish(data: Data, kn: np.ndarray, degree: int, y0: np.ndarray, spans: np.ndarray,
+           vals: np.ndarray, max_iter: int = 100) -> tuple[np.ndarray, float]:
+    """Levenberg-Marquardt on ``(P, log w)`` minimising the true residual ``sum |X(t_i) - M_i|^2``.
+
+    ``y0`` are homogeneous coefficients ``(n*(dim+1),)`` with positive weights; the weights stay
+    positive (``w = exp(s)``). The cost never increases. Returns the homogeneous coefficients
+    and the rss (normalised units).
+    """
+    dim = data.dim
+    c = y0.reshape(-1, dim + 1)
+    w = c[:, -1]
+    n = w.shape[0]
+    s = np.log(w)
+    v = np.concatenate([(c[:, :-1] / w[:, None]).ravel(), s - s.mean()])
+
+    def at(v, want):
+        return FK.polish_normal(spans, vals, degree, v[: n * dim].reshape(n, dim),
+                                np.ascontiguousarray(v[n * dim:]), data.y, want)
+
+    cost, hmat, grad = at(v, True)
+    mu, nu = 1e-6, 2.0
+    for _ in range(max_iter):
+        diag = np.maximum(np.diag(hmat), 1e-12 * max(np.max(np.diag(hmat)), 1e-300))
+        accepted = False
+        while nu < 2.0**30:
+            step = np.linalg.solve(hmat + mu * np.diag(diag), -grad)
+            vn = v + step
+            with np.errstate(all="ignore"):
+                cn = at(vn, False)[0] if np.all(np.isfinite(vn)) else np.inf
+            if np.isfinite(cn) and cn < cost:
+                mu, nu, accepted = max(mu / 3.0, 1e-12), 2.0, True
+                break
+            mu *= nu
+            nu *= 2.0
+        if not accepted:
+            break
+        done = cost - cn <= 1e-14 * cost or cn <= 1e-30
+        v = vn
+        cost, hmat, grad = at(v, True)
+        if done:
+            break
+    pts = v[: n * dim].reshape(n, dim)
+    w = np.exp(v[n * dim:])
+    w = w / np.exp(np.mean(np.log(w)))
+    return np.hstack([pts * w[:, None], w[:, None]]).ravel(), float(cost)

@@ -1,0 +1,577 @@
+"""Compiled kernels of the fit (numba): banded assembly, banded Cholesky, residuals, Jacobian.
+
+Private, trusted path (inputs validated by :mod:`knotlab.fit`): parameters ``u`` sorted and
+inside the domain, knots non-decreasing, arrays float64 and C-contiguous. Basis values come from
+the one basis evaluator, :func:`knotlab._kernels.basis_funs`.
+
+Unknowns
+--------
+Per basis function ``j`` there are ``q`` unknowns, stored at ``y[j*q : (j+1)*q]``:
+
+* B-spline (``rational=False``): ``q = dim``, the control point;
+* NURBS (``rational=True``): ``q = dim + 1``, the homogeneous control point ``(w*P, w)``.
+
+The system matrix is ``sum_i sum_ab N_a(u_i) N_b(u_i) Z_i`` (block ``(a, b)``); for a B-spline
+``Z_i = I`` and the right-hand side is ``sum_i N_a(u_i) M_i``; for a NURBS (Elsässer's system,
+eq. 6-12 of the paper) ``Z_i = I - c_i (M_i, 1)(M_i, 1)^T`` with ``c_i = 1/(1 + |M_i|^2)``,
+computed once per data set, and ``lambda`` times the Gram matrix of the basis is added on the
+weight entries; the right-hand side is ``lambda * sum_i N_a(u_i)`` on the weight entries.
+Matrices are symmetric banded, stored lower: ``band[r, k] = M[r, r - k]``, bandwidth
+``(degree + 1) * q - 1``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ._kernels import basis_funs, find_span
+
+_RIDGE = 1e-13
+
+
+@njit(cache=True, nogil=True)
+def basis_rows(knots, degree, u, spans, vals):
+    """Spans ``(m,)`` and the ``degree + 1`` non-zero basis values ``(m, degree + 1)`` at ``u``."""
+    work = np.empty((2, degree + 1))
+    for i in range(u.shape[0]):
+        s = find_span(knots, degree, u[i])
+        spans[i] = s
+        basis_funs(knots, degree, s, u[i], vals[i], work)
+
+
+@njit(cache=True, nogil=True)
+def _add_point(a_band, b_band, rhs, s, nv, row, degree, y_data, z_data, i, rational, q, sign):
+    """Add (``sign=1``) or remove (``-1``) point ``i`` with basis ``nv[row]`` on span ``s``."""
+    p = degree
+    if rational:
+        for a in range(p + 1):
+            ja = s - p + a
+            na = nv[row, a] * sign
+            rhs[ja * q + q - 1] += na
+            for b in range(a + 1):
+                jb = s - p + b
+                nn = na * nv[row, b]
+                off = (ja - jb) * q
+                r0 = ja * q
+                for c1 in range(q):
+                    r = r0 + c1
+                    # columns jb*q + c2 <= r: all c2 off the diagonal block, c2 <= c1 on it
+                    top = q - 1 if ja > jb else c1
+                    for c2 in range(top + 1):
+                        a_band[r, off + c1 - c2] += nn * z_data[i, c1, c2]
+                b_band[r0 + q - 1, off] += nn
+    else:
+        for a in range(p + 1):
+            ja = s - p + a
+            na = nv[row, a] * sign
+            for c in range(q):
+                rhs[ja * q + c] += na * y_data[i, c]
+            for b in range(a + 1):
+                jb = s - p + b
+                nn = na * nv[row, b]
+                off = (ja - jb) * q
+                for c in range(q):
+                    a_band[ja * q + c, off] += nn
+
+
+@njit(cache=True, nogil=True)
+def assemble(spans, vals, degree, n_basis, y_data, z_data, rational, q):
+    """Band matrices ``A``, ``B`` ``(n_basis*q, (degree+1)*q)`` and right-hand side ``r``."""
+    nq = n_basis * q
+    bw1 = (degree + 1) * q
+    a_band = np.zeros((nq, bw1))
+    b_band = np.zeros((nq, bw1))
+    rhs = np.zeros(nq)
+    for i in range(spans.shape[0]):
+        _add_point(a_band, b_band, rhs, spans[i], vals, i, degree, y_data, z_data, i, rational,
+                   q, 1.0)
+    return a_band, b_band, rhs
+
+
+@njit(cache=True, nogil=True)
+def band_solve(band, rhs, out):
+    """Solve the SPD banded system (lower storage) by Cholesky; ridge added if it is singular.
+
+    Returns ``False`` only if the matrix is not positive definite even with the ridge.
+    """
+    n, w = band.shape
+    bw = w - 1
+    big = 0.0
+    for i in range(n):
+        big = max(big, abs(band[i, 0]))
+    if big == 0.0:
+        return False
+    low = np.empty((n, w))
+    for attempt in range(3):
+        ridge = _RIDGE * big * (1e4 ** attempt)
+        ok = True
+        for i in range(n):
+            k0 = min(bw, i)
+            for k in range(k0, 0, -1):
+                j = i - k
+                s = band[i, k]
+                for ll in range(i - k0, j):
+                    s -= low[i, i - ll] * low[j, j - ll]
+                low[i, k] = s / low[j, 0]
+            s = band[i, 0] + ridge
+            for ll in range(i - k0, i):
+                s -= low[i, i - ll] ** 2
+            if s <= ridge * 1e-3:
+                ok = False
+                break
+            low[i, 0] = np.sqrt(s)
+        if ok:
+            break
+    if not ok:
+        return False
+    for i in range(n):
+        s = rhs[i]
+        for ll in range(max(0, i - bw), i):
+            s -= low[i, i - ll] * out[ll]
+        out[i] = s / low[i, 0]
+    for i in range(n - 1, -1, -1):
+        s = out[i]
+        for ll in range(i + 1, min(n, i + bw + 1)):
+            s -= low[ll, ll - i] * out[ll]
+        out[i] = s / low[i, 0]
+    return True
+
+
+@njit(cache=True, nogil=True)
+def solve(a_band, b_band, rhs, rational, q, lam0, wtol, y):
+    """Coefficients ``y`` of the (Elsässer) system; returns the ``lambda`` used (``-1`` failed).
+
+    For a NURBS, ``lambda`` starts at ``lam0`` and grows tenfold until every weight exceeds
+    ``wtol`` times the largest (positive weights are guaranteed: as ``lambda -> inf`` the weights
+    tend to the least-squares fit of 1, which is exactly 1).
+    """
+    if not rational:
+        if band_solve(a_band, rhs, y):
+            return 0.0
+        return -1.0
+    lam = lam0
+    n = rhs.shape[0] // q
+    m = a_band.copy()
+    r = np.empty_like(rhs)
+    for _ in range(40):
+        for i in range(m.shape[0]):
+            r[i] = lam * rhs[i]
+            for k in range(m.shape[1]):
+                m[i, k] = a_band[i, k] + lam * b_band[i, k]
+        if band_solve(m, r, y):
+            wmax = 0.0
+            wmin = np.inf
+            for j in range(n):
+                w = y[j * q + q - 1]
+                wmax = max(wmax, w)
+                wmin = min(wmin, w)
+            if wmax > 0 and wmin > wtol * wmax:
+                return lam
+        lam *= 10.0
+    return -1.0
+
+
+@njit(cache=True, nogil=True)
+def _point_value(s, nv, row, degree, y, q, rational, out):
+    p = degree
+    dim = q - 1 if rational else q
+    for c in range(q):
+        out[c] = 0.0
+    base0 = (s - p) * q
+    for a in range(p + 1):
+        base = base0 + a * q
+        b = nv[row, a]
+        for c in range(q):
+            out[c] += b * y[base + c]
+    if rational:
+        inv = 1.0 / out[dim]
+        for c in range(dim):
+            out[c] *= inv
+
+
+@njit(cache=True, nogil=True)
+def residuals(spans, vals, degree, y, q, rational, y_data, out):
+    """Residuals ``X(u_i) - M_i`` into ``out`` ``(m, dim)``."""
+    dim = y_data.shape[1]
+    buf = np.empty(q)
+    for i in range(spans.shape[0]):
+        _point_value(spans[i], vals, i, degree, y, q, rational, buf)
+        for c in range(dim):
+            out[i, c] = buf[c] - y_data[i, c]
+
+
+@njit(cache=True, nogil=True)
+def evaluate(knots, degree, u, y_data, z_data, rational, lam0, wtol, spans, vals, y, res):
+    """Basis, assembly, solve and residuals at one knot vector; returns ``lambda`` (-1 failed)."""
+    n_basis = knots.shape[0] - degree - 1
+    q = y_data.shape[1] + (1 if rational else 0)
+    basis_rows(knots, degree, u, spans, vals)
+    a_band, b_band, rhs = assemble(spans, vals, degree, n_basis, y_data, z_data, rational, q)
+    lam = solve(a_band, b_band, rhs, rational, q, lam0, wtol, y)
+    if lam >= 0:
+        residuals(spans, vals, degree, y, q, rational, y_data, res)
+    return lam
+
+
+@njit(cache=True, nogil=True)
+def jacobian_normal(knots, degree, u, y_data, z_data, rational, lam, wtol, free, h,
+                    spans, vals, y, res):
+    """Forward-difference Jacobian of the residuals w.r.t. the knots ``knots[free]``, reduced.
+
+    Each knot ``free[k]`` moves by ``h[k]`` (sign chosen so the knots stay ordered); only the
+    points in the support window of the moved knot get new basis values, the band system is
+    updated there and solved again; then one pass over the points accumulates
+    ``JtJ (K, K)``, ``Jtr (K,)`` and the column sums ``sum_i J_i (K,)`` without storing ``J``.
+    ``spans, vals, y, res`` are the base state from :func:`evaluate`.
+    Returns ``(JtJ, Jtr, colsum, n_solves)``; a column whose solve failed is zero.
+    """
+    p = degree
+    n_basis = knots.shape[0] - p - 1
+    dim = y_data.shape[1]
+    q = dim + (1 if rational else 0)
+    m = u.shape[0]
+    nk = free.shape[0]
+    a_band, b_band, rhs = assemble(spans, vals, p, n_basis, y_data, z_data, rational, q)
+    ys = np.zeros((nk, n_basis * q))
+    ok = np.zeros(nk, dtype=np.bool_)
+    lo = np.empty(nk, dtype=np.int64)
+    hi = np.empty(nk, dtype=np.int64)
+    kts = np.empty((nk, knots.shape[0]))
+    step = np.empty(nk)
+    work = np.empty((2, p + 1))
+    nv = np.empty((1, p + 1))
+    n_solves = 0
+    for k in range(nk):
+        j = free[k]
+        hk = h[k]
+        if knots[j] + hk > knots[j + 1]:
+            hk = -hk
+        if knots[j] + hk < knots[j - 1]:
+            step[k] = 0.0
+            lo[k] = 0
+            hi[k] = 0
+            continue
+        kn = knots.copy()
+        kn[j] += hk
+        kts[k] = kn
+        step[k] = hk
+        lo[k] = np.searchsorted(u, kn[j - p - 1], side="left")
+        hi[k] = np.searchsorted(u, kn[j + p + 1], side="right")
+        a2 = a_band.copy()
+        b2 = b_band.copy()
+        r2 = rhs.copy()
+        for i in range(lo[k], hi[k]):
+            _add_point(a2, b2, r2, spans[i], vals, i, p, y_data, z_data, i, rational, q, -1.0)
+            s = find_span(kn, p, u[i])
+            basis_funs(kn, p, s, u[i], nv[0], work)
+            _add_point(a2, b2, r2, s, nv, 0, p, y_data, z_data, i, rational, q, 1.0)
+        yk = np.empty(n_basis * q)
+        if rational:
+            # same lambda as the base state: the derivative of one smooth branch
+            lam_k = solve(a2, b2, r2, rational, q, lam, 0.0, yk)
+        else:
+            lam_k = solve(a2, b2, r2, rational, q, 0.0, 0.0, yk)
+        n_solves += 1
+        if lam_k >= 0:
+            ys[k] = yk
+            ok[k] = True
+    jtj = np.zeros((nk, nk))
+    jtr = np.zeros(nk)
+    colsum = np.zeros(nk)
+    row = np.empty((nk, dim))
+    buf = np.empty(q)
+    for i in range(m):
+        for k in range(nk):
+            if not ok[k]:
+                for c in range(dim):
+                    row[k, c] = 0.0
+                continue
+            if lo[k] <= i < hi[k]:
+                kn = kts[k]
+                s = find_span(kn, p, u[i])
+                basis_funs(kn, p, s, u[i], nv[0], work)
+                _point_value(s, nv, 0, p, ys[k], q, rational, buf)
+            else:
+                _point_value(spans[i], vals, i, p, ys[k], q, rational, buf)
+            inv = 1.0 / step[k]
+            for c in range(dim):
+                row[k, c] = (buf[c] - y_data[i, c] - res[i, c]) * inv
+        for c in range(dim):
+            for a in range(nk):
+                ra = row[a, c]
+                jtr[a] += ra * res[i, c]
+                colsum[a] += ra
+                for b in range(a + 1):
+                    jtj[a, b] += ra * row[b, c]
+    for a in range(nk):
+        for b in range(a):
+            jtj[b, a] = jtj[a, b]
+    return jtj, jtr, colsum, n_solves
+
+
+# --------------------------------------------------------------------------------------------
+# Levenberg-Marquardt over the knots (one start), compiled
+# --------------------------------------------------------------------------------------------
+@njit(cache=True, nogil=True)
+def jupp_to_knots(z, out):
+    """Interior knots in (0, 1) from Jupp's log gaps ``z_j = log(g_j / g_{j-1})``."""
+    k = z.shape[0]
+    logg = np.empty(k + 1)
+    logg[0] = 0.0
+    for j in range(k):
+        logg[j + 1] = logg[j] + z[j]
+    top = logg.max()
+    g = np.exp(logg - top)
+    g /= g.sum()
+    acc = 0.0
+    for j in range(k):
+        acc += g[j]
+        out[j] = acc
+    return g
+
+
+@njit(cache=True, nogil=True)
+def jupp_jacobian(g):
+    """``d theta / d z`` (K, K) from the normalised gaps ``g`` (K+1,)."""
+    k = g.shape[0] - 1
+    # dg_i/dz_l = g_i * ([i >= l+1] - sum_{r >= l+1} g_r)
+    tail_sum = np.empty(k + 1)
+    acc = 0.0
+    for r in range(k, -1, -1):
+        acc += g[r]
+        tail_sum[r] = acc
+    out = np.zeros((k, k))
+    for j in range(k):  # theta_j = sum_{i <= j} g_i
+        for ll in range(k):
+            s = 0.0
+            for i in range(j + 1):
+                ind = 1.0 if i >= ll + 1 else 0.0
+                s += g[i] * (ind - tail_sum[ll + 1])
+            out[j, ll] = s
+    return out
+
+
+@njit(cache=True, nogil=True)
+def tail(raw, eps, grad):
+    """``Tail`` (eq. 18) of the raw interior knots with the ends 0, 1; gradient into ``grad``."""
+    k = raw.shape[0]
+    total = 0.0
+    prev = 0.0
+    dprev = 0.0
+    for j in range(k + 1):
+        cur = raw[j] if j < k else 1.0
+        gap = cur - prev - eps
+        v = -gap if gap < 0 else 0.0
+        total += v * v * v
+        d = -3.0 * v * v
+        if j > 0:
+            grad[j - 1] = dprev - d
+        dprev = d
+        prev = cur
+    return total
+
+
+@njit(cache=True, nogil=True)
+def _lm_eval(x, jupp, kn, degree, u, y_data, z_data, rational, lam0, wtol, alpha, eps,
+             spans, vals, coef, res, theta, tgrad):
+    k = x.shape[0]
+    p = degree
+    if jupp:
+        jupp_to_knots(x, theta)
+    else:
+        for j in range(k):
+            theta[j] = min(max(x[j], 0.0), 1.0)
+        theta.sort()
+    for j in range(k):
+        kn[p + 1 + j] = theta[j]
+    lam = evaluate(kn, p, u, y_data, z_data, rational, lam0, wtol, spans, vals, coef, res)
+    if lam < 0:
+        return np.inf, np.inf, lam, 0.0, 0.0
+    rss = 0.0
+    ssum = 0.0
+    for i in range(res.shape[0]):
+        for c in range(res.shape[1]):
+            rss += res[i, c] ** 2
+            ssum += res[i, c]
+    tl = tail(theta if jupp else x, eps, tgrad)
+    n = res.size
+    cost = rss + 2.0 * alpha * tl * ssum + n * (alpha * tl) ** 2
+    return cost, rss, lam, tl, ssum
+
+
+@njit(cache=True, nogil=True)
+def lm(x0, jupp, degree, u, y_data, z_data, rational, lam0, wtol, alpha, eps, h, ftol,
+       max_iter, max_solves):
+    """Levenberg-Marquardt on the penalised residuals ``S + alpha Tail`` from ``x0``.
+
+    ``jupp``: ``x`` are Jupp's log gaps, else the knots (sorted and clipped for the basis).
+    Marquardt scaling, Nielsen's damping update. Returns the accepted iterates
+    ``(xs (n, K), costs (n,), rss (n,), solves (n,))``, starting with ``x0``; the last is the
+    best. Stops on a relative cost decrease below ``ftol``, a damping blow-up, ``max_iter``
+    steps or ``max_solves`` linear solves.
+    """
+    k = x0.shape[0]
+    p = degree
+    m = u.shape[0]
+    dim = y_data.shape[1]
+    q = dim + (1 if rational else 0)
+    n_basis = k + p + 1
+    kn = np.zeros(n_basis + p + 1)
+    for j in range(p + 1):
+        kn[n_basis + j] = 1.0
+    spans = np.empty(m, dtype=np.int64)
+    vals = np.empty((m, p + 1))
+    coef = np.empty(n_basis * q)
+    res = np.empty((m, dim))
+    theta = np.empty(k)
+    tgrad = np.empty(k)
+    free = np.arange(p + 1, p + 1 + k)
+    hh = np.full(k, h)
+    xs = np.empty((max_iter + 1, k))
+    costs = np.empty(max_iter + 1)
+    rsss = np.empty(max_iter + 1)
+    solves = np.empty(max_iter + 1, dtype=np.int64)
+    x = x0.copy()
+    cost, rss, lam, tl, ssum = _lm_eval(x, jupp, kn, p, u, y_data, z_data, rational, lam0,
+                                        wtol, alpha, eps, spans, vals, coef, res, theta, tgrad)
+    ns = 1
+    if not np.isfinite(cost):
+        return xs[:0], costs[:0], rsss[:0], solves[:0]
+    xs[0] = x
+    costs[0] = cost
+    rsss[0] = rss
+    solves[0] = ns
+    n_out = 1
+    mu = 1e-3
+    nu = 2.0
+    n_res = m * dim
+    for _ in range(max_iter):
+        if ns >= max_solves:
+            break
+        jtj, jtr, colsum, nj = jacobian_normal(kn, p, u, y_data, z_data, rational,
+                                               max(lam, 0.0), wtol, free, hh, spans, vals,
+                                               coef, res)
+        ns += nj
+        if jupp:
+            g = jupp_to_knots(x, theta)
+            dmat = jupp_jacobian(g)
+        else:
+            dmat = np.zeros((k, k))
+            perm = np.argsort(x)
+            for r in range(k):
+                if 0.0 < x[perm[r]] < 1.0:
+                    dmat[r, perm[r]] = 1.0
+        tg = dmat.T @ tgrad if jupp else tgrad.copy()
+        hs = dmat.T @ jtj @ dmat
+        gs = dmat.T @ jtr
+        cs = dmat.T @ colsum
+        hmat = hs + alpha * (np.outer(cs, tg) + np.outer(tg, cs)) \
+            + n_res * alpha * alpha * np.outer(tg, tg)
+        grad = gs + alpha * tl * cs + alpha * tg * ssum + n_res * alpha * alpha * tl * tg
+        dmax = 0.0
+        for r in range(k):
+            dmax = max(dmax, hmat[r, r])
+        diag = np.empty(k)
+        for r in range(k):
+            diag[r] = max(hmat[r, r], 1e-12 * max(dmax, 1e-300))
+        accepted = False
+        cn = np.inf
+        rn = np.inf
+        xn = x
+        while nu < 2.0**40:
+            a = hmat.copy()
+            for r in range(k):
+                a[r, r] += mu * diag[r]
+            step = np.linalg.solve(a, -grad)
+            if not np.all(np.isfinite(step)):
+                mu *= nu
+                nu *= 2.0
+                continue
+            xn = x + step
+            cn, rn, lamn, tln, ssn = _lm_eval(xn, jupp, kn, p, u, y_data, z_data, rational,
+                                              lam0, wtol, alpha, eps, spans, vals, coef, res,
+                                              theta, tgrad)
+            ns += 1
+            pred = -2.0 * (step @ grad) - step @ hmat @ step
+            if np.isfinite(cn) and cn < cost:
+                rho = (cost - cn) / pred if pred > 0 else 0.0
+                mu *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
+                nu = 2.0
+                accepted = True
+                lam, tl, ssum = lamn, tln, ssn
+                break
+            mu *= nu
+            nu *= 2.0
+            if ns >= max_solves:
+                break
+        if not accepted:
+            break
+        done = cost - cn <= ftol * cost
+        x = xn
+        cost = cn
+        rss = rn
+        xs[n_out] = x
+        costs[n_out] = cost
+        rsss[n_out] = rss
+        solves[n_out] = ns
+        n_out += 1
+        if done:
+            break
+    return xs[:n_out], costs[:n_out], rsss[:n_out], solves[:n_out]
+
+
+# --------------------------------------------------------------------------------------------
+# NURBS polish on the true residual, variables (P, s = log w)
+# --------------------------------------------------------------------------------------------
+@njit(cache=True, nogil=True)
+def polish_normal(spans, vals, degree, pts, logw, y_data, want_jac):
+    """Cost ``sum |X_i - M_i|^2`` and, if ``want_jac``, ``(JtJ, Jtr)`` w.r.t. ``(P, log w)``.
+
+    Columns: ``P[a, c]`` at ``a*dim + c``, ``log w[a]`` at ``n*dim + a``. Returns
+    ``(cost, JtJ, Jtr)``; ``cost`` is ``inf`` where a weight sum is not positive.
+    """
+    p = degree
+    m, dim = y_data.shape
+    n = pts.shape[0]
+    nv = n * (dim + 1)
+    w = np.exp(logw)
+    jtj = np.zeros((nv, nv)) if want_jac else np.zeros((1, 1))
+    jtr = np.zeros(nv) if want_jac else np.zeros(1)
+    cols = np.empty(2 * (p + 1), dtype=np.int64)
+    jv = np.empty(2 * (p + 1))
+    nw = np.empty(p + 1)
+    x = np.empty(dim)
+    cost = 0.0
+    for i in range(m):
+        s0 = spans[i] - p
+        big_w = 0.0
+        for a in range(p + 1):
+            nw[a] = vals[i, a] * w[s0 + a]
+            big_w += nw[a]
+        if not big_w > 0:
+            return np.inf, jtj, jtr
+        for a in range(p + 1):
+            nw[a] /= big_w
+        for c in range(dim):
+            acc = 0.0
+            for a in range(p + 1):
+                acc += nw[a] * pts[s0 + a, c]
+            x[c] = acc
+        for c in range(dim):
+            r = x[c] - y_data[i, c]
+            cost += r * r
+            if not want_jac:
+                continue
+            for a in range(p + 1):
+                cols[a] = (s0 + a) * dim + c
+                jv[a] = nw[a]
+                cols[p + 1 + a] = n * dim + s0 + a
+                jv[p + 1 + a] = nw[a] * (pts[s0 + a, c] - x[c])
+            for e in range(2 * (p + 1)):
+                ce = cols[e]
+                ve = jv[e]
+                jtr[ce] += ve * r
+                for f in range(2 * (p + 1)):
+                    jtj[ce, cols[f]] += ve * jv[f]
+    return cost, jtj, jtr

@@ -1,0 +1,125 @@
+"""Data sets and CSV input for the fit: de Boor's titanium data, the paper's W-form, CSV files."""
+
+from __future__ import annotations
+
+import csv
+import math
+from importlib import resources
+from os import PathLike
+from typing import Any
+
+import numpy as np
+
+__all__ = ["read_csv", "titanium", "w_form"]
+
+
+def titanium() -> tuple[np.ndarray, np.ndarray]:
+    """De Boor's titanium heat data (49 points, bundled copy of ``titanium.csv``).
+
+    Returns
+    -------
+    x : ndarray, shape (49,)
+        Temperatures 595, 605, ..., 1075.
+    y : ndarray, shape (49,)
+        The measured property (0.644 at x = 695, de Boor's value).
+    """
+    src = resources.files("knotlab").joinpath("datasets/titanium.csv")
+    with resources.as_file(src) as path:
+        t, p = read_csv(path)
+    return t, p[:, 0]
+
+
+def w_form(n: int = 75, noise: float = 0.1, rng: Any = None) -> tuple[np.ndarray, np.ndarray]:
+    """Samples of a planar W-shaped curve with uniform noise (the paper's first test).
+
+    The curve is ``(x, y) = (4u - 2, cos(pi (4u - 2)))`` for ``u`` in ``[0, 1]``: three
+    maxima and two minima, a "W". Every coordinate gets independent uniform noise in
+    ``[-noise, noise]`` (noise *amplitude*, as in the paper).
+
+    Parameters
+    ----------
+    n : int
+        Number of samples, ``>= 2``; parameters ``u = linspace(0, 1, n)``.
+    noise : float
+        Noise amplitude, ``>= 0``.
+    rng : numpy.random.Generator, int or None
+
+    Returns
+    -------
+    t : ndarray, shape (n,)
+    points : ndarray, shape (n, 2)
+    """
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 2:
+        raise ValueError(f"n must be an integer >= 2, got {n!r}")
+    if not (isinstance(noise, int | float | np.floating) and math.isfinite(noise) and noise >= 0):
+        raise ValueError(f"noise must be a finite number >= 0, got {noise!r}")
+    gen = np.random.default_rng(rng)
+    t = np.linspace(0.0, 1.0, int(n))
+    x = 4.0 * t - 2.0
+    pts = np.column_stack([x, np.cos(np.pi * x)])
+    pts = pts + gen.uniform(-noise, noise, size=pts.shape)
+    return t, pts
+
+
+def read_csv(path: str | PathLike) -> tuple[np.ndarray, np.ndarray]:
+    """Data from a CSV file: a header row, then rows ``t, x1[, x2, ...]``.
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Returns
+    -------
+    t : ndarray, shape (m,)
+        The first column.
+    points : ndarray, shape (m, dim)
+        The other columns (``dim >= 1``).
+
+    Raises
+    ------
+    OSError
+        If the file cannot be read (missing, a directory, ...).
+    ValueError
+        Empty file, no data rows, fewer than two columns, a row with a different number of
+        fields, or a field that is not a finite number; the message names the row (line of the
+        file) and the column.
+    """
+    with open(path, newline="", encoding="utf-8") as fh:
+        try:
+            rows = list(csv.reader(fh))
+        except (csv.Error, UnicodeDecodeError) as exc:
+            raise ValueError(f"{path}: not a readable CSV file: {exc}") from None
+    rows_n = [(i + 1, r) for i, r in enumerate(rows) if any(f.strip() for f in r)]
+    if not rows_n:
+        raise ValueError(f"{path}: empty file; expected a header row and data rows")
+    (hline, header), body = rows_n[0], rows_n[1:]
+    names = [h.strip() for h in header]
+    if len(names) < 2:
+        raise ValueError(
+            f"{path}: line {hline}: the header must name at least 2 columns (t and one "
+            f"coordinate), got {len(names)}"
+        )
+    if not body:
+        raise ValueError(f"{path}: no data rows after the header (line {hline})")
+    out = np.empty((len(body), len(names)))
+    for k, (line, row) in enumerate(body):
+        if len(row) != len(names):
+            raise ValueError(
+                f"{path}: line {line}: expected {len(names)} fields like the header, got "
+                f"{len(row)}"
+            )
+        for j, field in enumerate(row):
+            try:
+                v = float(field)
+            except ValueError:
+                raise ValueError(
+                    f"{path}: line {line}, column {j + 1} ({names[j]!r}): not a number: "
+                    f"{field.strip()!r}"
+                ) from None
+            if not math.isfinite(v):
+                raise ValueError(
+                    f"{path}: line {line}, column {j + 1} ({names[j]!r}): not finite: "
+                    f"{field.strip()!r}"
+                )
+            out[k, j] = v
+    return out[:, 0].copy(), out[:, 1:].copy()
