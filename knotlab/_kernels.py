@@ -13,6 +13,11 @@ Conventions
   control point of a clamped curve.
 * Basis functions follow de Boor's triangular scheme (The NURBS Book, A2.2/A2.3). Evaluated on a
   non-empty span, none of its denominators vanish, which is the 0/0 := 0 convention of Cox-de Boor.
+* Speed: :func:`find_span` is a fixed-trip bisection; cubic :func:`curve_points` (the default
+  degree) is unrolled and uses per-span reciprocal knot differences, so a point costs one
+  division; :func:`basis_ders_work` takes caller-owned scratch so loops do not allocate;
+  surfaces contract the net along ``v`` first. :func:`curve_points_checked` fuses the public
+  parameter check into the evaluation (one dispatch from Python).
 """
 
 from __future__ import annotations
