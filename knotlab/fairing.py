@@ -251,21 +251,24 @@ def fair(
 # --------------------------------------------------------------------------------------------
 # the paper's tables
 # --------------------------------------------------------------------------------------------
-#: Cooling used by :func:`results_table` for patches (faster than the curves' 0.999).
-TABLE_PATCH_COOLING = 0.997
+#: Cooling used by :func:`results_table` for patches (the paper's 0.999, like the curves).
+TABLE_PATCH_COOLING = 0.999
 
 
 def results_table(rng: Any = 0, *, curve_cooling: float = 0.999,
                   patch_cooling: float = TABLE_PATCH_COOLING) -> list[dict[str, Any]]:
     """Fair every shape of :mod:`knotlab.shapes`: rows like the paper's Tables 1 and 2.
 
-    Curves cool at ``curve_cooling`` (the paper's 0.999), patches at ``patch_cooling`` (faster,
-    default 0.997, to keep the whole table under a minute), both from ``t0="auto"`` down to
-    ``t0 * 1e-4``. Returns one dict per shape: kind, name, original, improved, iterations,
-    seconds.
+    Curves cool at ``curve_cooling``, patches at ``patch_cooling`` (both the paper's 0.999 by
+    default; the whole table takes a few seconds), from ``t0="auto"`` down to ``t0 * 1e-4``
+    (9206 iterations at 0.999). "iterations" is the length of that schedule, not the
+    iteration at which the best was found. Returns one dict per shape: kind, name, original,
+    improved, iterations, seconds (after a warm-up run, so no compilation or cache loading).
     """
     from . import shapes
 
+    fair(shapes.curve("gauss"), cooling=0.5)  # warm-up: load the compiled kernels
+    fair(shapes.surface("question-mark"), cooling=0.5)
     base = np.random.default_rng(rng)
     out = []
     for kind, names, cool in (("curve", shapes.CURVES, curve_cooling),
