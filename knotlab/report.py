@@ -236,15 +236,19 @@ def _fairing_section(doc: _Doc, s: ReportSettings) -> None:
 def fitpack_reference(x: Any, y: Any, n_knots: int, degree: int = 3) -> dict[str, Any]:
     """The interior knots FITPACK's smoothing spline places, for a given count.
 
-    ``scipy.interpolate.splrep`` (FITPACK's ``curfit``) adds knots as its smoothing factor
-    ``s`` falls; the smallest ``s`` is searched (bisection in ``log s``) at which it uses
-    exactly ``n_knots`` interior knots, and the least-squares B-spline on those knots is
-    reported.
+    FITPACK's ``curfit`` (``scipy.interpolate.splrep``; ``parcur``/``splprep`` for points in
+    the plane or space) adds knots where the residual is large as its smoothing factor ``s``
+    falls. The largest ``s`` at which it uses ``n_knots`` interior knots is searched
+    (bisection in ``log s``); reported are its knots, the smoothing spline's residual and the
+    least-squares B-spline on those knots (``make_lsq_spline``), the fair comparison for a
+    free-knot fit with the same number of knots.
 
     Parameters
     ----------
-    x, y : array_like, shape (m,)
-        Increasing abscissae and values.
+    x : array_like, shape (m,)
+        Increasing parameters.
+    y : array_like, shape (m,) or (m, dim)
+        Values or points.
     n_knots : int
         Interior knots wanted.
     degree : int, optional
@@ -253,11 +257,12 @@ def fitpack_reference(x: Any, y: Any, n_knots: int, degree: int = 3) -> dict[str
     Returns
     -------
     dict
-        ``knots`` (interior, ``(n,)``), ``rss`` (residual sum of squares), ``s``, ``curve``
-        (:class:`~knotlab.nurbs.NurbsCurve`, a B-spline) and ``n_knots`` actually found
-        (FITPACK may skip a count; then the nearest count above is used).
+        ``knots`` (interior, ``(k,)``), ``n_knots`` (``k``; FITPACK may skip a count, then
+        the nearest count above), ``s``, ``rss_smoothing`` (FITPACK's smoothing spline),
+        ``rss`` (least squares on FITPACK's knots) and ``curve`` (that least-squares
+        B-spline as a :class:`~knotlab.nurbs.NurbsCurve`).
     """
-    from scipy.interpolate import BSpline, splrep
+    from scipy.interpolate import make_lsq_spline, splprep, splrep
 
     from .nurbs import NurbsCurve
 
@@ -265,34 +270,42 @@ def fitpack_reference(x: Any, y: Any, n_knots: int, degree: int = 3) -> dict[str
     y = np.asarray(y, dtype=float)
     if isinstance(n_knots, bool) or not isinstance(n_knots, int | np.integer) or n_knots < 0:
         raise ValueError(f"n_knots must be an integer >= 0, got {n_knots!r}")
+    if y.ndim == 2 and y.shape[1] == 1:
+        y = y[:, 0]
+    if y.shape[0] != x.shape[0]:
+        raise ValueError(f"x and y differ in length: {x.shape[0]} != {y.shape[0]}")
 
-    def count(s: float) -> tuple[int, tuple]:
-        tck = splrep(x, y, k=degree, s=s)
-        return len(tck[0]) - 2 * (degree + 1), tck
+    def smooth(s: float) -> tuple[int, np.ndarray, float]:
+        if y.ndim == 1:
+            (t, _, _), fp, _, _ = splrep(x, y, k=degree, s=s, full_output=True, quiet=1)
+        else:
+            ((t, _, _), _), fp, _, _ = splprep(list(y.T), u=x, k=degree, s=s,
+                                               full_output=True, quiet=1)
+        return len(t) - 2 * (degree + 1), np.asarray(t, dtype=float), float(fp)
 
-    y_var = float(np.sum((y - y.mean()) ** 2)) or 1.0
-    lo, hi = math.log(y_var * 1e-12), math.log(y_var * 10)  # few knots at hi, many at lo
+    scale = float(np.sum((y - y.mean(axis=0)) ** 2)) or 1.0
+    lo, hi = math.log(scale * 1e-12), math.log(scale * 10)  # many knots at lo, few at hi
     best = None
-    for _ in range(60):
+    for _ in range(80):
         mid = 0.5 * (lo + hi)
-        n, tck = count(math.exp(mid))
+        n, t, fp = smooth(math.exp(mid))
         if n >= n_knots:
-            best = (n, tck, math.exp(mid))
+            if best is None or n < best[0] or (n == best[0] and mid > math.log(best[3])):
+                best = (n, t, fp, math.exp(mid))
             lo = mid  # try a larger s (fewer knots)
         else:
             hi = mid
-        if best is not None and best[0] == n_knots and hi - lo < 1e-3:
+        if hi - lo < 1e-4:
             break
     if best is None:
         raise ValueError(f"FITPACK did not reach {n_knots} interior knots on these data")
-    n, tck, s = best
-    spline = BSpline(*tck)
-    rss = float(np.sum((spline(x) - y) ** 2))
-    t = np.asarray(tck[0], dtype=float)
+    n, t, fp, s = best
+    lsq = make_lsq_spline(x, y, t, k=degree)
+    rss = float(np.sum((lsq(x) - y) ** 2))
     n_basis = len(t) - degree - 1
-    curve = NurbsCurve(np.asarray(tck[1][:n_basis], dtype=float), knots=t, degree=degree)
-    return {"knots": t[degree + 1: len(t) - degree - 1], "rss": rss, "s": s, "curve": curve,
-            "n_knots": n}
+    curve = NurbsCurve(np.asarray(lsq.c[:n_basis], dtype=float), knots=t, degree=degree)
+    return {"knots": t[degree + 1: len(t) - degree - 1], "n_knots": n, "s": s,
+            "rss_smoothing": fp, "rss": rss, "curve": curve}
 
 
 def _fit_section(doc: _Doc, s: ReportSettings) -> None:
@@ -315,25 +328,26 @@ def _fit_section(doc: _Doc, s: ReportSettings) -> None:
         bspl = fit(t, pts, n_knots=n, rational=False, rng=np.random.default_rng(seeds[i]), **kw)
         curves: dict[str, Any] = {f"free-knot NURBS ({n} knots)": nurbs.curve}
         knots: dict[str, np.ndarray] = {"free knots": _interior(nurbs.curve)}
-        scalar = pts.ndim == 1 or pts.shape[1] == 1
-        ref_rows = []
-        if scalar:
-            ref = fitpack_reference(t, pts.reshape(-1), n)
-            on_ref = fixed_knot_fit(t, pts, ref["knots"], rational=True)
-            curves[f"FITPACK knots ({ref['n_knots']}), B-spline"] = ref["curve"]
-            knots["FITPACK knots"] = ref["knots"]
-            rss_on_ref = float(np.sum((on_ref.evaluate(t)[:, 0] - pts.reshape(-1)) ** 2))
-            ref_rows = [[label, f"FITPACK knots, B-spline (splrep s={ref['s']:.3g})",
-                         ref["n_knots"], ref["rss"], _knot_text(ref["knots"])],
-                        [label, "FITPACK knots, NURBS (linear solve)", ref["n_knots"],
-                         rss_on_ref, _knot_text(ref["knots"])]]
+        ref = fitpack_reference(t, pts, n)
+        on_ref = fixed_knot_fit(t, pts, ref["knots"], rational=True)
+        res = on_ref.evaluate(t) - pts.reshape(len(t), -1)
+        curves[f"B-spline on FITPACK's knots ({ref['n_knots']})"] = ref["curve"]
+        knots["FITPACK knots"] = ref["knots"]
+        kt = _knot_text(ref["knots"])
+        ref_rows = [[label, f"FITPACK smoothing spline (splrep/splprep, s={ref['s']:.3g})",
+                     ref["n_knots"], ref["rss_smoothing"], kt],
+                    [label, "least-squares B-spline on FITPACK's knots", ref["n_knots"],
+                     ref["rss"], kt],
+                    [label, "NURBS on FITPACK's knots (linear solve)", ref["n_knots"],
+                     float(np.sum(res**2)), kt]]
         rows += [[label, "free knots, NURBS (this library)", n, nurbs.rss,
                   _knot_text(_interior(nurbs.curve))],
                  [label, "free knots, B-spline (this library)", n, bspl.rss,
                   _knot_text(_interior(bspl.curve))], *ref_rows]
         doc.fig(F.fit_figure(t, pts, curves, f"{label}: {n} interior knots", knots),
-                f"{label}: data (dots), the free-knot NURBS (black) and the B-spline on "
-                "FITPACK's knots (dashed); vertical lines mark the knots.")
+                f"{label}: data (dots), the free-knot NURBS (black) and the least-squares "
+                "B-spline on FITPACK's knots (dashed); vertical lines mark the knots (of a "
+                "function of t only).")
     doc.add(_table(["Data", "Method", "Interior knots", "RSS", "Interior knots at"], rows,
                    "Table 3: free-knot fits against FITPACK's knot placement (residual sum "
                    "of squares, lower is better)", table_id="table-3", digits=4))
