@@ -28,7 +28,7 @@ def seven_point_cubic() -> kl.NurbsCurve:
                                    [6, 0]], float))
 
 
-def _best_of(f, repeat: int = 3) -> float:
+def _best_of(f, repeat: int = 5) -> float:
     return min(f() for _ in range(repeat))
 
 
@@ -100,7 +100,7 @@ def main() -> None:
     t0 = auto_temperature(pr, 0)
     per_it, n_it = compiled_per_iteration(pr, 20000, t0)
     per_geomdl = geomdl_per_iteration(c, 300, t0)
-    print(f"   knotlab (numba) : {per_it * 1e6:8.2f} us/iteration  ({n_it} iterations, best of 3)")
+    print(f"   knotlab (numba) : {per_it * 1e6:8.2f} us/iteration  ({n_it} iterations, best of 5)")
     print(f"   geomdl loop     : {per_geomdl * 1e6:8.1f} us/iteration  (300 iterations)")
     print(f"   speed-up        : {per_geomdl / per_it:8.0f}x   (goal: <= 3 us, >= 100x)")
     X = pr.x0 + np.random.default_rng(1).uniform(-0.5, 0.5, (20000, pr.ndim))
