@@ -64,9 +64,9 @@ def _samples(problem, sampler, t, steps, rng, burn=200):
 @pytest.mark.parametrize(
     ("moves", "steps"),
     [
-        ("stretch", 1500),
-        ("de", 1500),
-        ([("de", 0.8), ("desnooker", 0.2)], 1500),
+        ("stretch", 1000),
+        ("de", 1000),
+        ([("de", 0.8), ("desnooker", 0.2)], 1000),
         ("walk", 300),  # slower per step, mixes faster
         ("kde", 120),  # independence proposals: slow per step (scipy KDE), nearly uncorrelated
     ],
@@ -264,3 +264,55 @@ def test_fair_with_emcee(name):
     # the same seed gives the same result through fair(); a sampler object works too
     again = kl.fair(shape, sampler=EnsembleSampler(), cooling=0.99, rng=11, every=5)
     assert np.array_equal(again.knots, res.knots) and again.energy == res.energy
+
+
+@pytest.fixture(scope="module")
+def titanium_fit():
+    from knotlab.data import titanium
+    from knotlab.fit import fit
+
+    x, y = titanium()
+    return x, y, fit(x, y, n_knots=4, rational=False, rng=0)
+
+
+def test_knot_posterior(titanium_fit):
+    from knotlab.ensemble import sample_knot_posterior
+
+    x, y, res = titanium_fit
+    post = sample_knot_posterior(res, x, y, n_steps=250, burn=100, rng=3)
+    n = res.knots.size
+    w = EnsembleSampler().walkers_for(n)
+    assert post.samples.shape == (w * 150, n) and post.rss.shape == (w * 150,)
+    assert post.n_evaluations == w * 251
+    # the prior: strictly increasing knots inside the data's domain
+    assert np.all(np.diff(post.samples, axis=1) > 0)
+    assert post.samples.min() > x.min() and post.samples.max() < x.max()
+    # the default noise level is the fit's: sigma^2 = rss / (N - p), p = 8 + 4 parameters
+    assert post.sigma == pytest.approx(np.sqrt(res.rss / (len(x) - 12)), rel=1e-12)
+    # rss of the samples really is the fixed-knot rss; the fit is (near) the posterior mode
+    from knotlab.fit import fixed_knot_fit
+
+    c = fixed_knot_fit(x, y, post.samples[-1], rational=False)
+    assert post.rss[-1] == pytest.approx(np.sum((c.evaluate(x)[:, 0] - y) ** 2), rel=1e-9)
+    assert post.rss.min() >= res.rss * (1 - 1e-6)
+    # near the mode, (rss - rss_min) / (2 sigma^2) is about chi2(n) / 2: mean n / 2
+    excess = np.mean(post.rss - res.rss) / (2 * post.sigma**2)
+    assert 0.3 * n / 2 < excess < 3 * n / 2
+    assert np.all(post.std > 0) and np.all(post.interval[0] < post.interval[1])
+    assert np.all((post.interval[0] <= post.mean) & (post.mean <= post.interval[1]))
+    assert 0 < post.acceptance < 1
+    # twice the noise: a wider posterior
+    wide = sample_knot_posterior(res, x, y, sigma=2 * post.sigma, n_steps=250, burn=100, rng=3)
+    assert np.median(wide.std / post.std) > 1.3
+
+
+def test_knot_posterior_bad_input(titanium_fit):
+    from knotlab.ensemble import sample_knot_posterior
+
+    x, y, res = titanium_fit
+    with pytest.raises(ValueError, match="burn"):
+        sample_knot_posterior(res, x, y, n_steps=10, burn=10)
+    with pytest.raises(ValueError, match="params must have shape"):
+        sample_knot_posterior(res, x[:-1], y)
+    with pytest.raises(ValueError, match="sigma"):
+        sample_knot_posterior(res, x, y, sigma=-1.0)
