@@ -368,25 +368,22 @@ def _knot_text(k: np.ndarray) -> str:
 
 def _compare_section(doc: _Doc, s: ReportSettings) -> None:
     from . import _report_figures as F
-    from . import shapes
-    from .compare import compare_samplers
+    from .compare import compare_samplers, summarize
 
-    shape = shapes.curve(s.compare_shape)
     seeds = [s.seed + 100 + i for i in range(s.compare_seeds)]
-    df = compare_samplers(shape, ("metropolis", "emcee"), seeds, s.compare_budget)
-    value = "energy" if "energy" in df.columns else df.select_dtypes("number").columns[0]
-    agg = {value: ["mean", "std", "min"]}
-    extra = [c for c in ("n_evaluations", "seconds") if c in df.columns]
-    for c in extra:
-        agg[c] = ["mean"]
-    g = df.groupby("sampler").agg(agg)
-    rows = [[name, *(g.loc[name, (c, a)] for c, aa in agg.items() for a in aa),
-             int((df["sampler"] == name).sum())] for name in g.index]
-    cols = ["Sampler", f"{value}: mean", "std", "best", *[f"{c}: mean" for c in extra], "runs"]
-    doc.add(_table(cols, rows, f"Table 4: Metropolis against the emcee ensemble on "
-                   f"{s.compare_shape} ({s.compare_budget} evaluations per run, "
-                   f"{len(seeds)} seeds)", table_id="table-4", digits=3))
-    traces = df.attrs.get("traces") if hasattr(df, "attrs") else None
+    df = compare_samplers(s.compare_shape, ("metropolis", "emcee"), seeds, s.compare_budget)
+    summ = summarize(df)
+    cols = [("median", "median best energy"), ("q25", "q25"), ("q75", "q75"), ("min", "best"),
+            ("reached", "reached 0.5 % of best known"),
+            ("median_evaluations_to_within", "evaluations to reach it (median)"),
+            ("median_seconds", "seconds (median)"), ("runs", "runs"), ("rank", "rank")]
+    cols = [(c, label) for c, label in cols if c in summ.columns]
+    rows = [[name, *(summ.loc[name, c] for c, _ in cols)] for name in summ.index]
+    doc.add(_table(["Sampler", *(label for _, label in cols)], rows,
+                   f"Table 4: Metropolis against the emcee ensemble on {s.compare_shape} at an "
+                   f"equal budget of {s.compare_budget} energy evaluations per run, "
+                   f"{len(seeds)} seeds", table_id="table-4", digits=3))
+    traces = df.attrs.get("traces")
     if traces:
         doc.fig(F.traces_figure(traces, f"Best energy, {s.compare_shape}"),
                 "Best energy against energy evaluations, one line per seed.")
@@ -585,9 +582,9 @@ def build_report(path: str | os.PathLike, *, quick: bool = False, sweep: Any = N
         points)``, ``sweep`` (as ``sweep=``), ``title``. Shown first.
     seed : int, optional
         Seed of every random choice (default 0); same seed, same report numbers.
-    sections : sequence of str, optional
-        A subset of ``("fairing", "fit", "samplers")`` (default all; the sweep and state
-        sections appear when given).
+    sections : sequence of str or str, optional
+        A subset of ``("fairing", "fit", "samplers")`` (or a comma-separated string; default
+        all, ``()`` none); the sweep and state sections appear when given.
     settings : ReportSettings, optional
         Overrides ``quick``/``seed``.
 
@@ -604,6 +601,8 @@ def build_report(path: str | os.PathLike, *, quick: bool = False, sweep: Any = N
         ``state`` not a mapping.
     """
     all_sections = ("fairing", "fit", "samplers")
+    if isinstance(sections, str):
+        sections = [x.strip() for x in sections.split(",") if x.strip()]
     chosen = all_sections if sections is None else tuple(sections)
     bad = [x for x in chosen if x not in all_sections]
     if bad:
