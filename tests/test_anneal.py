@@ -268,3 +268,30 @@ def test_default_annealing_reaches_the_grid_search_optimum_on_a_patch():
         np.stack(np.meshgrid(*g, indexing="ij"), axis=-1).reshape(-1, 2))))
     hits = [fair(s, rng=seed, tessellation=4).energy <= grid_min * 1.005 for seed in range(10)]
     assert sum(hits) >= 9, hits
+
+
+def test_sweeps_are_metropolis_steps_per_temperature():
+    pr = FairingProblem(shapes.curve("gauss"))
+    sch = GeometricCooling(5.0, 0.9)
+    one = list(Metropolis(sweeps=1).states(pr, sch, 0, every=1000))[-1]
+    many = list(Metropolis(sweeps=15).states(pr, sch, 0, every=1000))[-1]
+    assert one.iteration == many.iteration == sch.n_iterations
+    assert many.n_evaluations > 10 * one.n_evaluations
+    assert many.n_evaluations <= 15 * sch.n_iterations + 1
+
+
+def test_problem_input_checks():
+    pr = FairingProblem(shapes.surface("rugby"))
+    with pytest.raises(ValueError, match=r"x must have shape \(4,\)"):
+        pr.energy([1.0, 2.0])
+    with pytest.raises(ValueError, match=r"X must have shape \(m, 4\)"):
+        pr.energy_batch(np.zeros(4))
+    with pytest.raises(TypeError, match="bound must be a number"):
+        FairingProblem(shapes.curve("wave"), bound="wide")
+    with pytest.raises(ValueError, match="no interior knots"):
+        FairingProblem(kl.NurbsCurve(np.eye(4)[:, :2]))
+    with pytest.raises(TypeError, match="callable metric takes no options"):
+        FairingProblem(shapes.curve("wave"), metric=lambda s: 1.0, dt=0.2)
+    with pytest.raises(ValueError, match="blocks"):
+        list(Metropolis(blocks=[[0], [9]]).states(FairingProblem(shapes.curve("wave")),
+                                                  GeometricCooling(1.0), 0))
