@@ -7,6 +7,7 @@ the points to zero mean and unit RMS; ``alpha`` and ``eps`` act in these units.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -18,6 +19,8 @@ from .nurbs import NurbsCurve
 WTOL = 1e-3
 #: lambda (relative to trace(A)/trace(B)) that Elsässer's solve starts from
 LAMBDA0 = 1e-2
+#: the polish keeps log-weights within +-LOG_WMAX of their mean (weight ratio <= 1e6)
+LOG_WMAX = float(np.log(1e3))
 #: forward-difference step of the knot Jacobian, in unit-interval knot units
 FD_STEP = 1e-7
 
@@ -247,7 +250,8 @@ def polish(data: Data, kn: np.ndarray, degree: int, y0: np.ndarray, spans: np.nd
     """Levenberg-Marquardt on ``(P, log w)`` minimising the true residual ``sum |X(t_i) - M_i|^2``.
 
     ``y0`` are homogeneous coefficients ``(n*(dim+1),)`` with positive weights; the weights stay
-    positive (``w = exp(s)``). The cost never increases. Returns the homogeneous coefficients
+    positive (``w = exp(s)``) and ``|s - mean(s)| <= LOG_WMAX`` (steps are projected there, so
+    no weight degenerates to 0). The cost never increases. Returns the homogeneous coefficients
     and the rss (normalised units).
     """
     dim = data.dim
@@ -261,7 +265,7 @@ def polish(data: Data, kn: np.ndarray, degree: int, y0: np.ndarray, spans: np.nd
         return FK.polish_normal(spans, vals, degree, v[: n * dim].reshape(n, dim),
                                 np.ascontiguousarray(v[n * dim:]), data.y, want)
 
-    cost, hmat, grad = at(v, True)
+    cost, hmat, grad, _ = at(v, True)
     mu, nu = 1e-6, 2.0
     for _ in range(max_iter):
         diag = np.maximum(np.diag(hmat), 1e-12 * max(np.max(np.diag(hmat)), 1e-300))
@@ -269,6 +273,8 @@ def polish(data: Data, kn: np.ndarray, degree: int, y0: np.ndarray, spans: np.nd
         while nu < 2.0**30:
             step = np.linalg.solve(hmat + mu * np.diag(diag), -grad)
             vn = v + step
+            sn = vn[n * dim:] - vn[n * dim:].mean()
+            vn[n * dim:] = np.clip(sn, -LOG_WMAX, LOG_WMAX)
             with np.errstate(all="ignore"):
                 cn = at(vn, False)[0] if np.all(np.isfinite(vn)) else np.inf
             if np.isfinite(cn) and cn < cost:
@@ -280,10 +286,109 @@ def polish(data: Data, kn: np.ndarray, degree: int, y0: np.ndarray, spans: np.nd
             break
         done = cost - cn <= 1e-14 * cost or cn <= 1e-30
         v = vn
-        cost, hmat, grad = at(v, True)
+        cost, hmat, grad, _ = at(v, True)
         if done:
             break
     pts = v[: n * dim].reshape(n, dim)
     w = np.exp(v[n * dim:])
     w = w / np.exp(np.mean(np.log(w)))
     return np.hstack([pts * w[:, None], w[:, None]]).ravel(), float(cost)
+
+
+def joint_refine(data: Data, theta: np.ndarray, y0: np.ndarray, degree: int, alpha: float,
+                 eps: float, max_iter: int = 50, ftol: float = 1e-10
+                 ) -> Iterator[tuple[np.ndarray, np.ndarray, float, int]]:
+    """Levenberg-Marquardt on knots (Jupp's log gaps), control points and log-weights together.
+
+    The true residual ``S_i = X(t_i) - M_i`` of the NURBS, penalised as in eq. 17:
+    ``sum (S_i + alpha Tail)^2``. Starts from unit-interval interior knots ``theta`` and
+    homogeneous coefficients ``y0`` (positive weights); log-weights stay within ``LOG_WMAX``
+    of their mean. Yields ``(theta, y, rss, n_evaluations)`` at the start and after every
+    accepted step (the cost never increases).
+    """
+    k, dim = theta.shape[0], data.dim
+    c = y0.reshape(-1, dim + 1)
+    n = c.shape[0]
+    w = c[:, -1]
+    s = np.log(w)
+    v = np.concatenate([knots_to_jupp(theta), (c[:, :-1] / w[:, None]).ravel(), s - s.mean()])
+    free = np.arange(degree + 1, degree + 1 + k, dtype=np.int64)
+    n_res = data.m * dim
+    spans = np.empty(data.m, dtype=np.int64)
+    vals = np.empty((data.m, degree + 1))
+    tgrad = np.empty(k)
+
+    def split(v):
+        th = np.empty(k)
+        g = FK.jupp_to_knots(v[:k], th)
+        return th, g, v[k: k + n * dim].reshape(n, dim), np.ascontiguousarray(v[k + n * dim:])
+
+    def penal(th, rss, ssum):
+        tl = float(FK.tail(th, eps, tgrad))
+        return rss + 2 * alpha * tl * ssum + n_res * (alpha * tl) ** 2, tl
+
+    def cost_at(v):
+        th, _, pts, lw = split(v)
+        kn = data.full_knots(th, degree)
+        FK.basis_rows(kn, degree, data.u, spans, vals)
+        rss, _, _, ssum = FK.polish_normal(spans, vals, degree, pts, lw, data.y, False)
+        return penal(th, rss, ssum)[0], rss
+
+    def hom(v):
+        th, _, pts, lw = split(v)
+        ww = np.exp(lw - lw.mean())
+        return th, np.hstack([pts * ww[:, None], ww[:, None]]).ravel()
+
+    def normal(v):
+        th, g, pts, lw = split(v)
+        kn = data.full_knots(th, degree)
+        rss, h, grad, cs, ssum = FK.joint_normal(kn, degree, data.u, free, FD_STEP, pts, lw,
+                                                  data.y)
+        cost, tl = penal(th, rss, ssum)
+        dmat = np.eye(h.shape[0])
+        dmat[:k, :k] = FK.jupp_jacobian(g)
+        h = dmat.T @ h @ dmat
+        grad = dmat.T @ grad
+        cs = dmat.T @ cs
+        tg = np.zeros(h.shape[0])
+        tg[:k] = dmat[:k, :k].T @ tgrad
+        h = h + alpha * (np.outer(cs, tg) + np.outer(tg, cs)) + n_res * alpha**2 * np.outer(tg, tg)
+        grad = grad + alpha * tl * cs + alpha * tg * ssum + n_res * alpha**2 * tl * tg
+        return cost, rss, h, grad
+
+    n_eval = 1
+    cost, rss, hmat, grad = normal(v)
+    if not np.isfinite(cost):
+        return
+    yield (*hom(v), rss, n_eval)
+    mu, nu = 1e-6, 2.0
+    for _ in range(max_iter):
+        diag = np.maximum(np.diag(hmat), 1e-12 * max(np.max(np.diag(hmat)), 1e-300))
+        accepted = False
+        while nu < 2.0**30:
+            try:
+                step = np.linalg.solve(hmat + mu * np.diag(diag), -grad)
+            except np.linalg.LinAlgError:
+                mu *= nu
+                nu *= 2.0
+                continue
+            vn = v + step
+            sn = vn[k + n * dim:] - vn[k + n * dim:].mean()
+            vn[k + n * dim:] = np.clip(sn, -LOG_WMAX, LOG_WMAX)
+            with np.errstate(all="ignore"):
+                cn, rn = cost_at(vn) if np.all(np.isfinite(vn)) else (np.inf, np.inf)
+            n_eval += 1
+            if np.isfinite(cn) and cn < cost:
+                mu, nu, accepted = max(mu / 3.0, 1e-12), 2.0, True
+                break
+            mu *= nu
+            nu *= 2.0
+        if not accepted:
+            return
+        done = cost - cn <= ftol * cost or rn <= 1e-28 * n_res
+        v = vn
+        cost, rss, hmat, grad = normal(v)
+        n_eval += k
+        yield (*hom(v), rss, n_eval)
+        if done:
+            return

@@ -529,7 +529,7 @@ def polish_normal(spans, vals, degree, pts, logw, y_data, want_jac):
     """Cost ``sum |X_i - M_i|^2`` and, if ``want_jac``, ``(JtJ, Jtr)`` w.r.t. ``(P, log w)``.
 
     Columns: ``P[a, c]`` at ``a*dim + c``, ``log w[a]`` at ``n*dim + a``. Returns
-    ``(cost, JtJ, Jtr)``; ``cost`` is ``inf`` where a weight sum is not positive.
+    ``(cost, JtJ, Jtr, ressum)``; ``cost`` is ``inf`` where a weight sum is not positive.
     """
     p = degree
     m, dim = y_data.shape
@@ -543,6 +543,7 @@ def polish_normal(spans, vals, degree, pts, logw, y_data, want_jac):
     nw = np.empty(p + 1)
     x = np.empty(dim)
     cost = 0.0
+    ressum = 0.0
     for i in range(m):
         s0 = spans[i] - p
         big_w = 0.0
@@ -550,7 +551,7 @@ def polish_normal(spans, vals, degree, pts, logw, y_data, want_jac):
             nw[a] = vals[i, a] * w[s0 + a]
             big_w += nw[a]
         if not big_w > 0:
-            return np.inf, jtj, jtr
+            return np.inf, jtj, jtr, 0.0
         for a in range(p + 1):
             nw[a] /= big_w
         for c in range(dim):
@@ -561,6 +562,7 @@ def polish_normal(spans, vals, degree, pts, logw, y_data, want_jac):
         for c in range(dim):
             r = x[c] - y_data[i, c]
             cost += r * r
+            ressum += r
             if not want_jac:
                 continue
             for a in range(p + 1):
@@ -574,4 +576,116 @@ def polish_normal(spans, vals, degree, pts, logw, y_data, want_jac):
                 jtr[ce] += ve * r
                 for f in range(2 * (p + 1)):
                     jtj[ce, cols[f]] += ve * jv[f]
-    return cost, jtj, jtr
+    return cost, jtj, jtr, ressum
+
+
+@njit(cache=True, nogil=True)
+def joint_normal(knots, degree, u, free, h, pts, logw, y_data):
+    """Cost, ``JtJ``, ``Jtr``, column sums and residual sum of the true NURBS residuals.
+
+    Unknowns, in column order: the knots ``knots[free]`` (K), ``P[a, c]`` at ``K + a*dim + c``,
+    ``log w[a]`` at ``K + n*dim + a``. Knot columns are forward differences (step ``h``, sign
+    flipped where the next knot is closer) over the support window of the moved knot only;
+    control point and weight columns are analytic. Returns
+    ``(cost, JtJ, Jtr, colsum, ressum)``; ``cost`` is ``inf`` if a weight sum is not positive.
+    """
+    p = degree
+    m, dim = y_data.shape
+    n = pts.shape[0]
+    nk = free.shape[0]
+    nvar = nk + n * (dim + 1)
+    w = np.exp(logw)
+    jtj = np.zeros((nvar, nvar))
+    jtr = np.zeros(nvar)
+    colsum = np.zeros(nvar)
+    ressum = 0.0
+    lo = np.zeros(nk, dtype=np.int64)
+    hi = np.zeros(nk, dtype=np.int64)
+    step = np.zeros(nk)
+    kts = np.empty((nk, knots.shape[0]))
+    for k in range(nk):
+        j = free[k]
+        hk = h
+        if knots[j] + hk > knots[j + 1]:
+            hk = -hk
+        if knots[j] + hk < knots[j - 1]:
+            continue
+        kts[k] = knots
+        kts[k, j] += hk
+        step[k] = hk
+        lo[k] = np.searchsorted(u, kts[k, j - p - 1], side="left")
+        hi[k] = np.searchsorted(u, kts[k, j + p + 1], side="right")
+    work = np.empty((2, p + 1))
+    nb = np.empty(p + 1)
+    nw = np.empty(p + 1)
+    x = np.empty(dim)
+    xk = np.empty(dim)
+    ne = 2 * (p + 1) + nk
+    cols = np.empty(ne, dtype=np.int64)
+    jv = np.empty((ne, dim))
+    cost = 0.0
+    for i in range(m):
+        s = find_span(knots, p, u[i])
+        basis_funs(knots, p, s, u[i], nb, work)
+        s0 = s - p
+        big_w = 0.0
+        for a in range(p + 1):
+            nw[a] = nb[a] * w[s0 + a]
+            big_w += nw[a]
+        if not big_w > 0:
+            return np.inf, jtj, jtr, colsum, ressum
+        for a in range(p + 1):
+            nw[a] /= big_w
+        for c in range(dim):
+            acc = 0.0
+            for a in range(p + 1):
+                acc += nw[a] * pts[s0 + a, c]
+            x[c] = acc
+        # entries of this point's Jacobian rows (one row per coordinate)
+        e = 0
+        for a in range(p + 1):
+            cols[e] = nk + n * dim + s0 + a
+            for c in range(dim):
+                jv[e, c] = nw[a] * (pts[s0 + a, c] - x[c])
+            e += 1
+        for k in range(nk):
+            if step[k] == 0.0 or i < lo[k] or i >= hi[k]:
+                continue
+            kn = kts[k]
+            sk = find_span(kn, p, u[i])
+            basis_funs(kn, p, sk, u[i], nb, work)
+            bw = 0.0
+            for a in range(p + 1):
+                bw += nb[a] * w[sk - p + a]
+            for c in range(dim):
+                acc = 0.0
+                for a in range(p + 1):
+                    acc += nb[a] * w[sk - p + a] * pts[sk - p + a, c]
+                xk[c] = acc / bw
+            cols[e] = k
+            for c in range(dim):
+                jv[e, c] = (xk[c] - x[c]) / step[k]
+            e += 1
+        for c in range(dim):
+            r = x[c] - y_data[i, c]
+            cost += r * r
+            ressum += r
+            # P columns of coordinate c
+            for a in range(p + 1):
+                ca = nk + (s0 + a) * dim + c
+                va = nw[a]
+                jtr[ca] += va * r
+                colsum[ca] += va
+                for f in range(e):
+                    jtj[ca, cols[f]] += va * jv[f, c]
+                    jtj[cols[f], ca] += va * jv[f, c]
+                for b in range(p + 1):
+                    jtj[ca, nk + (s0 + b) * dim + c] += va * nw[b]
+            for f in range(e):
+                cf = cols[f]
+                vf = jv[f, c]
+                jtr[cf] += vf * r
+                colsum[cf] += vf
+                for g in range(e):
+                    jtj[cf, cols[g]] += vf * jv[g, c]
+    return cost, jtj, jtr, colsum, ressum

@@ -270,12 +270,18 @@ def _random_start(rng: np.random.Generator, k: int, eps: float) -> np.ndarray:
 
 def _search(data: C.Data, n_knots: int, degree: int, rational: bool, alpha: float, eps: float,
             rng: np.random.Generator, strategy: str, n_starts: int, max_evaluations: int,
-            knots0: np.ndarray | None) -> Iterator[tuple[int, np.ndarray, float, int, float]]:
-    """Yields ``(start, theta, rss, n_solves, best_rss)`` per LM iterate (normalised units)."""
+            knots0: np.ndarray | None) -> Iterator[tuple]:
+    """Yields ``(start, theta, rss, n_solves, best_rss, coef)`` per LM iterate (normalised).
+
+    ``coef`` is ``None`` during the search over the knots (the coefficients follow from the
+    knots), and the homogeneous coefficients in the final joint refinement of a NURBS, whose
+    iterates carry ``start = n_starts``.
+    """
     if n_knots == 0:
         kn = data.full_knots(np.empty(0), degree)
         _, rss, _, _ = C.solve_fixed(data, kn, degree, rational)
-        yield 0, np.empty(0), rss, 1, rss
+        y = _fixed(data, np.empty(0), degree, rational)[0] if rational else None
+        yield 0, np.empty(0), rss, 1, rss, y
         return
     equi = np.arange(1, n_knots + 1) / (n_knots + 1)
     first = equi if knots0 is None else knots0
@@ -295,20 +301,33 @@ def _search(data: C.Data, n_knots: int, degree: int, rational: bool, alpha: floa
                                           max_iter=iters, max_solves=left)
         for i in range(xs.shape[0]):
             best = min(best, rss[i])
-            yield s, prob.knots_of(xs[i]), float(rss[i]), int(solves[i]), best
+            yield s, prob.knots_of(xs[i]), float(rss[i]), int(solves[i]), best, None
         if xs.shape[0]:
             ends.append((float(costs[-1]), s, xs[-1]))
-    if starts == 1:
+    if starts > 1:
+        ends.sort(key=lambda e: e[0])
+        for _, s, x0 in ends[:_N_REFINE]:
+            left = max_evaluations - prob.n_solves
+            if left <= 0:
+                break
+            xs, costs, rss, solves = prob.run(x0, ftol=_FTOL, max_iter=_MAX_ITER,
+                                              max_solves=left)
+            for i in range(1, xs.shape[0]):
+                best = min(best, rss[i])
+                yield s, prob.knots_of(xs[i]), float(rss[i]), int(solves[i]), best, None
+            if xs.shape[0]:
+                ends.append((float(costs[-1]), s, xs[-1]))
+    if not rational or not ends:
         return
-    ends.sort(key=lambda e: e[0])
-    for _, s, x0 in ends[:_N_REFINE]:
-        left = max_evaluations - prob.n_solves
-        if left <= 0:
-            return
-        xs, _, rss, solves = prob.run(x0, ftol=_FTOL, max_iter=_MAX_ITER, max_solves=left)
-        for i in range(1, xs.shape[0]):
-            best = min(best, rss[i])
-            yield s, prob.knots_of(xs[i]), float(rss[i]), int(solves[i]), best
+    # a NURBS: the search used Elsässer's solution; finish on the true residual, knots,
+    # control points and weights together, from the best knots and their polished fit
+    _, s, xb = min(ends, key=lambda e: e[0])
+    theta = prob.knots_of(xb)
+    y0, _ = _fixed(data, theta, degree, True)
+    n0 = prob.n_solves
+    for th, y, rss, ne in C.joint_refine(data, theta, y0, degree, alpha, eps):
+        best = min(best, rss)
+        yield starts, th, rss, n0 + ne, best, y
 
 
 _WORK = 2e5  # default budget of the multi-start search, in units of m * n_knots * q^2 * 25
@@ -388,10 +407,10 @@ def fit_states(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
     ns = _default_starts(data.m, n_knots, q) if n_starts is None else int(n_starts)
     budget = int(max_evaluations) if max_evaluations is not None else 10**9
     th0 = _interior0(knots0, data, n_knots)
-    for i, (s, theta, rss, nsol, best) in enumerate(
+    for i, (s, theta, rss, nsol, best, y) in enumerate(
             _search(data, n_knots, degree, rational, alpha, eps, gen, strategy, ns, budget, th0)):
-        kn = data.full_knots(theta, degree)
-        y, _, _, _ = C.solve_fixed(data, kn, degree, rational)
+        if y is None:
+            y = C.solve_fixed(data, data.full_knots(theta, degree), degree, rational)[0]
         yield FitState(i, data.rss_units(rss), theta * data.width + data.a, nsol,
                        data.curve(theta, y, degree, rational), s, data.rss_units(best))
 
@@ -468,15 +487,20 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
     budget = int(max_evaluations) if max_evaluations is not None else 10**9
     th0 = _interior0(knots0, data, n_knots)
     rows: list[tuple] = []
-    best_theta, best_rss = None, np.inf
+    best_theta, best_rss, final = None, np.inf, None
     for rec in _search(data, n_knots, degree, rational, alpha, eps, gen, strategy, ns, budget,
                        th0):
         rows.append(rec)
-        if rec[2] < best_rss:
+        if rec[5] is not None:
+            final = rec  # the joint refinement of a NURBS: its last iterate is the fit
+        elif rec[2] < best_rss:
             best_rss, best_theta = rec[2], rec[1]
-    if best_theta is None:
+    if final is not None:
+        best_theta, y, rss = final[1], final[5], final[2]
+    elif best_theta is None:
         raise ValueError("the search found no admissible knot vector (singular system)")
-    y, rss = _fixed(data, best_theta, degree, rational)
+    else:
+        y, rss = _fixed(data, best_theta, degree, rational)
     curve = data.curve(best_theta, y, degree, rational)
     rss_u = data.rss_units(rss)
     aic, bic, _ = _information(data, rss_u, n_knots, degree, rational)
