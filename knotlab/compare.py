@@ -55,7 +55,7 @@ SAMPLERS: dict[str, Callable[[], Any]] = {
     "metropolis": lambda: Metropolis("single"),
     "metropolis-single": lambda: Metropolis("single"),
     "metropolis-all": lambda: Metropolis("all"),
-    "emcee": lambda: EnsembleSampler(),
+    "emcee": lambda: EnsembleSampler(),  # default moves: DE 0.8 + DE-snooker 0.2
     "emcee-stretch": lambda: EnsembleSampler(moves="stretch"),
     "emcee-de": lambda: EnsembleSampler(moves="de"),
     "emcee-desnooker": lambda: EnsembleSampler(moves="desnooker"),

@@ -62,6 +62,7 @@ import numpy as np
 from .anneal import State
 
 __all__ = [
+    "DEFAULT_MOVES",
     "MOVES",
     "EnsembleSampler",
     "EnsembleState",
@@ -79,6 +80,11 @@ MOVES: dict[str, type] = {
     "desnooker": emcee.moves.DESnookerMove,
     "kde": emcee.moves.KDEMove,
 }
+
+#: Default moves: differential evolution with 20 % snooker updates (emcee's documented mixture
+#: for multimodal targets). On the paper's curves it anneals better than the stretch move at an
+#: equal budget (``bench/bench_compare.py``).
+DEFAULT_MOVES: tuple[tuple[str, float], ...] = (("de", 0.8), ("desnooker", 0.2))
 
 _MIN_AUTOCORR_STEPS = 10
 _MAX_INIT_ROUNDS = 100
@@ -113,9 +119,10 @@ def make_moves(moves: Any = None) -> list[tuple[Any, float]]:
     Parameters
     ----------
     moves : None, str, emcee move, or sequence
-        ``None`` (stretch move), a name from :data:`MOVES` (``"stretch"``, ``"walk"``, ``"de"``,
-        ``"desnooker"``, ``"kde"``), an :class:`emcee.moves.Move` instance, or a sequence of these
-        or of ``(move, weight)`` pairs, e.g. ``[("de", 0.8), ("desnooker", 0.2)]``.
+        ``None`` (:data:`DEFAULT_MOVES`), a name from :data:`MOVES` (``"stretch"``, ``"walk"``,
+        ``"de"``, ``"desnooker"``, ``"kde"``), an :class:`emcee.moves.Move` instance, or a
+        sequence of these or of ``(move, weight)`` pairs, e.g.
+        ``[("de", 0.8), ("desnooker", 0.2)]``.
 
     Returns
     -------
@@ -123,7 +130,7 @@ def make_moves(moves: Any = None) -> list[tuple[Any, float]]:
         Fresh move objects for names; weights as given (emcee normalises them).
     """
     if moves is None:
-        return [(emcee.moves.StretchMove(), 1.0)]
+        moves = DEFAULT_MOVES
     if isinstance(moves, str | emcee.moves.Move):
         return [(_one_move(moves), 1.0)]
     if not isinstance(moves, Sequence) or len(moves) == 0:
@@ -262,7 +269,7 @@ class EnsembleSampler:
         even number (``max(8, 4 * (ndim + 1))`` when a KDE move is used: the KDE of a
         half-ensemble needs more points than dimensions).
     moves : None, str, emcee move or sequence, optional
-        See :func:`make_moves`; default the stretch move.
+        See :func:`make_moves`; default :data:`DEFAULT_MOVES` (DE 0.8, DE-snooker 0.2).
     init_scale : float, optional
         Walkers start uniformly in ``x0 + init_scale * (box - x0)``, i.e. in a box around the
         default knots shrunk by this factor, ``0 < init_scale <= 1``.

@@ -218,7 +218,9 @@ def test_make_moves():
     assert [w for _, w in m] == [0.8, 0.2]
     own = emcee.moves.StretchMove(a=3.0)
     assert make_moves(own)[0][0] is own
-    assert isinstance(make_moves(None)[0][0], emcee.moves.StretchMove)
+    default = make_moves(None)
+    assert [type(x) for x, _ in default] == [emcee.moves.DEMove, emcee.moves.DESnookerMove]
+    assert isinstance(make_moves("stretch")[0][0], emcee.moves.StretchMove)
     assert isinstance(make_moves("DE-Snooker")[0][0], emcee.moves.DESnookerMove)
 
 
