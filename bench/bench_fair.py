@@ -32,22 +32,25 @@ def _best_of(f, repeat: int = 5) -> float:
     return min(f() for _ in range(repeat))
 
 
-def compiled_per_iteration(problem: FairingProblem, n_iter: int, t0: float) -> tuple[float, int]:
-    """Seconds per iteration of the compiled loop (one chunk per 1000 iterations)."""
+def compiled_per_iteration(problem: FairingProblem, n_iter: int,
+                           t0: float) -> tuple[float, float, int]:
+    """Wall and CPU seconds per iteration of the compiled loop (chunks of 1000 iterations)."""
     factor = math.exp(math.log(1e-4) / n_iter)
     sch = GeometricCooling(t0, factor)
 
-    def once() -> float:
-        start = time.perf_counter()
+    def once(clock) -> float:
+        start = clock()
         for _ in Metropolis().states(problem, sch, 0, every=1000):
             pass
-        return (time.perf_counter() - start) / sch.n_iterations
+        return (clock() - start) / sch.n_iterations
 
     list(Metropolis().states(problem, GeometricCooling(t0, 0.9), 0, every=10))  # warm up
-    return _best_of(once), sch.n_iterations
+    return (_best_of(lambda: once(time.perf_counter)), _best_of(lambda: once(time.process_time)),
+            sch.n_iterations)
 
 
-def geomdl_per_iteration(curve: kl.NurbsCurve, n_iter: int, t0: float, dt: float = 0.1) -> float:
+def geomdl_per_iteration(curve: kl.NurbsCurve, n_iter: int, t0: float, dt: float = 0.1,
+                         clock=time.perf_counter) -> float:
     """The same Metropolis loop (single-knot moves, box, geometric cooling) on geomdl."""
     g = curve.to_geomdl()
     lo, hi = curve.domain
@@ -68,7 +71,7 @@ def geomdl_per_iteration(curve: kl.NurbsCurve, n_iter: int, t0: float, dt: float
     rng = np.random.default_rng(0)
     e = phi(x)
     t = t0
-    start = time.perf_counter()
+    start = clock()
     for _ in range(n_iter):
         j = rng.integers(x.size)
         xn = x.copy()
@@ -78,7 +81,7 @@ def geomdl_per_iteration(curve: kl.NurbsCurve, n_iter: int, t0: float, dt: float
             if en <= e or rng.random() < math.exp(-(en - e) / t):
                 x, e = xn, en
         t *= 0.999
-    return (time.perf_counter() - start) / n_iter
+    return (clock() - start) / n_iter
 
 
 def mean_sd(a) -> str:
@@ -98,11 +101,16 @@ def main() -> None:
     c = seven_point_cubic()
     pr = FairingProblem(c)
     t0 = auto_temperature(pr, 0)
-    per_it, n_it = compiled_per_iteration(pr, 20000, t0)
+    per_it, cpu_it, n_it = compiled_per_iteration(pr, 20000, t0)
     per_geomdl = geomdl_per_iteration(c, 300, t0)
-    print(f"   knotlab (numba) : {per_it * 1e6:8.2f} us/iteration  ({n_it} iterations, best of 5)")
-    print(f"   geomdl loop     : {per_geomdl * 1e6:8.1f} us/iteration  (300 iterations)")
-    print(f"   speed-up        : {per_geomdl / per_it:8.0f}x   (goal: <= 3 us, >= 100x)")
+    cpu_geomdl = geomdl_per_iteration(c, 300, t0, clock=time.process_time)
+    print("                       wall time        CPU time of this process")
+    print(f"   knotlab (numba) : {per_it * 1e6:8.2f} us/it   {cpu_it * 1e6:8.2f} us/it   "
+          f"({n_it} iterations, best of 5)")
+    print(f"   geomdl loop     : {per_geomdl * 1e6:8.1f} us/it   {cpu_geomdl * 1e6:8.1f} us/it   "
+          "(300 iterations)")
+    print(f"   speed-up        : {per_geomdl / per_it:8.0f}x      {cpu_geomdl / cpu_it:8.0f}x      "
+          "(goal: <= 3 us, >= 100x)")
     X = pr.x0 + np.random.default_rng(1).uniform(-0.5, 0.5, (20000, pr.ndim))
     pr.energy_batch(X[:2])
     tb = _best_of(lambda: (lambda s: (pr.energy_batch(X), time.perf_counter() - s)[1])(
@@ -120,9 +128,10 @@ def main() -> None:
     s = shapes.surface("gauss")
     ps = FairingProblem(s)
     t0s = auto_temperature(ps, 0)
-    per_its, n_its = compiled_per_iteration(ps, 3000, t0s)
-    print(f"   knotlab (numba) : {per_its * 1000:8.3f} s per 1000 iterations ({n_its} "
-          f"iterations; goal <= 0.25 s; the paper: about 240 s)")
+    per_its, cpu_its, n_its = compiled_per_iteration(ps, 3000, t0s)
+    print(f"   knotlab (numba) : {per_its * 1000:8.3f} s per 1000 iterations wall, "
+          f"{cpu_its * 1000:.3f} s CPU ({n_its} iterations; goal <= 0.25 s; the paper: "
+          "about 240 s)")
 
     print(f"   load average now: {os.getloadavg()[0]:.2f}")
 

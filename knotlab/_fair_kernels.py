@@ -51,12 +51,33 @@ _DEG = 180.0 / math.pi
 # small geometry helpers
 # --------------------------------------------------------------------------------------------
 @njit(cache=True, nogil=True)
+def _atan2p(y, x):
+    """``atan2(y, x)`` for ``y >= 0``; small angles (``y < x / 8``, under 7.2 degrees) by the
+    odd Taylor series of ``atan`` to ``r**17`` (truncation error below ``r**19 / 19 < 1e-18``),
+    which is 2-3x faster than the libm call and as accurate; ``atan2`` otherwise."""
+    if x > 0.0 and y < 0.125 * x:
+        r = y / x
+        r2 = r * r
+        t = 1.0 / 17.0
+        t = 1.0 / 15.0 - r2 * t
+        t = 1.0 / 13.0 - r2 * t
+        t = 1.0 / 11.0 - r2 * t
+        t = 1.0 / 9.0 - r2 * t
+        t = 1.0 / 7.0 - r2 * t
+        t = 1.0 / 5.0 - r2 * t
+        t = 1.0 / 3.0 - r2 * t
+        t = 1.0 - r2 * t
+        return r * t
+    return math.atan2(y, x)
+
+
+@njit(cache=True, nogil=True)
 def _angle(ax, ay, az, bx, by, bz):
     """Angle between two vectors in degrees (0 if either is zero: atan2(0, 0) = 0)."""
     cx = ay * bz - az * by
     cy = az * bx - ax * bz
     cz = ax * by - ay * bx
-    return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + az * bz) * _DEG
+    return _atan2p(math.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + az * bz) * _DEG
 
 
 @njit(cache=True, nogil=True)
@@ -80,11 +101,11 @@ def _curve_point(knots, p, cpw, dim, u, out, i, nb, work, acc):
 def _chord_angle(px, py, pz, dx, dy, dz, planar):
     """Angle between two chords in radians (the planar case without the 3-D cross product)."""
     if planar:
-        return math.atan2(abs(px * dy - py * dx), px * dx + py * dy)
+        return _atan2p(abs(px * dy - py * dx), px * dx + py * dy)
     cx = py * dz - pz * dy
     cy = pz * dx - px * dz
     cz = px * dy - py * dx
-    return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), px * dx + py * dy + pz * dz)
+    return _atan2p(math.sqrt(cx * cx + cy * cy + cz * cz), px * dx + py * dy + pz * dz)
 
 
 @njit(cache=True, nogil=True)
