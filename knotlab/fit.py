@@ -429,8 +429,9 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
     points : array_like, shape (m, dim) or (m,)
         The data ``M_i``.
     n_knots : int or "auto"
-        Number of free interior knots; ``"auto"`` tries ``0 .. max_knots`` and keeps the count
-        with the least ``criterion``.
+        Number of free interior knots; ``"auto"`` tries ``0 .. max_knots`` (each with a third
+        of the default starts unless ``n_starts`` is given) and keeps the count with the least
+        ``criterion``.
     degree : int, optional
         Polynomial degree (default 3, cubic).
     rational : bool, optional
@@ -527,9 +528,12 @@ def _fit_auto(t, p, data, degree, rational, alpha, eps, gen, strategy, n_starts,
         raise ValueError(f"max_knots must be >= 0, got {max_knots}")
     counts, rss_l, crit_l, results = [], [], [], []
     best_i, since = 0, 0
+    q = data.dim + (1 if rational else 0)
     for k in range(kmax + 1):
+        # each count gets a third of the default starts
+        ns = n_starts if n_starts is not None else max(1, _default_starts(data.m, k, q) // 3)
         r = fit(t, p, n_knots=k, degree=degree, rational=rational, alpha=alpha, eps=eps,
-                rng=gen, strategy=strategy, n_starts=n_starts, max_evaluations=max_evaluations)
+                rng=gen, strategy=strategy, n_starts=ns, max_evaluations=max_evaluations)
         aic, bic, gcv = _information(data, r.rss, k, degree, rational)
         value = {"bic": bic, "aic": aic, "gcv": gcv}[criterion]
         counts.append(k)

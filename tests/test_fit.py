@@ -1,0 +1,361 @@
+"""Free-knot NURBS/B-spline approximation: fixed-knot solves, the knot search, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy.interpolate import make_lsq_spline
+
+import knotlab as kl
+from knotlab import _fit_core as C
+from knotlab import _fit_kernels as FK
+from knotlab.params import parametrize
+
+FAST = settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+def _nurbs(rng, interior, dim=2, degree=3):
+    kn = np.r_[[0.0] * (degree + 1), interior, [1.0] * (degree + 1)]
+    n = kn.size - degree - 1
+    return kl.NurbsCurve(rng.normal(size=(n, dim)), rng.uniform(0.5, 2.0, n), kn, degree)
+
+
+# --------------------------------------------------------------------------------------------
+# fixed knots
+# --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("degree", [1, 2, 3, 4])
+def test_fixed_bspline_matches_scipy_lsq(degree):
+    rng = np.random.default_rng(degree)
+    t = np.sort(rng.uniform(0, 10, 120))
+    y = np.column_stack([np.sin(t), np.cos(0.5 * t)]) + rng.normal(0, 0.05, (120, 2))
+    interior = np.array([1.5, 3.0, 4.2, 6.0, 8.1])
+    c = kl.fixed_knot_fit(t, y, interior, degree=degree, rational=False)
+    kn = np.r_[[t[0]] * (degree + 1), interior, [t[-1]] * (degree + 1)]
+    ref = make_lsq_spline(t, y, kn, degree)
+    np.testing.assert_allclose(c.control_points, ref.c, atol=1e-10)
+    np.testing.assert_array_equal(c.weights, 1.0)
+    np.testing.assert_allclose(c.knots, kn, atol=1e-12)
+
+
+def test_fixed_full_knot_vector_accepted():
+    rng = np.random.default_rng(1)
+    t = np.linspace(0.1, 0.9, 60)
+    y = np.sin(6 * t) + rng.normal(0, 0.01, 60)
+    kn = [0, 0, 0, 0, 0.3, 0.6, 1, 1, 1, 1]
+    c = kl.fixed_knot_fit(t, y, kn, rational=False)
+    ref = make_lsq_spline(t, y, kn, 3)
+    np.testing.assert_allclose(c.control_points[:, 0], ref.c, atol=1e-10)
+
+
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_fixed_nurbs_reproduces_nurbs_data(dim):
+    rng = np.random.default_rng(10 + dim)
+    c = _nurbs(rng, [0.15, 0.4, 0.55, 0.8], dim=dim)
+    t = np.linspace(0, 1, 150)
+    pts = c.evaluate(t)
+    f = kl.fixed_knot_fit(t, pts, c.knots)
+    np.testing.assert_allclose(f.evaluate(t), pts, atol=1e-12)
+    np.testing.assert_allclose(f.weights / f.weights[0], c.weights / c.weights[0], rtol=1e-10)
+    assert np.all(f.weights > 0)
+
+
+@FAST
+@given(seed=st.integers(0, 10**6), n_int=st.integers(1, 6))
+def test_nurbs_never_worse_than_bspline_on_same_knots(seed, n_int):
+    rng = np.random.default_rng(seed)
+    m = 40 + 10 * n_int
+    t = np.sort(rng.uniform(0, 1, m))
+    pts = np.column_stack([np.cos(3 * t), np.sin(5 * t) * t]) + rng.normal(0, 0.05, (m, 2))
+    interior = np.sort(rng.uniform(0.1, 0.9, n_int))
+    interior = np.maximum.accumulate(interior + np.arange(n_int) * 1e-3)
+    cb = kl.fixed_knot_fit(t, pts, interior, rational=False)
+    cn = kl.fixed_knot_fit(t, pts, interior, rational=True)
+    rb = np.sum((cb.evaluate(t) - pts) ** 2)
+    rn = np.sum((cn.evaluate(t) - pts) ** 2)
+    assert rn <= rb * (1 + 1e-12)
+    assert np.all(cn.weights > 0)
+
+
+def test_elsasser_weights_positive_and_lambda_raised():
+    # data far from the origin make Elsässer's solve need a larger lambda; weights stay > 0
+    rng = np.random.default_rng(0)
+    t = np.linspace(0, 1, 80)
+    pts = np.column_stack([t, np.abs(np.sin(9 * t))]) + rng.normal(0, 0.2, (80, 2))
+    d = C.Data(*C.check_data(t, pts))
+    kn = d.full_knots(np.linspace(0, 1, 12)[1:-1], 3)
+    y, _, _, _ = C.solve_fixed(d, kn, 3, True, lam0=1e-12)
+    w = y.reshape(-1, 3)[:, -1]
+    assert np.all(w > C.WTOL * w.max())
+
+
+# --------------------------------------------------------------------------------------------
+# the knot search
+# --------------------------------------------------------------------------------------------
+def test_titanium_default_call():
+    x, y = kl.data.titanium()
+    r = kl.fit(x, y, n_knots=5, rational=False, rng=0)
+    assert r.rss <= 0.00773
+    np.testing.assert_allclose(r.knots, [835.5, 876.5, 898.2, 916.3, 974.0], atol=0.3)
+    # the fit is the least-squares spline on its knots (variable projection is exact)
+    ref = make_lsq_spline(x, y, r.curve.knots, 3)
+    assert np.sum((ref(x) - y) ** 2) == pytest.approx(r.rss, rel=1e-9)
+
+
+def test_titanium_default_rng_none_reaches_the_figure():
+    x, y = kl.data.titanium()
+    assert kl.fit(x, y, n_knots=5, rational=False).rss <= 0.00773
+
+
+def test_titanium_equidistant_is_the_paper_method_and_worse():
+    x, y = kl.data.titanium()
+    r = kl.fit(x, y, n_knots=5, rational=False, strategy="equidistant")
+    equi = kl.fixed_knot_fit(x, y, np.linspace(595, 1075, 7)[1:-1], rational=False)
+    assert np.sum((equi.evaluate(x)[:, 0] - y) ** 2) == pytest.approx(1.526, abs=5e-4)
+    assert 0.00773 < r.rss < 1.526
+    assert r.trace["start"].max() == 0
+
+
+def test_recovers_known_knots_from_noisy_bspline_data():
+    rng = np.random.default_rng(5)
+    true = np.array([0.2, 0.45, 0.7])
+    c = kl.NurbsCurve([0.0, 1.5, -1.0, 2.0, 0.5, -0.5, 1.0], knots=np.r_[[0] * 4, true, [1] * 4])
+    t = np.sort(rng.uniform(0, 1, 400))
+    y = c.evaluate(t)[:, 0] + rng.normal(0, 0.003, t.size)
+    r = kl.fit(t, y, n_knots=3, rational=False, rng=1)
+    np.testing.assert_allclose(r.knots, true, atol=0.01)
+    at_true = kl.fixed_knot_fit(t, y, true, rational=False)
+    assert r.rss <= np.sum((at_true.evaluate(t)[:, 0] - y) ** 2)
+
+
+def test_free_knot_nurbs_reproduces_nurbs_data():
+    rng = np.random.default_rng(3)
+    c = _nurbs(rng, [0.15, 0.4, 0.55, 0.8])
+    t = np.linspace(0, 1, 150)
+    pts = c.evaluate(t)
+    r = kl.fit(t, pts, n_knots=4, rng=0)
+    assert r.rss < 1e-24
+    np.testing.assert_allclose(r.knots, c.interior_knots, atol=1e-9)
+    np.testing.assert_allclose(r.curve.evaluate(t), pts, atol=1e-11)
+
+
+def test_same_seed_same_result_bit_for_bit():
+    t, p = kl.data.w_form(rng=2)
+    a = kl.fit(t, p, n_knots=3, rng=7)
+    b = kl.fit(t, p, n_knots=3, rng=7)
+    np.testing.assert_array_equal(a.curve.control_points, b.curve.control_points)
+    np.testing.assert_array_equal(a.curve.knots, b.curve.knots)
+    assert a.rss == b.rss and a.n_evaluations == b.n_evaluations
+
+
+def test_result_trace_and_information_criteria():
+    t, p = kl.data.w_form(rng=4)
+    r = kl.fit(t, p, n_knots=3, rng=0)
+    tr = r.trace
+    lengths = {len(tr[k]) for k in ("iteration", "rss", "n_evaluations", "start", "best_rss",
+                                    "knots")}
+    assert len(lengths) == 1 and lengths.pop() > 3
+    assert np.all(np.diff(tr["n_evaluations"]) >= 0) and tr["n_evaluations"][-1] == \
+        r.n_evaluations
+    assert np.all(np.diff(tr["best_rss"]) <= 0)
+    assert r.rss == pytest.approx(np.sum((r.curve.evaluate(t) - p) ** 2), rel=1e-12)
+    n_obs, n_basis = t.size * 2, 3 + 4
+    k = n_basis * 2 + n_basis - 1 + 3
+    assert r.bic == pytest.approx(n_obs * np.log(r.rss / n_obs) + k * np.log(n_obs))
+    assert r.aic == pytest.approx(n_obs * np.log(r.rss / n_obs) + 2 * k)
+    assert r.n_knots == 3 and r.knots.shape == (3,)
+
+
+def test_fit_states_stream_the_search():
+    x, y = kl.data.titanium()
+    states = list(kl.fit_states(x, y, n_knots=5, rational=False, rng=0, n_starts=3))
+    r = kl.fit(x, y, n_knots=5, rational=False, rng=0, n_starts=3)
+    assert len(states) == len(r.trace["rss"])
+    assert [s.iteration for s in states] == list(range(len(states)))
+    np.testing.assert_allclose([s.rss for s in states], r.trace["rss"])
+    s = states[-1]
+    assert isinstance(s, kl.FitState) and isinstance(s.curve, kl.NurbsCurve)
+    assert s.rss == pytest.approx(np.sum((s.curve.evaluate(x)[:, 0] - y) ** 2), rel=1e-9)
+    np.testing.assert_allclose(s.knots, s.curve.interior_knots)
+    assert min(st_.rss for st_ in states) == pytest.approx(r.rss, rel=1e-9)
+
+
+def test_nurbs_free_knots_beat_bspline_free_knots_on_w_form():
+    t, p = kl.data.w_form(rng=1)
+    rn = kl.fit(t, p, n_knots=4, rng=0)
+    rb = kl.fit(t, p, n_knots=4, rational=False, rng=0)
+    assert rn.rss < rb.rss
+    assert np.all(rn.curve.weights > 0)
+
+
+def test_n_knots_auto_picks_the_true_count_by_bic():
+    rng = np.random.default_rng(5)
+    c = kl.NurbsCurve(rng.normal(size=7), knots=np.r_[[0] * 4, [0.2, 0.45, 0.7], [1] * 4])
+    t = np.sort(rng.uniform(0, 1, 300))
+    y = c.evaluate(t)[:, 0] + rng.normal(0, 0.01, 300)
+    r = kl.fit(t, y, n_knots="auto", rational=False, rng=0, max_knots=6)
+    crit = r.criterion
+    assert r.n_knots == 3 and crit["name"] == "bic"
+    assert len(crit["n_knots"]) == len(crit["bic"]) == len(crit["rss"])
+    assert crit["n_knots"][np.argmin(crit["bic"])] == 3
+    g = kl.fit(t, y, n_knots="auto", rational=False, rng=0, max_knots=5, criterion="gcv")
+    assert g.n_knots >= 3 and "gcv" in g.criterion
+
+
+@pytest.mark.parametrize("method", ["uniform", "chord", "centripetal"])
+def test_point_cloud_params(method):
+    rng = np.random.default_rng(0)
+    ang = np.sort(rng.uniform(0, 1.5 * np.pi, 90))
+    pts = np.column_stack([np.cos(ang), np.sin(ang)])
+    u = parametrize(pts, method)
+    assert u[0] == 0 and u[-1] == 1 and np.all(np.diff(u) >= 0)
+    if method == "chord":
+        d = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        np.testing.assert_allclose(np.diff(u), d / d.sum())
+    r = kl.fit(method, pts, n_knots=2, rng=0, n_starts=2)
+    np.testing.assert_array_equal(r.params, u)
+    if method == "chord":  # ~ arc length on an arc: close to a rational parametrisation
+        assert r.rss < 1e-4
+    assert np.isfinite(r.rss) and np.all(r.curve.weights > 0)
+
+
+# --------------------------------------------------------------------------------------------
+# the penalty and the Jacobian
+# --------------------------------------------------------------------------------------------
+@FAST
+@given(raw=st.lists(st.floats(-0.2, 1.2), min_size=1, max_size=8),
+       eps=st.floats(0.0, 0.05))
+def test_tail_is_zero_iff_ordered_and_eps_apart(raw, eps):
+    x = np.array(raw)
+    grad = np.empty(x.size)
+    tl = FK.tail(x, eps, grad)
+    gaps = np.diff(np.r_[0.0, x, 1.0]) - eps
+    expect = np.sum(np.maximum(-gaps, 0) ** 3)
+    assert tl == pytest.approx(expect, rel=1e-12, abs=1e-300)
+    if np.all(gaps >= 0):
+        assert tl == 0
+    if gaps.min() < -1e-6:
+        assert tl > 0
+    h = 1e-6
+    for j in range(x.size):
+        xp, xm = x.copy(), x.copy()
+        xp[j] += h
+        xm[j] -= h
+        fd = (FK.tail(xp, eps, np.empty(x.size)) - FK.tail(xm, eps, np.empty(x.size))) / (2 * h)
+        assert grad[j] == pytest.approx(fd, rel=1e-4, abs=1e-9)
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 10**6), n_knots=st.integers(2, 6),
+       strategy=st.sampled_from(["equidistant", "multistart"]))
+def test_penalty_keeps_knots_ordered_and_eps_apart(seed, n_knots, strategy):
+    rng = np.random.default_rng(seed)
+    t = np.sort(rng.uniform(0, 1, 60))
+    y = np.where(t < rng.uniform(0.3, 0.7), 0.0, 1.0) + rng.normal(0, 0.05, 60)  # a step
+    eps = 0.03
+    r = kl.fit(t, y, n_knots=n_knots, rational=False, eps=eps, rng=seed, strategy=strategy,
+               n_starts=3)
+    lo, hi = t.min(), t.max()
+    gaps = np.diff(np.r_[lo, r.knots, hi]) / (hi - lo)
+    assert np.all(gaps > 0)
+    assert gaps.min() >= 0.9 * eps
+    for k in r.trace["knots"]:
+        assert np.all(np.diff(np.r_[lo, k, hi]) > 0)
+
+
+@pytest.mark.parametrize("rational", [False, True])
+def test_knot_jacobian_matches_central_differences(rational):
+    t, p = kl.data.w_form(rng=3)
+    d = C.Data(*C.check_data(t, p))
+    theta = np.array([0.2, 0.45, 0.5, 0.8])
+    prob = C.KnotProblem(d, 4, 3, rational, 0.0, 0.0, mode="raw")
+    kn = d.full_knots(theta, 3)
+    m, q = d.m, 2 + rational
+    spans, vals = np.empty(m, dtype=np.int64), np.empty((m, 4))
+    coef, res = np.empty(8 * q), np.empty((m, 2))
+
+    def resid(th):
+        r = np.empty((m, 2))
+        FK.evaluate(d.full_knots(th, 3), 3, d.u, d.y, prob.z, rational, prob.lam0, 0.0,
+                    spans, vals, coef, r)
+        return r.ravel()
+
+    jac = np.empty((m * 2, 4))
+    for j in range(4):
+        e = np.zeros(4)
+        e[j] = 1e-6
+        jac[:, j] = (resid(theta + e) - resid(theta - e)) / 2e-6
+    lam = FK.evaluate(kn, 3, d.u, d.y, prob.z, rational, prob.lam0, 0.0, spans, vals, coef, res)
+    jtj, jtr, colsum, _ = FK.jacobian_normal(kn, 3, d.u, d.y, prob.z, rational, lam, 0.0,
+                                             np.arange(4, 8), np.full(4, 1e-7), spans, vals,
+                                             coef, res)
+    np.testing.assert_allclose(jtj, jac.T @ jac, rtol=2e-4, atol=1e-6 * np.abs(jtj).max())
+    np.testing.assert_allclose(jtr, jac.T @ res.ravel(), rtol=2e-3,
+                               atol=1e-5 * np.abs(jac.T @ res.ravel()).max() + 1e-10)
+    np.testing.assert_allclose(colsum, jac.sum(axis=0), rtol=2e-3,
+                               atol=1e-5 * np.abs(jac).sum(axis=0).max())
+
+
+def test_jupp_transform_roundtrip_and_jacobian():
+    theta = np.array([0.1, 0.3, 0.35, 0.9])
+    z = C.knots_to_jupp(theta)
+    np.testing.assert_allclose(C.jupp_to_knots(z), theta, atol=1e-15)
+    out = np.empty(4)
+    g = FK.jupp_to_knots(z, out)
+    jac = FK.jupp_jacobian(g)
+    fd = np.empty((4, 4))
+    for j in range(4):
+        e = np.zeros(4)
+        e[j] = 1e-6
+        fd[:, j] = (C.jupp_to_knots(z + e) - C.jupp_to_knots(z - e)) / 2e-6
+    np.testing.assert_allclose(jac, fd, atol=1e-9)
+
+
+# --------------------------------------------------------------------------------------------
+# bad input
+# --------------------------------------------------------------------------------------------
+T = np.linspace(0, 1, 30)
+Y = np.sin(4 * T)
+
+
+@pytest.mark.parametrize(
+    ("params", "points", "kwargs", "exc", "match"),
+    [
+        (np.r_[T[:-1], np.nan], Y, {}, ValueError, r"params must be finite; params\[29\]=nan"),
+        (T, np.r_[Y[:-1], np.inf], {}, ValueError, r"points must be finite; points\[29, 0\]"),
+        (T[:-1], Y, {}, ValueError, "same length, got 29 and 30"),
+        (np.full(30, 0.5), Y, {}, ValueError, "params are all equal"),
+        (T, Y, {"n_knots": -1}, ValueError, "n_knots must be >= 0, got -1"),
+        (T, Y, {"n_knots": 2.5}, TypeError, "n_knots must be an integer"),
+        (T, Y, {"n_knots": "many"}, ValueError, "n_knots must be an integer >= 0 or 'auto'"),
+        (T, Y, {"n_knots": 27}, ValueError, "too few distinct parameters: 30 < n_basis"),
+        (T, Y, {"strategy": "annealing"}, ValueError, "strategy must be one of"),
+        (T, Y, {"eps": 0.7}, ValueError, "eps must be < 0.5"),
+        (T, Y, {"alpha": -1.0}, ValueError, "alpha must be finite and >= 0"),
+        (T, Y, {"degree": 0}, ValueError, "degree must be >= 1"),
+        (T, Y, {"criterion": "aicc"}, ValueError, "criterion must be one of"),
+        (T, Y, {"knots0": [0.5]}, ValueError, "knots0 must have n_knots=3 values"),
+        ("arc", np.c_[T, Y], {}, ValueError, "params must be an array or one of"),
+        (T, [["a"]] * 30, {}, TypeError, "points must be an array of numbers"),
+    ],
+)
+def test_fit_bad_input(params, points, kwargs, exc, match):
+    kw = {"n_knots": 3, "rational": False} | kwargs
+    with pytest.raises(exc, match=match):
+        kl.fit(params, points, **kw)
+
+
+def test_fixed_knot_fit_bad_knots():
+    with pytest.raises(ValueError, match="Schoenberg-Whitney"):
+        kl.fixed_knot_fit(T, Y, [0.01, 0.011, 0.012, 0.013])
+    with pytest.raises(ValueError, match=r"strictly inside \(0.0, 1.0\); knots\[1\]=1.5"):
+        kl.fixed_knot_fit(T, Y, [0.5, 1.5])
+    with pytest.raises(ValueError, match="non-decreasing"):
+        kl.fixed_knot_fit(T, Y, [0.6, 0.4])
+    with pytest.raises(ValueError, match="must contain every parameter"):
+        kl.fixed_knot_fit(T, Y, [0.2, 0.2, 0.2, 0.2, 0.5, 1, 1, 1, 1])
+    with pytest.raises(ValueError, match=r"knots must be finite; knots\[0\]=nan"):
+        kl.fixed_knot_fit(T, Y, [np.nan])
+    with pytest.raises(ValueError, match="params='chord': all 30 points coincide"):
+        kl.fit("chord", np.ones((30, 2)), n_knots=1)
