@@ -1,0 +1,83 @@
+"""Bundled data sets and CSV input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import knotlab as kl
+from knotlab.data import read_csv, titanium, w_form
+
+
+def test_titanium_is_de_boors_data():
+    x, y = titanium()
+    assert x.shape == y.shape == (49,)
+    np.testing.assert_array_equal(x, np.arange(595.0, 1076.0, 10.0))
+    assert y[x == 695][0] == 0.644  # not the 0.664 of one public copy
+    ref = np.loadtxt(__import__("importlib.resources").resources.files("knotlab")
+                     .joinpath("datasets/titanium.csv"), delimiter=",", skiprows=1)
+    np.testing.assert_array_equal(y, ref[:, 1])
+    assert kl.data.titanium is titanium
+
+
+def test_w_form_shape_noise_and_seed():
+    t, p = w_form()
+    assert t.shape == (75,) and p.shape == (75, 2)
+    t0, clean = w_form(noise=0.0)
+    np.testing.assert_allclose(clean[:, 1], np.cos(np.pi * clean[:, 0]))
+    t1, a = w_form(rng=3)
+    _, b = w_form(rng=3)
+    np.testing.assert_array_equal(a, b)
+    dev = np.abs(a - clean)
+    assert dev.max() <= 0.1 and dev.max() > 0.05
+    assert w_form(n=10, noise=0.5, rng=1)[1].shape == (10, 2)
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    ({"n": 1}, "n must be an integer >= 2"),
+    ({"n": 5.0}, "n must be an integer >= 2"),
+    ({"noise": -0.1}, "noise must be a finite number >= 0"),
+    ({"noise": float("nan")}, "noise must be a finite number >= 0"),
+])
+def test_w_form_bad_input(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        w_form(**kwargs)
+
+
+def test_read_csv_roundtrip(tmp_path):
+    f = tmp_path / "d.csv"
+    f.write_text("t,x,y\n0,1,2\n0.5, 3 ,4\n\n1,5,6e-1\n")
+    t, p = read_csv(f)
+    np.testing.assert_array_equal(t, [0, 0.5, 1])
+    np.testing.assert_array_equal(p, [[1, 2], [3, 4], [5, 0.6]])
+    t, p = read_csv(str(f))
+    assert p.shape == (3, 2)
+
+
+@pytest.mark.parametrize(("text", "match"), [
+    ("", "empty file"),
+    ("\n\n", "empty file"),
+    ("t,x\n", r"no data rows after the header \(line 1\)"),
+    ("t\n1\n", "line 1: the header must name at least 2 columns"),
+    ("t,x\n0,1\n1,abc\n", r"line 3, column 2 \('x'\): not a number: 'abc'"),
+    ("t,x\n0,1\nnan,2\n", r"line 3, column 1 \('t'\): not finite: 'nan'"),
+    ("t,x\n0,1\n1,inf\n", r"line 3, column 2 \('x'\): not finite"),
+    ("t,x\n0,1\n1,2,3\n", "line 3: expected 2 fields like the header, got 3"),
+    ("t,x\n0,\n", r"line 2, column 2 \('x'\): not a number: ''"),
+])
+def test_read_csv_errors_name_row_and_column(tmp_path, text, match):
+    f = tmp_path / "bad.csv"
+    f.write_text(text)
+    with pytest.raises(ValueError, match=match):
+        read_csv(f)
+
+
+def test_read_csv_missing_file_and_binary(tmp_path):
+    with pytest.raises(OSError):
+        read_csv(tmp_path / "missing.csv")
+    with pytest.raises(OSError):
+        read_csv(tmp_path)
+    f = tmp_path / "bin.csv"
+    f.write_bytes(b"\xff\xfe\x00garbage\x00\x81")
+    with pytest.raises(ValueError, match="not a readable CSV file|not a number|header"):
+        read_csv(f)
