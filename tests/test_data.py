@@ -23,9 +23,9 @@ def test_titanium_is_de_boors_data():
 def test_w_form_shape_noise_and_seed():
     t, p = w_form()
     assert t.shape == (75,) and p.shape == (75, 2)
-    t0, clean = w_form(noise=0.0)
+    _, clean = w_form(noise=0.0)
     np.testing.assert_allclose(clean[:, 1], np.cos(np.pi * clean[:, 0]))
-    t1, a = w_form(rng=3)
+    _, a = w_form(rng=3)
     _, b = w_form(rng=3)
     np.testing.assert_array_equal(a, b)
     dev = np.abs(a - clean)
@@ -79,5 +79,5 @@ def test_read_csv_missing_file_and_binary(tmp_path):
         read_csv(tmp_path)
     f = tmp_path / "bin.csv"
     f.write_bytes(b"\xff\xfe\x00garbage\x00\x81")
-    with pytest.raises(ValueError, match="not a readable CSV file|not a number|header"):
+    with pytest.raises(ValueError, match=r"not a readable CSV file|not a number|header"):
         read_csv(f)
