@@ -44,14 +44,18 @@ def main() -> None:
               f"t0 {df['t0'].iloc[0]:.4g} ({time.perf_counter() - t:.1f} s)")
         if args.full:
             cols = ["sampler", "seed", "best_energy", df.attrs["within_column"],
-                    "n_evaluations", "seconds", "gap_percent"]
+                    df.attrs["improvement_column"], "n_evaluations", "seconds", "gap_percent"]
             print(df[cols].to_string(index=False))
         s = summarize(df)
         base = "metropolis-single" if "metropolis-single" in s.index else s.index[0]
         s["time_ratio"] = s["median_seconds"] / s.loc[base, "median_seconds"]
-        print(s[["median", "q25", "q75", "min", "median_gap_percent", "reached",
-                 "median_evaluations_to_within", "median_seconds", "time_ratio",
-                 "rank"]].to_string())
+        shown = s[["median", "q25", "q75", "min", "median_gap_percent", "reached",
+                   "median_evaluations_to_within", "median_evaluations_to_improvement",
+                   "median_seconds", "time_ratio", "rank"]]
+        print(shown.rename(columns={
+            "median_gap_percent": "gap%", "median_evaluations_to_within": "evals_to_0.5%",
+            "median_evaluations_to_improvement": "evals_to_95%_impr",
+            "median_seconds": "seconds", "time_ratio": "time_vs_" + base}).to_string())
         winner = s["median"].idxmin()
         metro = s[s.index.str.startswith("metropolis")]
         ens = s[s.index.str.startswith("emcee")]

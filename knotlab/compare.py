@@ -24,7 +24,9 @@ within it.
 ``evaluations_to_within_0.5%_of_best_known``: the first yielded state whose best energy is
 within ``tolerance`` (relative) of the best known energy (the best of all runs of the
 comparison, or ``best_known`` if lower), resolved to the states yielded (about ``n_points``
-per run); NaN if never reached.
+per run); NaN if never reached. Where the start is already within 0.5 % (helix, circle) this
+is just the first state, so ``evaluations_to_95%_of_improvement`` also records the first state
+whose best energy has made 95 % of the way from the initial energy to the best known.
 """
 
 from __future__ import annotations
@@ -162,6 +164,7 @@ def compare_samplers(
     k: float = 1.0,
     best_known: float | None = None,
     tolerance: float = 0.005,
+    improvement: float = 0.95,
     n_points: int = 200,
     **metric_options: Any,
 ):
@@ -191,6 +194,9 @@ def compare_samplers(
         Reference energy; the best of all runs is used if lower or if not given.
     tolerance : float, optional
         Relative gap for the "evaluations to within" column (default 0.5 %).
+    improvement : float, optional
+        Fraction of the available improvement ``initial_energy - best_known`` for the
+        ``evaluations_to_95%_of_improvement`` column (default 0.95; the name follows it).
     n_points : int, optional
         About how many states (trace points) each run yields.
 
@@ -199,11 +205,13 @@ def compare_samplers(
     pandas.DataFrame
         One row per sampler and seed: ``sampler``, ``seed``, ``best_energy``,
         ``evaluations_to_within_0.5%_of_best_known`` (the name follows ``tolerance``),
-        ``n_evaluations``, ``seconds``, ``gap_percent`` (to the best known),
+        ``evaluations_to_95%_of_improvement``, ``n_evaluations``, ``seconds``,
+        ``gap_percent`` (to the best known),
         ``initial_energy``, ``iterations``, ``acceptance`` (last state), ``t0``, ``budget``,
         ``best_known``. ``df.attrs["traces"]``: ``{label: [trace, ...]}`` in seed order, each
         trace a dict of equal-length arrays ``n_evaluations``, ``best_energy``, ``energy``,
-        ``temperature``, ``acceptance``; ``df.attrs["within_column"]`` the column's name.
+        ``temperature``, ``acceptance``; ``df.attrs["within_column"]`` and
+        ``df.attrs["improvement_column"]`` the two columns' names.
     """
     import pandas as pd
 
@@ -217,6 +225,9 @@ def compare_samplers(
     tolerance = float(tolerance)
     if not (0 <= tolerance < 1):
         raise ValueError(f"tolerance must be in [0, 1); got {tolerance}")
+    improvement = float(improvement)
+    if not (0 < improvement <= 1):
+        raise ValueError(f"improvement must be in (0, 1]; got {improvement}")
     named = _resolve_samplers(samplers)
     problem = _problem(shape, metric, bound, metric_options)
     if isinstance(t0, str):
@@ -276,10 +287,21 @@ def compare_samplers(
             hit = np.flatnonzero(tr["best_energy"] <= threshold)
             reached.append(float(tr["n_evaluations"][hit[0]]) if hit.size else math.nan)
     df.insert(3, within, reached)
-    df.insert(6, "gap_percent", 100.0 * (df["best_energy"] - ref) / abs(ref) if ref else 0.0)
+    # the 0.5 % criterion is loose where the start is already close (helix, circle): also time
+    # the approach to the best known relative to the improvement available
+    frac = f"evaluations_to_{100 * improvement:g}%_of_improvement"
+    target = ref + (1.0 - improvement) * (e0 - ref)
+    reached = []
+    for label in named:
+        for tr in traces[label]:
+            hit = np.flatnonzero(tr["best_energy"] <= target)
+            reached.append(float(tr["n_evaluations"][hit[0]]) if hit.size else math.nan)
+    df.insert(4, frac, reached)
+    df.insert(7, "gap_percent", 100.0 * (df["best_energy"] - ref) / abs(ref) if ref else 0.0)
     df["best_known"] = ref
     df.attrs["traces"] = traces
     df.attrs["within_column"] = within
+    df.attrs["improvement_column"] = frac
     return df
 
 
@@ -292,12 +314,16 @@ def summarize(df):
         Indexed by sampler (in the table's order): ``median``, ``q25``, ``q75``, ``min``,
         ``max`` of ``best_energy``; ``median_gap_percent``; ``reached`` (fraction of runs that
         came within the tolerance); ``median_evaluations_to_within`` (over the runs that did);
+        ``median_evaluations_to_improvement``;
         ``median_seconds``; ``runs``; ``rank`` (1 = lowest median best energy).
     """
     import pandas as pd
 
     within = df.attrs.get("within_column") or next(
         c for c in df.columns if c.startswith("evaluations_to_within")
+    )
+    frac = df.attrs.get("improvement_column") or next(
+        (c for c in df.columns if c.endswith("_of_improvement")), None
     )
     out = {}
     for label, g in df.groupby("sampler", sort=False):
@@ -311,6 +337,7 @@ def summarize(df):
             "median_gap_percent": g["gap_percent"].median(),
             "reached": float(g[within].notna().mean()),
             "median_evaluations_to_within": g[within].median(),
+            "median_evaluations_to_improvement": g[frac].median() if frac else math.nan,
             "median_seconds": g["seconds"].median(),
             "runs": len(g),
         }

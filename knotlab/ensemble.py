@@ -7,9 +7,10 @@ and the dashboard treat both alike.
 Target and annealing
 --------------------
 At temperature ``T`` the walkers sample ``p(x) ~ exp(-E(x) / (k T))`` over the problem's knot box
-``lower <= x <= upper`` (log-probability ``-inf`` outside it; the
-:class:`~knotlab.problem.FairingProblem` box is built so that knots never reorder inside it, and
-``-inf`` is also returned where the energy is not finite). One :class:`emcee.EnsembleSampler` is
+``lower <= x <= upper`` (log-probability ``-inf`` outside it without an energy evaluation, and
+``-inf`` wherever the energy is not finite: :meth:`~knotlab.problem.FairingProblem.energy_batch`
+returns ``inf`` where knots would not be strictly increasing, which the box alone does not
+prevent when ``bound > 0.5``). One :class:`emcee.EnsembleSampler` is
 built per run; the temperature is held in a mutable attribute of the log-probability object and
 lowered between short ``sample`` calls (a *stage* of ``stage_steps`` ensemble steps). At each
 stage change the walkers' cached log-probabilities are rescaled from their stored energies (emcee
@@ -41,7 +42,15 @@ always accepted; an ensemble move may reject a downhill proposal, and its energy
 walkers over the same steps, computed as :func:`emcee.autocorr.integrated_time` does but without
 its chain-length warning. Under annealing the chain is not stationary and a block of ``every``
 steps is short, so read it as a mixing indicator; it is ``nan`` for blocks shorter than
-``_MIN_AUTOCORR_STEPS`` steps or when the walkers do not move.
+10 steps or when the walkers do not move. ``every`` counts ensemble steps.
+
+Moves and cost
+--------------
+The default moves are :data:`DEFAULT_MOVES` (differential evolution with snooker updates); any
+emcee move or mixture can be chosen. With ``vectorize=True`` each half-ensemble is one call of
+the compiled ``energy_batch``; what remains is emcee's own Python bookkeeping, roughly 0.3-1 ms
+per ensemble step, so at equal evaluations the ensemble takes more wall time than the compiled
+Metropolis chunks (``bench/bench_compare.py`` prints the ratio).
 
 Randomness: the initial ball is drawn from the Generator, and emcee's legacy
 :class:`numpy.random.RandomState` is seeded from the same Generator, so the same seed gives the

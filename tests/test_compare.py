@@ -13,6 +13,7 @@ from knotlab.ensemble import EnsembleSampler
 
 BUDGET = 800
 WITHIN = "evaluations_to_within_0.5%_of_best_known"
+IMPROVED = "evaluations_to_95%_of_improvement"
 
 
 @pytest.fixture(scope="module")
@@ -32,11 +33,12 @@ def test_one_row_per_sampler_and_seed(table):
         "emcee-stretch",
         "emcee-de+snooker",
     ]
-    assert list(df.columns[:6]) == [
+    assert list(df.columns[:7]) == [
         "sampler",
         "seed",
         "best_energy",
         WITHIN,
+        IMPROVED,
         "n_evaluations",
         "seconds",
     ]
@@ -51,6 +53,16 @@ def test_one_row_per_sampler_and_seed(table):
     hit = df[WITHIN].dropna()
     assert (hit <= df.loc[hit.index, "n_evaluations"]).all()
     assert df.loc[df["gap_percent"] <= 0.5, WITHIN].notna().all()
+    # 95 % of the improvement from the initial energy to the best known
+    improved = ref + 0.05 * (df["initial_energy"] - ref)
+    assert df.loc[df["best_energy"] <= improved, IMPROVED].notna().all()
+    assert df.loc[df["best_energy"] > improved, IMPROVED].isna().all()
+    for label, runs in df.attrs["traces"].items():
+        for tr, n in zip(runs, df.loc[df["sampler"] == label, IMPROVED], strict=True):
+            if np.isfinite(n):
+                i = int(np.flatnonzero(tr["n_evaluations"] == n)[0])
+                assert tr["best_energy"][i] <= improved.iloc[0]
+                assert i == 0 or tr["best_energy"][i - 1] > improved.iloc[0]
 
 
 def test_traces_match_table(table):
