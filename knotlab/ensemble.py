@@ -201,6 +201,9 @@ class _LogProb:
                 E[inside] = self.problem.energy_batch(Xi)
             else:
                 E[inside] = [self.problem.energy(x) for x in Xi]
+        if np.isnan(E).any():
+            i = int(np.flatnonzero(np.isnan(E))[0])
+            raise ValueError(f"the energy returned NaN at knots {X[i].tolist()}")
         E[~np.isfinite(E)] = np.inf
         self.n_evaluations += len(X)
         i = int(np.argmin(E))

@@ -318,3 +318,13 @@ def test_knot_posterior_bad_input(titanium_fit):
         sample_knot_posterior(res, x[:-1], y)
     with pytest.raises(ValueError, match="sigma"):
         sample_knot_posterior(res, x, y, sigma=-1.0)
+
+
+def test_nan_energy_raises():
+    class NanAbove(Quadratic):
+        def energy_batch(self, X):
+            E = super().energy_batch(X)
+            return np.where(np.asarray(X)[:, 0] > 0.5, np.nan, E)
+
+    with pytest.raises(ValueError, match="NaN"):
+        list(EnsembleSampler(init_scale=1.0).states(NanAbove(2), GeometricCooling(1.0, 0.9, 0.1)))
