@@ -587,11 +587,13 @@ def sweep(
         if own_client is not None:
             own_client.close()
 
-    if out is not None:
+    order = {_key(j.params, names, j.seed): i for i, j in enumerate(jobs)}
+    if out is not None:  # the file's values (as a rerun would see them), in grid order
         df = read_results(out)
         keys = [_key(r, names, r["seed"]) for r in df.to_dict("records")]
-        return df[[k in wanted for k in keys]].reset_index(drop=True)
-    order = {_key(j.params, names, j.seed): i for i, j in enumerate(jobs)}
+        pos = np.array([order.get(k, -1) for k in keys])
+        keep = np.flatnonzero(pos >= 0)
+        return df.iloc[keep[np.argsort(pos[keep], kind="stable")]].reset_index(drop=True)
     rows.sort(key=lambda r: order[_key(r, names, r["seed"])])
     return pd.DataFrame(rows, columns=columns)
 

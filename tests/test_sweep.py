@@ -108,6 +108,7 @@ def test_rerun_skips_finished_configurations(tmp_path):
     assert len(CALLS) == 3  # only a=3 ran
     assert {c[0] for c in CALLS} == {3}
     assert len(full) == 9
+    assert full[["a", "seed"]].values.tolist() == [[a, s] for a in (1, 2, 3) for s in range(3)]
     assert len(pd.read_csv(out)) == 9
     # the finished rows are the same values as before
     m = part.merge(full, on=["a", "b", "seed"])
