@@ -6,7 +6,8 @@ evaluations to come within 0.5 %, wall time and its ratio to Metropolis' single-
 which sampler wins at equal budget, and whether the best emcee run comes within 2 % of
 Metropolis' best (the issue's goal).
 
-    .venv/bin/python bench/bench_compare.py [--budget 10000] [--seeds 3] [--shapes wave helix]
+    .venv/bin/python bench/bench_compare.py [--budget 10000] [--seeds 3] [--shapes wave ...]
+                                            [--samplers NAME ...] [--brief]
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=3, help="seeds per sampler")
     ap.add_argument("--shapes", nargs="+", default=list(kl.shapes.CURVES))
     ap.add_argument("--samplers", nargs="+", default=list(DEFAULT_SAMPLERS))
-    ap.add_argument("--full", action="store_true", help="print every run, not only summaries")
+    ap.add_argument("--brief", action="store_true", help="summaries only, not every run")
     args = ap.parse_args()
     pd.set_option("display.width", 200)
     pd.set_option("display.max_columns", 20)
@@ -42,7 +43,7 @@ def main() -> None:
         print(f"\n=== {name}: {ndim} free knots, budget {args.budget} evaluations, "
               f"{len(seeds)} seeds, initial energy {df['initial_energy'].iloc[0]:.3f}, "
               f"t0 {df['t0'].iloc[0]:.4g} ({time.perf_counter() - t:.1f} s)")
-        if args.full:
+        if not args.brief:
             cols = ["sampler", "seed", "best_energy", df.attrs["within_column"],
                     df.attrs["improvement_column"], "n_evaluations", "seconds", "gap_percent"]
             print(df[cols].to_string(index=False))
