@@ -1,0 +1,156 @@
+"""knotlab dashboard: ``panel serve dashboard/app.py`` (or ``make run``).
+
+Every browser session runs this script and gets its own :class:`KnotlabApp`: its own models,
+worker threads, streams and periodic callback. Nothing mutable lives at module level; the only
+process-wide thing is a one-off warm-up thread (it loads knotlab's compiled kernels from the
+numba cache so the first Run starts at once), guarded through ``pn.state.cache``.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+import threading
+from typing import Any, ClassVar
+
+import panel as pn
+import param
+
+if __package__ in (None, ""):  # run as a script by `panel serve dashboard/app.py`
+    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from dashboard.compare_view import CompareView
+from dashboard.fairing_view import FairingView
+from dashboard.fit_view import FitView
+from dashboard.models import report_state
+
+__all__ = ["KnotlabApp", "create_app"]
+
+TICK_MS = 80  # >= 12 plot updates per second while a run streams
+
+ABOUT = """
+**knotlab** moves the knots of a NURBS so that the curve becomes fairer
+(simulated annealing, the *Fairing* tab) or fits data better (Levenberg-Marquardt with free
+knots, the *Free-knot fit* tab).
+
+Press **Run**, watch the energy fall; **Stop** pauses, **Run** resumes, **Reset** starts over.
+"""
+
+
+def warm_up() -> None:
+    """Load the compiled kernels (numba cache) once per server process, in the background."""
+    if pn.state.cache.setdefault("knotlab-warm-up", threading.Event()).is_set():
+        return
+    flag = pn.state.cache["knotlab-warm-up"]
+    flag.set()
+
+    def run() -> None:
+        try:
+            from knotlab import fairing, shapes
+
+            fairing.fair(shapes.curve("wave"), cooling=0.9, rng=0, every=5)
+            from knotlab import data, fit
+
+            t, y = data.w_form(n=30, rng=0)
+            fit.fit(t, y, n_knots=2, rng=0)
+        except Exception:  # warm-up is best effort; real errors show in the page
+            pass
+
+    threading.Thread(target=run, name="knotlab-warm-up", daemon=True).start()
+
+
+class Fast(pn.theme.Fast):
+    """The Fast design without its web font: the page must work with no internet.
+
+    (Named ``Fast`` on purpose: Panel finds a design's bundled files by its class name.)
+    """
+
+    _resources: ClassVar[dict] = {
+        k: v for k, v in pn.theme.Fast._resources.items() if k != "font"}
+
+
+class KnotlabApp(pn.viewable.Viewer):
+    """The whole page: a FastListTemplate with one sidebar and the tabs."""
+
+    title = param.String(default="knotlab · NURBS knot-vector optimisation")
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**params)
+        self.fairing = FairingView()
+        self.fit = FitView()
+        self.compare = CompareView()
+        self._views = [self.fairing, self.fit, self.compare]
+        self.tabs = pn.Tabs(("Fairing", self.fairing), ("Free-knot fit", self.fit),
+                            ("Compare samplers", self.compare), dynamic=False,
+                            sizing_mode="stretch_width", css_classes=["main-tabs"])
+        self.sidebar = pn.Column(self.fairing.controls, sizing_mode="stretch_width")
+        self.tabs.param.watch(self._tab_changed, "active")
+        self.download = pn.widgets.FileDownload(
+            callback=self._report, filename="knotlab-report.html", label="Download report",
+            button_type="success", sizing_mode="stretch_width", css_classes=["report-download"],
+            description="One self-contained HTML file of the current runs (works offline).")
+        self._callback: Any = None
+
+    # -- session --------------------------------------------------------------------------
+    def start(self) -> KnotlabApp:
+        """Attach the periodic callback and the cleanup to the current session."""
+        self._callback = pn.state.add_periodic_callback(self.tick, period=TICK_MS)
+        pn.state.on_session_destroyed(self._destroyed)
+        return self
+
+    def tick(self) -> None:
+        for view in self._views:
+            view.tick()
+
+    def close(self) -> None:
+        for view in (self.fairing, self.fit):
+            view.model.dispose()
+        if self._callback is not None:
+            self._callback.stop()
+            self._callback = None
+
+    def _destroyed(self, session_context: Any) -> None:
+        self.close()
+
+    def _tab_changed(self, event: Any) -> None:
+        self.sidebar.objects = [self._views[event.new].controls]
+
+    # -- report ---------------------------------------------------------------------------
+    def report_state(self) -> dict[str, Any]:
+        return report_state(self.fairing.model, self.fit.model, self.compare.model)
+
+    def _report(self) -> str:
+        from knotlab.report import build_report
+
+        fd, path = tempfile.mkstemp(suffix=".html", prefix="knotlab-report-")
+        os.close(fd)
+        # only the dashboard's own state: the paper's experiments take too long for a click
+        # (`knotlab report` writes the full report)
+        build_report(path, quick=True, state=self.report_state(), sections=())
+        return path
+
+    def __panel__(self) -> pn.template.FastListTemplate:
+        return pn.template.FastListTemplate(
+            title=self.title,
+            sidebar=[self.sidebar, pn.layout.Divider(), self.download,
+                     pn.pane.Markdown(ABOUT, margin=(0, 10))],
+            main=[self.tabs],
+            accent="#1f5fa8",
+            sidebar_width=360,
+            main_layout=None,
+            theme_toggle=False,
+            design=Fast,
+            font="system-ui, 'DejaVu Sans', sans-serif",
+        )
+
+
+def create_app() -> KnotlabApp:
+    """Build one session's app (panel serve calls this once per browser session)."""
+    warm_up()
+    return KnotlabApp().start()
+
+
+if pn.state.served:
+    pn.extension("tabulator", notifications=False)
+    create_app().servable()

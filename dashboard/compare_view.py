@@ -1,0 +1,125 @@
+"""The Compare tab: Metropolis against emcee on one problem, traces and a table."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import holoviews as hv
+import numpy as np
+import pandas as pd
+import panel as pn
+import param
+
+from . import plots
+from .models import CompareModel
+from .views import PLOT_OPTS, message_pane, show_message, status_badge
+
+__all__ = ["CompareView"]
+
+SAMPLER_COLOURS = {"metropolis": plots.ACCENT, "emcee": plots.WARM}
+
+
+class CompareView(pn.viewable.Viewer):
+    model = param.ClassSelector(class_=CompareModel)
+
+    def __init__(self, **params: Any) -> None:
+        if "model" not in params:
+            params["model"] = CompareModel()
+        super().__init__(**params)
+        m = self.model
+        self.w_problem = pn.widgets.Select.from_param(m.param.problem, name="Curve or patch",
+                                                      sizing_mode="stretch_width")
+        self.w_budget = pn.widgets.IntSlider.from_param(
+            m.param.budget, name="Budget (energy evaluations per run)", step=200,
+            sizing_mode="stretch_width")
+        self.w_seeds = pn.widgets.IntSlider.from_param(m.param.n_seeds, name="Seeds per sampler",
+                                                       sizing_mode="stretch_width")
+        self.b_run = pn.widgets.Button(name="▶ Compare", button_type="primary", width=140,
+                                       css_classes=["compare-button"])
+        self.b_run.on_click(lambda e: m.start())
+        self.message = message_pane()
+        self.status = pn.pane.HTML(status_badge(m.status), margin=(12, 10))
+        self.intro = pn.pane.Markdown(
+            "Both samplers anneal the same problem with the same budget of energy "
+            "evaluations; the x axis is that budget, so the curves compare the cost of "
+            "reaching an energy. Press **Compare**.", sizing_mode="stretch_width")
+        self.plot = pn.pane.HoloViews(self._traces_plot(), sizing_mode="stretch_width",
+                                      min_height=430, linked_axes=False)
+        self.table = pn.widgets.Tabulator(pd.DataFrame(), sizing_mode="stretch_width",
+                                          height=260, disabled=True, show_index=False,
+                                          css_classes=["compare-table"])
+        m.param.watch(self._status_changed, ["status", "message"])
+
+    @property
+    def controls(self) -> pn.Column:
+        return pn.Column(
+            pn.pane.Markdown("### Metropolis against emcee", margin=(0, 10)),
+            self.w_problem, self.w_budget, self.w_seeds, self.b_run,
+            sizing_mode="stretch_width",
+        )
+
+    def __panel__(self) -> pn.viewable.Viewable:
+        return pn.Column(pn.Row(self.status, self.intro, sizing_mode="stretch_width"),
+                         self.message, self.plot, self.table, sizing_mode="stretch_width")
+
+    def _traces_plot(self) -> hv.Overlay:
+        m = self.model
+        curves = []
+        traces = m.traces
+        if traces is not None:
+            for (sampler, seed), tr in _iter_traces(traces):
+                x = np.asarray(tr["n_evaluations"], dtype=float)
+                y = np.asarray(tr["best_energy"], dtype=float)
+                first = seed == _first_seed(traces, sampler)
+                curves.append(hv.Curve((x, y), "energy evaluations", "best energy",
+                                       label=sampler if first else "").opts(
+                    color=SAMPLER_COLOURS.get(sampler, plots.INK), line_width=2.5,
+                    alpha=0.85))
+        if not curves:
+            curves = [hv.Curve([], "energy evaluations", "best energy")]
+        return hv.Overlay(curves).opts(
+            responsive=True, min_height=430, show_grid=True, legend_position="top_right",
+            title="Best energy against energy evaluations (one line per seed)", **PLOT_OPTS)
+
+    def tick(self) -> bool:
+        m = self.model
+        if not m.poll():
+            return False
+        with pn.io.hold():
+            self.plot.object = self._traces_plot()
+            if m.table is not None:
+                self.table.value = _display_table(m.table)
+        return True
+
+    def _status_changed(self, *events: Any) -> None:
+        m = self.model
+        self.status.object = status_badge(m.status)
+        self.b_run.disabled = m.status == "running"
+        show_message(self.message, m.message, "danger")
+
+
+def _iter_traces(traces: Any):
+    """``((sampler, run), {column: array})`` from ``df.attrs["traces"]`` of compare_samplers
+    (a mapping sampler -> list of per-seed traces)."""
+    for label, runs in traces.items():
+        for j, tr in enumerate(runs):
+            yield (label, j), tr
+
+
+def _first_seed(traces: Any, sampler: str) -> Any:
+    for (s, seed), _ in _iter_traces(traces):
+        if s == sampler:
+            return seed
+    return None
+
+
+def _display_table(df: pd.DataFrame) -> pd.DataFrame:
+    """The columns a reader compares, rounded, with readable names."""
+    within = df.attrs.get("within_column")
+    cols = {"sampler": "sampler", "seed": "seed", "best_energy": "best energy",
+            "gap_percent": "gap to best (%)", "n_evaluations": "evaluations",
+            "seconds": "time (s)"}
+    if within in df.columns:
+        cols[within] = "evaluations to within 0.5 %"
+    out = df[[c for c in cols if c in df.columns]].rename(columns=cols)
+    return out.round({"best energy": 2, "gap to best (%)": 2, "time (s)": 3})

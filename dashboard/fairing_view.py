@@ -1,0 +1,291 @@
+"""The Fairing tab: controls, the live curve (or patch) and the traces of a FairingModel."""
+
+from __future__ import annotations
+
+import html
+from typing import Any
+
+import holoviews as hv
+import numpy as np
+import panel as pn
+import param
+from holoviews.streams import Buffer, Pipe
+
+from . import plots
+from .models import METRIC_LABELS, OWN_SHAPE, FairingModel
+from .views import (
+    PLOT_OPTS,
+    READOUT_CSS,
+    buttons,
+    cooling_slider,
+    hint,
+    labelled_select,
+    log_slider,
+    message_pane,
+    readout_html,
+    set_buttons,
+    show_message,
+    status_badge,
+)
+
+__all__ = ["FairingView"]
+
+HISTORY = 8  # faded earlier states kept in the curve plot
+HISTORY_EVERY = 5  # ticks between two faded snapshots
+SPEEDS = {"slow": 0.03, "lecture": 0.01, "fast": 0.002, "full speed": 0.0}
+
+
+class FairingView(pn.viewable.Viewer):
+    """Everything the Fairing tab shows; ``tick()`` pushes new states to the plots."""
+
+    model = param.ClassSelector(class_=FairingModel)
+
+    def __init__(self, **params: Any) -> None:
+        if "model" not in params:
+            params["model"] = FairingModel()
+        super().__init__(**params)
+        m = self.model
+        self._ticks = 0
+        self._history: list[tuple[np.ndarray, np.ndarray]] = []
+
+        # -- controls -------------------------------------------------------------------
+        self.w_problem = pn.widgets.Select.from_param(
+            m.param.problem, name="Curve or patch", sizing_mode="stretch_width")
+        self.w_upload = pn.widgets.FileInput(accept=".json,.csv", sizing_mode="stretch_width",
+                                             visible=False)
+        self.w_metric = labelled_select(
+            m, "metric", "Energy to minimise",
+            {label: key for key, label in METRIC_LABELS.items()})
+        self.w_sampler = pn.widgets.RadioButtonGroup(
+            name="Sampler", options={"Metropolis annealing": "metropolis",
+                                     "emcee ensemble": "emcee"},
+            value=m.sampler, button_type="primary", button_style="outline",
+            sizing_mode="stretch_width")
+        self.w_sampler.link(m, value="sampler")
+        self.w_cooling = cooling_slider(m)
+        self.w_t0_auto = pn.widgets.Checkbox.from_param(
+            m.param.t0_auto, name="auto: 80 % acceptance")
+        self.w_t0 = log_slider(m, "t0", "Initial temperature T0", -2, 4, step=0.05)
+        self.t0_hint = hint("High T0: at first almost every move is accepted.")
+        self.w_t0.visible = self.t0_hint.visible = not m.t0_auto
+        self.t0_note = pn.pane.HTML("", css_classes=["t0-note"], margin=(0, 10))
+        self.w_k = log_slider(m, "k", "Boltzmann constant k", -2, 2, step=0.05)
+        self.w_tmin = log_slider(m, "t_min_ratio", "Final temperature Tmin (× T0)", -8, -1,
+                                 step=0.1)
+        self.w_bound = pn.widgets.FloatSlider.from_param(
+            m.param.bound, name="Knot bound (max shift)", step=0.05,
+            sizing_mode="stretch_width")
+        self.w_sweeps = pn.widgets.IntSlider.from_param(
+            m.param.sweeps, name="Sweeps per temperature", sizing_mode="stretch_width")
+        self.w_move = pn.widgets.RadioButtonGroup.from_param(
+            m.param.move, name="Move", sizing_mode="stretch_width")
+        self.w_seed = pn.widgets.IntInput.from_param(m.param.seed, name="Seed", width=120)
+        self.w_speed = pn.widgets.Select(
+            name="Animation speed", options=SPEEDS, value=m.delay, width=170)
+        self.w_speed.link(m, value="delay")
+        self.b_run, self.b_stop, self.b_reset = buttons(m.start, m.stop, m.reset)
+        self.message = message_pane()
+
+        self.w_upload.param.watch(self._upload, "value")
+        m.param.watch(self._problem_changed, "problem")
+        m.param.watch(self._t0_auto_changed, "t0_auto")
+        m.param.watch(self._status_changed, ["status", "message"])
+        m.param.watch(self._reset_plots, "resets")
+
+        # -- plots ----------------------------------------------------------------------
+        self.buffer = Buffer(plots.empty_trace(m.TRACE_KEYS), length=1_000_000, index=False)
+        self.shape_pane = pn.pane.HoloViews(sizing_mode="stretch_width", min_height=460,
+                                            linked_axes=False)
+        self.readout = pn.pane.HTML("", sizing_mode="stretch_width", css_classes=["readout-pane"],
+                                    stylesheets=[READOUT_CSS], min_height=60)
+        self.status = pn.pane.HTML("", margin=(12, 10))
+        energy = hv.DynamicMap(self._energy_plot, streams=[self.buffer])
+        temperature = hv.DynamicMap(self._temperature_plot, streams=[self.buffer])
+        acceptance = hv.DynamicMap(self._acceptance_plot, streams=[self.buffer])
+        self.traces = pn.Column(
+            pn.pane.HoloViews(energy, sizing_mode="stretch_width", linked_axes=False),
+            pn.pane.HoloViews(temperature, sizing_mode="stretch_width", linked_axes=False),
+            pn.pane.HoloViews(acceptance, sizing_mode="stretch_width", linked_axes=False),
+            sizing_mode="stretch_width",
+        )
+        self._new_shape_plot()
+        self._update_text()
+        self._status_changed()
+
+    # -- layout ---------------------------------------------------------------------------
+    @property
+    def controls(self) -> pn.Column:
+        return pn.Column(
+            pn.pane.Markdown("### Problem", margin=(0, 10)),
+            self.w_problem, self.w_upload, self.w_metric, self.w_sampler,
+            pn.pane.Markdown("### Annealing", margin=(0, 10)),
+            self.w_cooling,
+            hint("T ← rate · T every iteration. Further right: slower cooling, "
+                 "fairer curve, longer run."),
+            self.w_t0_auto, self.t0_note, self.w_t0,
+            self.t0_hint,
+            self.w_k, hint("A move that raises the energy by ΔE is accepted with "
+                           "probability exp(−ΔE / (k·T))."),
+            self.w_tmin, hint("The run ends when T falls below Tmin."),
+            self.w_bound, self.w_sweeps, self.w_move, pn.Row(self.w_seed, self.w_speed),
+            pn.Row(self.b_run, self.b_stop, self.b_reset),
+            sizing_mode="stretch_width",
+        )
+
+    def __panel__(self) -> pn.viewable.Viewable:
+        return pn.Column(
+            pn.Row(self.status, self.readout, sizing_mode="stretch_width"),
+            self.message,
+            pn.Row(pn.Column(self.shape_pane, sizing_mode="stretch_width"),
+                   pn.Column(self.traces, sizing_mode="stretch_width", max_width=560),
+                   sizing_mode="stretch_width"),
+            sizing_mode="stretch_width",
+        )
+
+    # -- plots ----------------------------------------------------------------------------
+    def _plot_opts(self, **kw: Any) -> dict[str, Any]:
+        opts = dict(PLOT_OPTS, responsive=True, show_grid=True, toolbar=None)
+        opts.update(kw)
+        return opts
+
+    def _energy_plot(self, data: dict[str, np.ndarray]) -> hv.Overlay:
+        label = self.model.metric_label
+        return (hv.Curve(data, "iteration", "energy", label="current").opts(
+                    color=plots.GREY, line_width=1.5)
+                * hv.Curve(data, "iteration", "best_energy", label="best").opts(
+                    color=plots.ACCENT, line_width=3)
+                ).opts(**self._plot_opts(title=f"{label} against iteration", height=230,
+                                         ylabel=label, legend_position="top_right"))
+
+    def _temperature_plot(self, data: dict[str, np.ndarray]) -> hv.Curve:
+        return hv.Curve(data, "iteration", "temperature").opts(
+            **self._plot_opts(title="Temperature T", height=170, logy=True, color=plots.WARM,
+                              line_width=2.5))
+
+    def _acceptance_plot(self, data: dict[str, np.ndarray]) -> hv.Overlay:
+        return (hv.Curve(data, "iteration", "acceptance").opts(color="#15803d", line_width=2)
+                * hv.HLine(0.8).opts(color=plots.GREY, line_dash="dashed", line_width=1)
+                ).opts(**self._plot_opts(title="Acceptance rate (dashed: 80 %)", height=170,
+                                         ylim=(0, 1.02)))
+
+    def _frame(self) -> dict[str, Any]:
+        m = self.model
+        current = m.current_shape
+        if m.is_patch:
+            return plots.patch_frame(m.shape, current)
+        return plots.curve_frame(m.shape, current, self._history)
+
+    def _new_shape_plot(self) -> None:
+        """A fresh Pipe and DynamicMap for the selected problem (its own axis ranges)."""
+        m = self.model
+        self._history = []
+        try:
+            frame = self._frame()
+        except (ValueError, TypeError) as exc:
+            show_message(self.message, str(exc))
+            self.shape_pane.object = hv.Curve([]).opts(responsive=True, min_height=460)
+            self.pipe = None
+            return
+        self.pipe = Pipe(data=frame)
+        render = plots.patch_plot if m.is_patch else plots.curve_plot
+        xs = np.concatenate([np.ravel(a) for a in (
+            [p[:, 0] for p in frame["original"]] if m.is_patch else [frame["original"][0]])]
+            + [frame["control"][0]])
+        ys = np.concatenate([np.ravel(a) for a in (
+            [p[:, 1] for p in frame["original"]] if m.is_patch else [frame["original"][1]])]
+            + [frame["control"][1]])
+        pad_x = 0.06 * (xs.max() - xs.min() or 1.0)
+        pad_y = 0.08 * (ys.max() - ys.min() or 1.0)
+        name = m.problem.split(": ", 1)[-1]
+        title = (f"{name} patch: black lines at the knots, grey the original" if m.is_patch
+                 else f"{name}: grey the original, black the current curve")
+        dm = hv.DynamicMap(render, streams=[self.pipe]).opts(
+            hv.opts.Overlay(
+                responsive=True, min_height=460, title=title, data_aspect=1,
+                xlim=(xs.min() - pad_x, xs.max() + pad_x),
+                ylim=(ys.min() - pad_y, ys.max() + pad_y),
+                legend_position="bottom", legend_cols=4, show_grid=True, xlabel="x",
+                ylabel="y",
+                **PLOT_OPTS,
+            ))
+        self.shape_pane.object = dm
+
+    # -- events ---------------------------------------------------------------------------
+    def tick(self) -> bool:
+        """Drain new states into the streams (called by the periodic callback)."""
+        m = self.model
+        new = m.drain()
+        if not new:
+            return False
+        self._ticks += 1
+        chunk = {k: np.asarray([float(getattr(s, k)) for s in new]) for k in m.TRACE_KEYS}
+        with pn.io.hold():
+            self.buffer.send(chunk)
+            if self.pipe is not None:
+                if (not m.is_patch and self._ticks % HISTORY_EVERY == 0):
+                    self._history = [*self._history[-(HISTORY - 1):],
+                                     plots.curve_xy(m.current_shape)]
+                self.pipe.send(self._frame())
+            self._update_text()
+        return True
+
+    def _update_text(self) -> None:
+        m = self.model
+        try:
+            r = m.readout()
+        except (ValueError, TypeError):
+            self.readout.object = ""
+            return
+        knots_label = "Knot vectors" if m.is_patch else "Knot vector"
+        fields = [(knots_label, r["knots"], "knots-value"),
+                  (m.metric_label, r["energy"], "energy-value"),
+                  ("Best", r["best"], "best-value"),
+                  ("Original", r["original"], "original-value")]
+        line2 = (f"iteration <b class='iteration-value'>{r['iteration']}</b> · "
+                 f"T = {html.escape(r['temperature'])} · acceptance {html.escape(r['acceptance'])}"
+                 f" · {r['evaluations']} energy evaluations")
+        self.readout.object = readout_html(fields, line2)
+        if m.t0_auto:
+            try:
+                t0 = m.t0_used if m.t0_used is not None else m.preview_t0
+            except (ValueError, TypeError):
+                t0 = None
+            text = "" if t0 is None else f"auto picked T0 = <b class='t0-value'>{t0:.4g}</b>"
+            self.t0_note.object = f"<span style='color:#1f5fa8'>{text}</span>"
+        else:
+            self.t0_note.object = ""
+
+    def _status_changed(self, *events: Any) -> None:
+        m = self.model
+        set_buttons(m.status, self.b_run, self.b_stop)
+        self.status.object = status_badge(m.status)
+        kind = "warning" if m.status != "error" else "danger"
+        show_message(self.message, m.message, kind)
+        self._update_text()
+
+    def _reset_plots(self, *events: Any) -> None:
+        with pn.io.hold():
+            self.buffer.clear()
+            self._new_shape_plot()
+            self._update_text()
+
+    def _problem_changed(self, event: Any) -> None:
+        self.w_upload.visible = event.new == OWN_SHAPE
+        if event.new == OWN_SHAPE and self.model._own_shape is None:
+            show_message(self.message, "Upload a shape: JSON {\"control_points\": [[x, y], …], "
+                         "\"weights\": […], \"degree\": 3} or CSV with columns x, y[, z][, w].",
+                         "info")
+
+    def _t0_auto_changed(self, event: Any) -> None:
+        self.w_t0.visible = self.t0_hint.visible = not event.new
+        self._update_text()
+
+    def _upload(self, event: Any) -> None:
+        if not event.new:
+            return
+        try:
+            self.model.load_own_shape(event.new, self.w_upload.filename or "upload")
+        except (ValueError, TypeError) as exc:
+            show_message(self.message, f"Could not use the file: {exc}")
+            return
+        show_message(self.message, "")

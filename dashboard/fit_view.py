@@ -1,0 +1,194 @@
+"""The Free-knot fit tab: data, knots, degree, α and ε; the live fit of a FitModel."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import holoviews as hv
+import numpy as np
+import panel as pn
+import param
+from holoviews.streams import Buffer, Pipe
+
+from . import plots
+from .models import FitModel
+from .views import (
+    PLOT_OPTS,
+    READOUT_CSS,
+    buttons,
+    hint,
+    log_slider,
+    message_pane,
+    readout_html,
+    set_buttons,
+    show_message,
+    status_badge,
+)
+
+__all__ = ["FitView"]
+
+
+class FitView(pn.viewable.Viewer):
+    model = param.ClassSelector(class_=FitModel)
+
+    def __init__(self, **params: Any) -> None:
+        if "model" not in params:
+            params["model"] = FitModel()
+        super().__init__(**params)
+        m = self.model
+
+        self.w_dataset = pn.widgets.Select.from_param(
+            m.param.dataset, name="Data", sizing_mode="stretch_width")
+        self.w_upload = pn.widgets.FileInput(accept=".csv", sizing_mode="stretch_width",
+                                             visible=False)
+        self.upload_note = pn.pane.HTML(
+            "<small>CSV up to 5 MB: a header row, first column t, then one column per "
+            "coordinate.</small>", visible=False, margin=(0, 10))
+        self.w_noise = pn.widgets.FloatSlider.from_param(
+            m.param.noise, name="Noise (synthetic data)", step=0.01, format="0.00",
+            sizing_mode="stretch_width")
+        self.w_points = pn.widgets.IntSlider.from_param(
+            m.param.n_points, name="Samples (synthetic data)", step=5,
+            sizing_mode="stretch_width")
+        self.w_knots = pn.widgets.IntSlider.from_param(
+            m.param.n_knots, name="Interior knots", sizing_mode="stretch_width")
+        self.w_auto = pn.widgets.Checkbox.from_param(m.param.auto_knots,
+                                                     name="auto number of knots (BIC)")
+        self.w_degree = pn.widgets.IntSlider.from_param(
+            m.param.degree, name="Degree", sizing_mode="stretch_width")
+        self.w_rational = pn.widgets.RadioButtonGroup(
+            name="Model", options={"NURBS": True, "B-spline": False}, value=m.rational,
+            button_type="primary", button_style="outline", sizing_mode="stretch_width")
+        self.w_rational.link(m, value="rational")
+        self.w_alpha = log_slider(m, "alpha", "Alpha (order penalty α)", -4, 12, step=0.1)
+        self.w_eps = log_slider(m, "eps", "Epsilon (minimum knot gap ε)", -6, -1, step=0.1)
+        self.w_strategy = pn.widgets.RadioButtonGroup.from_param(
+            m.param.strategy, name="Search", button_type="primary", button_style="outline",
+            sizing_mode="stretch_width")
+        self.w_seed = pn.widgets.IntInput.from_param(m.param.seed, name="Seed", width=120)
+        self.b_run, self.b_stop, self.b_reset = buttons(m.start, m.stop, m.reset)
+        self.message = message_pane()
+
+        self.w_upload.param.watch(self._upload, "value")
+        m.param.watch(self._dataset_changed, "dataset")
+        m.param.watch(self._status_changed, ["status", "message"])
+        m.param.watch(self._reset_plots, "resets")
+        self._dataset_changed()
+
+        self.buffer = Buffer(plots.empty_trace(m.TRACE_KEYS), length=1_000_000, index=False)
+        self.pipe = Pipe(data=None)
+        opts = dict(PLOT_OPTS, responsive=True, show_grid=True)
+        self.fit_plot = hv.DynamicMap(plots.fit_plot, streams=[self.pipe]).opts(
+            hv.opts.Overlay(min_height=420, title="Data, initial and current fit", framewise=True,
+                            legend_position="top_right", **opts))
+        self.rss_plot = hv.DynamicMap(self._rss_plot, streams=[self.buffer])
+        self.residual_plot = hv.DynamicMap(plots.residual_plot, streams=[self.pipe]).opts(
+            hv.opts.Overlay(height=220, title="Residuals (vertical lines: knots)",
+                            framewise=True, **opts))
+        self.weights_plot = hv.DynamicMap(plots.weights_plot, streams=[self.pipe]).opts(
+            hv.opts.Overlay(height=220, title="Weights", framewise=True, **opts))
+        self.readout = pn.pane.HTML("", sizing_mode="stretch_width", stylesheets=[READOUT_CSS],
+                                    min_height=60)
+        self.status = pn.pane.HTML("", margin=(12, 10))
+        self._send_frame()
+        self._status_changed()
+
+    @property
+    def controls(self) -> pn.Column:
+        return pn.Column(
+            pn.pane.Markdown("### Data", margin=(0, 10)),
+            self.w_dataset, self.w_upload, self.upload_note, self.w_noise, self.w_points,
+            pn.pane.Markdown("### Model", margin=(0, 10)),
+            self.w_knots, self.w_auto, self.w_degree, self.w_rational, self.w_alpha,
+            hint("Weight of Tail(T), the penalty on knots closer than ε (keeps them "
+                 "ordered)."),
+            self.w_eps, hint("As a fraction of the parameter domain."),
+            self.w_strategy,
+            hint("multistart: the best of many starts; equidistant: the paper's single "
+                 "start."),
+            self.w_seed,
+            pn.Row(self.b_run, self.b_stop, self.b_reset),
+            sizing_mode="stretch_width",
+        )
+
+    def __panel__(self) -> pn.viewable.Viewable:
+        pane = dict(sizing_mode="stretch_width", linked_axes=False)
+        return pn.Column(
+            pn.Row(self.status, self.readout, sizing_mode="stretch_width"),
+            self.message,
+            pn.Row(pn.pane.HoloViews(self.fit_plot, **pane),
+                   pn.pane.HoloViews(self.rss_plot, **pane, max_width=520),
+                   sizing_mode="stretch_width"),
+            pn.Row(pn.pane.HoloViews(self.residual_plot, **pane),
+                   pn.pane.HoloViews(self.weights_plot, **pane, max_width=520),
+                   sizing_mode="stretch_width"),
+            sizing_mode="stretch_width",
+        )
+
+    def _rss_plot(self, data: dict[str, np.ndarray]) -> hv.Overlay:
+        return (hv.Curve(data, "iteration", "rss", label="iterate").opts(
+                    color=plots.GREY, line_width=1.5)
+                * hv.Curve(data, "iteration", "best_rss", label="best").opts(
+                    color=plots.ACCENT, line_width=3)
+                ).opts(responsive=True, height=420, logy=True, ylabel="rss",
+                       title="Residual sum of squares (each jump: a new start)",
+                       show_grid=True, legend_position="top_right", **PLOT_OPTS)
+
+    def _send_frame(self) -> None:
+        m = self.model
+        try:
+            t, points = m.data
+        except (ValueError, TypeError, OSError, ImportError) as exc:
+            show_message(self.message, str(exc), "info")
+            self.pipe.send(None)
+            return
+        initial = None if m.first is None else m.first.curve
+        current = None if m.latest is None else m.latest.curve
+        best = None if m.best is None else m.best.curve
+        self.pipe.send(plots.fit_frame(t, points, initial, current, best))
+        r = m.readout()
+        fields = [("RSS", r["rss"], "rss-value"), ("best", r["best"], "best-value"),
+                  ("Interior knots", r["knots"], "knots-value")]
+        if m.chosen_n_knots is not None:
+            fields.append(("chosen by BIC", str(m.chosen_n_knots), "bic-value"))
+        self.readout.object = readout_html(
+            fields, f"iteration <b>{r['iteration']}</b> · start {r['start']} · "
+                    f"{r['evaluations']} linear solves · {len(t)} data points")
+
+    def tick(self) -> bool:
+        m = self.model
+        new = m.drain()
+        if not new:
+            return False
+        chunk = {k: np.asarray([float(getattr(s, k)) for s in new]) for k in m.TRACE_KEYS}
+        with pn.io.hold():
+            self.buffer.send(chunk)
+            self._send_frame()
+        return True
+
+    def _status_changed(self, *events: Any) -> None:
+        m = self.model
+        set_buttons(m.status, self.b_run, self.b_stop)
+        self.status.object = status_badge(m.status)
+        show_message(self.message, m.message, "danger" if m.status == "error" else "warning")
+
+    def _reset_plots(self, *events: Any) -> None:
+        with pn.io.hold():
+            self.buffer.clear()
+            self._send_frame()
+
+    def _dataset_changed(self, *events: Any) -> None:
+        m = self.model
+        self.w_upload.visible = self.upload_note.visible = m.dataset == "upload"
+        synthetic = m.dataset == "synthetic"
+        self.w_noise.visible = self.w_points.visible = synthetic
+
+    def _upload(self, event: Any) -> None:
+        if not event.new:
+            return
+        try:
+            self.model.load_csv(event.new, self.w_upload.filename or "upload.csv")
+        except (ValueError, TypeError, OSError) as exc:
+            show_message(self.message, f"Could not use the file: {exc}")
+            return
+        show_message(self.message, "")

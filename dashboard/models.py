@@ -1,0 +1,561 @@
+"""Model objects of the dashboard: parameters in, knotlab generators out.
+
+Each model is a :class:`param.Parameterized` that turns its parameters into a call of the
+knotlab API (``fair_states``, ``fit_states``, ``compare_samplers``) and keeps what the views
+draw. No numerics live here: every number comes from knotlab. The models import no Panel,
+so the tests drive them without a browser or a server.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import tempfile
+import threading
+import time
+from collections.abc import Iterator
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+import param
+
+import knotlab as kl
+
+from .runner import Runner
+
+__all__ = [
+    "COOLING_BOUNDS",
+    "MAX_UPLOAD_BYTES",
+    "CompareModel",
+    "FairingModel",
+    "FitModel",
+    "parse_shape_upload",
+    "report_state",
+]
+
+MAX_UPLOAD_BYTES = 5 * 1024 * 1024
+COOLING_BOUNDS = (0.9, 0.99999)
+
+METRIC_LABELS = {
+    "curvature": "Curvature integral",
+    "length": "Length",
+    "approx_length": "Approximate length",
+    "approx_curvature": "Approximate curvature",
+    "elastic": "Elastic energy",
+}
+OWN_SHAPE = "Own shape (upload)"
+
+
+def _shape_labels() -> list[str]:
+    from knotlab import shapes
+
+    return [f"Curve: {n}" for n in shapes.CURVES] + [f"Patch: {n}" for n in shapes.SURFACES]
+
+
+def parse_shape_upload(data: bytes, filename: str) -> kl.NurbsCurve | kl.NurbsSurface:
+    """A user's own curve or patch from an uploaded JSON or CSV file.
+
+    JSON: ``{"control_points": [[x, y], ...], "weights": [...], "knots": [...], "degree": 3}``
+    (a nested ``(nu, nv, dim)`` list of control points gives a patch, with ``knots_u``,
+    ``knots_v``, ``degree_u``, ``degree_v``). CSV: a header row, then one control point per row
+    with columns ``x, y[, z][, w]`` (``w`` the weight), degree 3, default knots.
+
+    Raises
+    ------
+    ValueError
+        With a message that names the file and what is wrong.
+    """
+    if len(data) > MAX_UPLOAD_BYTES:
+        raise ValueError(f"{filename}: {len(data) / 1e6:.1f} MB is larger than the 5 MB limit")
+    name = filename.lower()
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{filename}: not UTF-8 text ({exc.reason} at byte {exc.start})") from exc
+    if name.endswith(".json"):
+        try:
+            spec = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{filename}: invalid JSON at line {exc.lineno}: {exc.msg}") from exc
+        if not isinstance(spec, dict) or "control_points" not in spec:
+            raise ValueError(f"{filename}: expected an object with a 'control_points' list")
+        cp = np.asarray(spec["control_points"], dtype=float)
+        if cp.ndim == 3:
+            return kl.NurbsSurface(
+                cp,
+                weights=spec.get("weights"),
+                knots_u=spec.get("knots_u"),
+                knots_v=spec.get("knots_v"),
+                degree_u=int(spec.get("degree_u", 3)),
+                degree_v=int(spec.get("degree_v", 3)),
+            )
+        return kl.NurbsCurve(
+            cp, weights=spec.get("weights"), knots=spec.get("knots"),
+            degree=int(spec.get("degree", 3)),
+        )
+    if name.endswith(".csv"):
+        lines = [ln for ln in text.splitlines() if ln.strip()]
+        if len(lines) < 2:
+            raise ValueError(f"{filename}: need a header row and at least one data row")
+        header = [h.strip().lower() for h in lines[0].split(",")]
+        rows = []
+        for i, line in enumerate(lines[1:], start=2):
+            cells = line.split(",")
+            if len(cells) != len(header):
+                raise ValueError(
+                    f"{filename}: row {i} has {len(cells)} columns, the header has {len(header)}"
+                )
+            try:
+                rows.append([float(c) for c in cells])
+            except ValueError as exc:
+                raise ValueError(f"{filename}: row {i}: {exc}") from exc
+        table = np.asarray(rows)
+        weights = None
+        if header[-1] in ("w", "weight", "weights"):
+            weights, table = table[:, -1], table[:, :-1]
+        return kl.NurbsCurve(table, weights=weights)
+    raise ValueError(f"{filename}: expected a .json or .csv file")
+
+
+# ------------------------------------------------------------------------------------------
+# fairing
+# ------------------------------------------------------------------------------------------
+class FairingModel(Runner):
+    """Fairing by knot-vector optimisation (the first paper), streamed state by state."""
+
+    TRACE_KEYS = ("iteration", "temperature", "energy", "best_energy", "acceptance",
+                  "n_evaluations")
+    _runner_params = (*Runner._runner_params, "t0_used", "own_shape_file")
+
+    problem = param.Selector(default="Curve: wave", objects=["Curve: wave"],
+                             doc="The paper's curves and patches, or your own.")
+    metric = param.Selector(default="curvature", objects=list(METRIC_LABELS),
+                            doc="The energy the knots minimise.")
+    sampler = param.Selector(default="metropolis", objects=["metropolis", "emcee"],
+                             doc="Metropolis annealing or the emcee ensemble.")
+    cooling = param.Number(default=0.999, bounds=COOLING_BOUNDS,
+                           doc="Geometric cooling factor: T <- rate * T each iteration.")
+    t0_auto = param.Boolean(default=True, doc="Pick T0 for 80 % initial acceptance.")
+    t0 = param.Number(default=100.0, bounds=(1e-6, None), doc="Initial temperature (manual).")
+    t0_used = param.Number(default=None, allow_None=True, doc="The T0 of the current run.")
+    k = param.Number(default=1.0, bounds=(1e-3, 1e3), doc="Boltzmann constant k.")
+    t_min_ratio = param.Number(default=1e-4, bounds=(1e-9, 0.5),
+                               doc="Final temperature as a fraction of T0 (Tmin = ratio * T0).")
+    bound = param.Number(default=0.5, bounds=(0.05, 0.5),
+                         doc="How far a knot may move from its default position.")
+    sweeps = param.Integer(default=1, bounds=(1, 20), doc="Proposal sweeps per iteration.")
+    move = param.Selector(default="single", objects=["single", "all"],
+                          doc="Move one knot per proposal, or all at once.")
+    seed = param.Integer(default=0, bounds=(0, None), doc="Random seed (same seed, same run).")
+    every = param.Integer(default=20, bounds=(1, None),
+                          doc="Iterations per streamed state (small: quick Stop, smooth plots).")
+    own_shape_file = param.Parameter(default=None, doc="(filename, bytes) of an uploaded shape.")
+    delay = param.Number(default=0.01, bounds=(0.0, 1.0),
+                         doc="Seconds between two streamed states (animation pace).")
+
+    def __init__(self, **params: Any) -> None:
+        labels = _shape_labels()
+        problem = params.pop("problem", labels[0])
+        super().__init__(**params)
+        self.param.problem.objects = [*labels, OWN_SHAPE]
+        self.problem = problem
+        self._own_shape: Any = None
+        self._shape: Any = None
+        self._fproblem: Any = None
+        self._initial_energy: float | None = None
+        self._preview_t0: float | None = None
+
+    # -- the problem ----------------------------------------------------------------------
+    def load_own_shape(self, data: bytes, filename: str) -> None:
+        """Validate an uploaded shape and select it; raises ValueError with a message."""
+        shape = parse_shape_upload(data, filename)
+        self._own_shape = shape
+        self.own_shape_file = filename
+        if self.problem == OWN_SHAPE:
+            self.reset()
+        else:
+            self.problem = OWN_SHAPE
+
+    @property
+    def is_patch(self) -> bool:
+        return isinstance(self.shape, kl.NurbsSurface)
+
+    @property
+    def shape(self) -> kl.NurbsCurve | kl.NurbsSurface:
+        """The original (unfaired) shape of the selected problem."""
+        if self._shape is None:
+            from knotlab import shapes
+
+            if self.problem == OWN_SHAPE:
+                if self._own_shape is None:
+                    raise ValueError("upload a .json or .csv shape first")
+                self._shape = self._own_shape
+            else:
+                kind, name = self.problem.split(": ", 1)
+                make = shapes.curve if kind == "Curve" else shapes.surface
+                self._shape = make(name)
+        return self._shape
+
+    @property
+    def fairing_problem(self) -> Any:
+        if self._fproblem is None:
+            from knotlab.problem import FairingProblem
+
+            self._fproblem = FairingProblem(self.shape, metric=self.metric, bound=self.bound)
+        return self._fproblem
+
+    @property
+    def initial_energy(self) -> float:
+        if self._initial_energy is None:
+            self._initial_energy = float(self.fairing_problem.energy(self.fairing_problem.x0))
+        return self._initial_energy
+
+    def shape_at(self, knots: np.ndarray) -> kl.NurbsCurve | kl.NurbsSurface:
+        """The shape with the free knots ``knots`` (from a state)."""
+        return self.fairing_problem.shape_at(np.asarray(knots))
+
+    @property
+    def current_shape(self) -> Any:
+        return self.shape if self.latest is None else self.shape_at(self.latest.knots)
+
+    @property
+    def best_shape(self) -> Any:
+        return self.shape if self.latest is None else self.shape_at(self.latest.best_knots)
+
+    def _on_reset(self) -> None:
+        self._shape = None
+        self._fproblem = None
+        self._initial_energy = None
+        self._preview_t0 = None
+        self.t0_used = None
+
+    # -- the run --------------------------------------------------------------------------
+    def auto_t0(self, rng: Any = None) -> float:
+        """The T0 that ``t0="auto"`` picks (80 % acceptance of uphill moves from the start).
+
+        With ``rng=None`` a fresh Generator from :attr:`seed` is used, so the value shown
+        before Run is the one the run uses.
+        """
+        from knotlab.anneal import auto_temperature
+
+        rng = np.random.default_rng(self.seed) if rng is None else rng
+        return float(auto_temperature(self.fairing_problem, rng, 0.8, float(self.k),
+                                      move=self.move))
+
+    @property
+    def preview_t0(self) -> float:
+        """T0 the next run will use (auto or manual); cached until the problem changes."""
+        if not self.t0_auto:
+            return float(self.t0)
+        if self._preview_t0 is None:
+            self._preview_t0 = self.auto_t0()
+        return self._preview_t0
+
+    def _build(self) -> Iterator:
+        from knotlab.fairing import fair_states
+
+        # Resolving t0="auto" here, on the same Generator and with the same arguments as
+        # fair_states would, gives the very run of kl.fair(shape, t0="auto", rng=seed) while
+        # the page can show the T0 it uses (and set Tmin relative to it).
+        rng = np.random.default_rng(int(self.seed))
+        t0 = self.auto_t0(rng) if self.t0_auto else float(self.t0)
+        self.t0_used = t0
+        return fair_states(
+            self.shape, metric=self.metric, sampler=self.sampler,
+            cooling=float(self.cooling), t0=t0, k=float(self.k),
+            t_min=t0 * float(self.t_min_ratio), bound=float(self.bound), rng=rng,
+            every=int(self.every), move=self.move, sweeps=int(self.sweeps),
+        )
+
+    def _record(self, state: Any) -> dict[str, float]:
+        return {k: float(getattr(state, k)) for k in self.TRACE_KEYS}
+
+    # -- what the views print -------------------------------------------------------------
+    @property
+    def metric_label(self) -> str:
+        return METRIC_LABELS.get(self.metric, self.metric)
+
+    def knot_vector_text(self, shape: Any) -> str:
+        def fmt(t: np.ndarray) -> str:
+            return "[" + ", ".join(f"{v:.2f}" for v in t) + "]"
+
+        if isinstance(shape, kl.NurbsSurface):
+            return f"u: {fmt(shape.knots_u)}  v: {fmt(shape.knots_v)}"
+        return fmt(shape.knots)
+
+    def readout(self) -> dict[str, str]:
+        """The paper's line: knot vector, the energy now, the original energy (strings)."""
+        s = self.latest
+        energy = self.initial_energy if s is None else float(s.energy)
+        best = self.initial_energy if s is None else float(s.best_energy)
+        return {
+            "knots": self.knot_vector_text(self.current_shape),
+            "energy": f"{energy:.2f}",
+            "best": f"{best:.2f}",
+            "original": f"{self.initial_energy:.2f}",
+            "iteration": "0" if s is None else f"{s.iteration:d}",
+            "temperature": "–" if s is None else f"{s.temperature:.4g}",
+            "acceptance": "–" if s is None else f"{100 * s.acceptance:.0f} %",
+            "evaluations": "0" if s is None else f"{s.n_evaluations:d}",
+        }
+
+    def parameters(self) -> dict[str, Any]:
+        return {p: getattr(self, p) for p in (
+            "problem", "metric", "sampler", "cooling", "t0_auto", "t0", "t0_used", "k",
+            "t_min_ratio", "bound", "sweeps", "move", "seed")}
+
+    def result(self) -> Any:
+        """The streamed run so far as a :class:`knotlab.fairing.FairingResult` (None if empty).
+
+        The same fields :func:`knotlab.fair` fills, taken from the states received.
+        """
+        from knotlab.fairing import FairingResult
+
+        if self.latest is None:
+            return None
+        p = self.fairing_problem
+        trace = {k: np.asarray(v) for k, v in self.trace.items()}
+        for key in ("iteration", "n_evaluations"):
+            trace[key] = trace[key].astype(np.int64)
+        best = np.array(self.latest.best_knots)
+        return FairingResult(
+            shape=p.shape_at(best), energy=float(self.latest.best_energy),
+            initial_energy=self.initial_energy, n_iterations=int(self.latest.iteration),
+            n_evaluations=int(self.latest.n_evaluations), trace=trace, knots=best,
+            initial_knots=np.array(p.x0), t0=float(self.t0_used),
+            initial_acceptance=float(self.first.acceptance), seconds=self.seconds, problem=p)
+
+
+# ------------------------------------------------------------------------------------------
+# free-knot fit
+# ------------------------------------------------------------------------------------------
+class FitModel(Runner):
+    """Free-knot NURBS approximation (the second paper), streamed iteration by iteration."""
+
+    TRACE_KEYS = ("iteration", "rss", "best_rss", "start", "n_evaluations")
+    _runner_params = (*Runner._runner_params, "upload_name")
+
+    dataset = param.Selector(default="titanium",
+                             objects=["titanium", "W-form", "synthetic", "upload"],
+                             doc="The data to approximate.")
+    noise = param.Number(default=0.1, bounds=(0.0, 1.0), doc="Noise of the synthetic data.")
+    n_points = param.Integer(default=75, bounds=(10, 2000), doc="Samples of the synthetic data.")
+    auto_knots = param.Boolean(default=False, doc="Choose the number of knots by BIC.")
+    n_knots = param.Integer(default=5, bounds=(1, 30), doc="Number of interior (free) knots.")
+    degree = param.Integer(default=3, bounds=(1, 5), doc="Polynomial degree.")
+    rational = param.Boolean(default=True, doc="NURBS (True) or B-spline (False).")
+    alpha = param.Number(default=1e9, bounds=(1e-4, 1e12), doc="Order penalty α.")
+    eps = param.Number(default=1e-3, bounds=(1e-6, 0.1),
+                       doc="Minimum knot gap ε (fraction of the domain).")
+    strategy = param.Selector(default="multistart", objects=["multistart", "equidistant"],
+                              doc="Multi-start search, or the paper's single equidistant start.")
+    seed = param.Integer(default=0, bounds=(0, None), doc="Random seed.")
+    upload_name = param.String(default="", doc="Name of the uploaded CSV file.")
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**params)
+        self._upload: tuple[np.ndarray, np.ndarray] | None = None
+        self._data: tuple[np.ndarray, np.ndarray] | None = None
+        self.chosen_n_knots: int | None = None
+
+    def load_csv(self, data: bytes, filename: str) -> None:
+        """Validate an uploaded CSV with knotlab.data.read_csv; raises ValueError."""
+        from knotlab import data as kd
+
+        if len(data) > MAX_UPLOAD_BYTES:
+            raise ValueError(
+                f"{filename}: {len(data) / 1e6:.1f} MB is larger than the 5 MB limit")
+        if not filename.lower().endswith(".csv"):
+            raise ValueError(f"{filename}: expected a .csv file (header row, first column t)")
+        fd, path = tempfile.mkstemp(suffix=".csv")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+            t, points = kd.read_csv(path)
+        except ValueError as exc:
+            raise ValueError(str(exc).replace(path, filename)) from exc
+        finally:
+            os.unlink(path)
+        self._upload = (np.asarray(t), np.asarray(points))
+        self.upload_name = filename
+        if self.dataset == "upload":
+            self.reset()
+        else:
+            self.dataset = "upload"
+
+    @property
+    def data(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(t, points)`` of the selected data set."""
+        if self._data is None:
+            from knotlab import data as kd
+
+            if self.dataset == "titanium":
+                self._data = kd.titanium()
+            elif self.dataset == "W-form":
+                self._data = kd.w_form(rng=self.seed)
+            elif self.dataset == "synthetic":
+                self._data = kd.w_form(n=self.n_points, noise=self.noise, rng=self.seed)
+            else:
+                if self._upload is None:
+                    raise ValueError("upload a CSV file first (header row, first column t)")
+                self._data = self._upload
+        return self._data
+
+    def _on_reset(self) -> None:
+        self._data = None
+        self.chosen_n_knots = None
+
+    def _clear(self) -> None:
+        super()._clear()
+        self.best = None
+
+    def _build(self) -> Iterator:
+        from knotlab.fit import fit_states
+
+        t, points = self.data
+        n_knots: int | str = "auto" if self.auto_knots else int(self.n_knots)
+        return fit_states(t, points, n_knots=n_knots, degree=int(self.degree),
+                          rational=bool(self.rational), alpha=float(self.alpha),
+                          eps=float(self.eps), rng=int(self.seed), strategy=self.strategy)
+
+    def _record(self, state: Any) -> dict[str, float]:
+        if self.best is None or state.rss <= self.best.rss:
+            self.best = state
+        self.chosen_n_knots = len(state.knots) if self.auto_knots else None
+        return {k: float(getattr(state, k)) for k in self.TRACE_KEYS}
+
+    def readout(self) -> dict[str, str]:
+        s = self.latest
+        return {
+            "rss": "–" if s is None else f"{s.rss:.6g}",
+            "best": "–" if s is None else f"{s.best_rss:.6g}",
+            "start": "–" if s is None else f"{s.start + 1:d}",
+            "iteration": "0" if s is None else f"{s.iteration:d}",
+            "evaluations": "0" if s is None else f"{s.n_evaluations:d}",
+            "knots": "–" if s is None else "[" + ", ".join(f"{v:.3g}" for v in s.knots) + "]",
+        }
+
+    def parameters(self) -> dict[str, Any]:
+        return {p: getattr(self, p) for p in (
+            "dataset", "noise", "n_points", "auto_knots", "n_knots", "degree", "rational",
+            "alpha", "eps", "strategy", "seed")}
+
+    def result(self) -> Any:
+        """The best iterate so far: ``curve``, ``rss``, ``n_evaluations`` (None if empty).
+
+        (Not a full :class:`knotlab.fit.FitResult`: the stream has no final polish and no
+        information criteria; the report reads only these three fields.)
+        """
+        if self.best is None:
+            return None
+        return SimpleNamespace(curve=self.best.curve, rss=float(self.best.rss),
+                               n_evaluations=int(self.latest.n_evaluations))
+
+
+# ------------------------------------------------------------------------------------------
+# comparison
+# ------------------------------------------------------------------------------------------
+class CompareModel(param.Parameterized):
+    """Metropolis against emcee on one problem (knotlab.compare.compare_samplers)."""
+
+    problem = param.Selector(default="Curve: wave", objects=["Curve: wave"])
+    budget = param.Integer(default=4000, bounds=(200, 200_000),
+                           doc="Energy evaluations per sampler and seed.")
+    n_seeds = param.Integer(default=3, bounds=(1, 10), doc="Seeds per sampler.")
+    status = param.Selector(default="idle", objects=["idle", "running", "finished", "error"])
+    message = param.String(default="")
+    done = param.Integer(default=0, doc="Incremented when a comparison finishes.")
+
+    def __init__(self, **params: Any) -> None:
+        labels = _shape_labels()
+        problem = params.pop("problem", labels[0])
+        super().__init__(**params)
+        self.param.problem.objects = labels
+        self.problem = problem
+        self._thread: threading.Thread | None = None
+        self._result: Any = None
+        self.table: Any = None
+        self.traces: Any = None
+        self.seconds: float | None = None
+        self._lock = threading.Lock()
+
+    def shape(self) -> Any:
+        from knotlab import shapes
+
+        kind, name = self.problem.split(": ", 1)
+        return (shapes.curve if kind == "Curve" else shapes.surface)(name)
+
+    def start(self) -> None:
+        if self.status == "running":
+            return
+        self.status = "running"
+        self.message = ""
+        shape = self.shape()
+        args = (shape, ["metropolis", "emcee"], list(range(int(self.n_seeds))), int(self.budget))
+        self._thread = threading.Thread(target=self._work, args=args, daemon=True,
+                                        name="knotlab-compare")
+        self._thread.start()
+
+    def _work(self, shape: Any, samplers: list, seeds: list, budget: int) -> None:
+        from knotlab.compare import compare_samplers
+
+        t = time.perf_counter()
+        try:
+            out = compare_samplers(shape, samplers, seeds, budget)
+        except Exception as exc:
+            with self._lock:
+                self._result = exc
+            return
+        with self._lock:
+            self._result = (out, time.perf_counter() - t)
+
+    def poll(self) -> bool:
+        """Collect a finished comparison (event loop); True when something changed."""
+        with self._lock:
+            result, self._result = self._result, None
+        if result is None:
+            return False
+        if isinstance(result, Exception):
+            self.message = f"{type(result).__name__}: {result}"
+            self.status = "error"
+            return True
+        out, self.seconds = result
+        self.table = out
+        self.traces = out.attrs.get("traces")
+        self.status = "finished"
+        self.done += 1
+        return True
+
+    def wait(self, timeout: float = 60.0) -> bool:
+        if self._thread is not None:
+            self._thread.join(timeout)
+        return self.poll()
+
+    def parameters(self) -> dict[str, Any]:
+        return {"problem": self.problem, "budget": self.budget, "n_seeds": self.n_seeds}
+
+    def csv(self) -> io.StringIO:
+        buf = io.StringIO()
+        if self.table is not None:
+            self.table.to_csv(buf, index=False)
+        buf.seek(0)
+        return buf
+
+
+def report_state(fairing: FairingModel, fit: FitModel, compare: CompareModel) -> dict[str, Any]:
+    """The ``state=`` mapping of :func:`knotlab.report.build_report` for the current runs."""
+    params: dict[str, Any] = {}
+    for prefix, model in (("fairing", fairing), ("fit", fit), ("compare", compare)):
+        params.update({f"{prefix}.{k}": v for k, v in model.parameters().items()})
+    state: dict[str, Any] = {"title": "Dashboard state", "parameters": params}
+    res = fairing.result()
+    if res is not None:
+        state["fairing"] = res
+        state["shape"] = fairing.shape
+    fres = fit.result()
+    if fres is not None:
+        state["fit"] = fres
+        state["data"] = fit.data
+    return state

@@ -1,0 +1,245 @@
+"""Drawing: knotlab objects in, HoloViews elements out (no optimisation numerics here).
+
+The frames (``curve_frame``, ``patch_frame``, ``fit_frame``) sample a shape with the knotlab
+API (``evaluate``) into plain arrays; the ``*_plot`` functions are the DynamicMap callbacks
+that turn a frame into an overlay. The style follows the fairing paper's Figures 4 and 6:
+control points as big black triangles, the images of the knots (segment borders) as small
+squares, the original curve grey and the current one black, earlier states fading.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import holoviews as hv
+import numpy as np
+
+import knotlab as kl
+
+hv.extension("bokeh", logo=False)
+
+__all__ = [
+    "curve_frame",
+    "curve_plot",
+    "empty_trace",
+    "fit_frame",
+    "fit_plot",
+    "patch_frame",
+    "project",
+    "residual_plot",
+    "weights_plot",
+]
+
+INK = "#111111"
+GREY = "#9a9a9a"
+ACCENT = "#1f5fa8"
+WARM = "#c2410c"
+FONT = {"title": 15, "labels": 14, "xticks": 12, "yticks": 12, "legend": 12}
+N_SAMPLES = 400
+
+_COS, _SIN = np.cos(np.radians(30.0)), np.sin(np.radians(30.0))
+
+
+def project(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Screen coordinates of points ``(m, dim)``: the plane as is, space in oblique view."""
+    p = np.asarray(points, dtype=float)
+    if p.ndim == 1:
+        p = p[:, None]
+    if p.shape[1] == 1:
+        return np.arange(len(p), dtype=float), p[:, 0]
+    if p.shape[1] == 2:
+        return p[:, 0], p[:, 1]
+    # cabinet projection: x to the right, y into the page at 30 degrees, z up
+    return p[:, 0] + 0.5 * _COS * p[:, 1], p[:, 2] + 0.5 * _SIN * p[:, 1]
+
+
+def _samples(domain: tuple[float, float], n: int = N_SAMPLES) -> np.ndarray:
+    return np.linspace(domain[0], domain[1], n)
+
+
+def _border_params(knots: np.ndarray, domain: tuple[float, float]) -> np.ndarray:
+    k = np.unique(np.asarray(knots))
+    return k[(k >= domain[0]) & (k <= domain[1])]
+
+
+def curve_xy(curve: kl.NurbsCurve) -> tuple[np.ndarray, np.ndarray]:
+    return project(curve.evaluate(_samples(curve.domain)))
+
+
+def curve_frame(original: kl.NurbsCurve, current: kl.NurbsCurve,
+                history: list[tuple[np.ndarray, np.ndarray]] | None = None) -> dict[str, Any]:
+    """Everything the curve plot draws, as arrays."""
+    cx, cy = project(current.control_points)
+    kx, ky = project(current.evaluate(_border_params(current.knots, current.domain)))
+    return {
+        "original": curve_xy(original),
+        "current": curve_xy(current),
+        "history": list(history or []),
+        "control": (cx, cy),
+        "borders": (kx, ky),
+    }
+
+
+def _paths(xys: list[tuple[np.ndarray, np.ndarray]]) -> list[np.ndarray]:
+    return [np.column_stack(xy) for xy in xys]
+
+
+def curve_plot(data: dict[str, Any] | None = None) -> hv.Overlay:
+    """Original grey, earlier states fading, current black, CVs ▲, segment borders ■."""
+    if not data:
+        return hv.Overlay([hv.Curve([])])
+    layers = [hv.Path(_paths([data["original"]]), label="original").opts(
+        color=GREY, line_width=3)]
+    hist = data.get("history") or []
+    for i, xy in enumerate(hist):
+        alpha = 0.08 + 0.3 * (i + 1) / len(hist)
+        layers.append(hv.Path(_paths([xy])).opts(color=ACCENT, line_width=1.5, alpha=alpha))
+    cx, cy = data["control"]
+    layers += [
+        hv.Path([np.column_stack([cx, cy])]).opts(color=INK, line_width=1, line_dash="dotted",
+                                                   alpha=0.6),
+        hv.Path(_paths([data["current"]]), label="current").opts(color=INK, line_width=3),
+        hv.Scatter((cx, cy), label="control points").opts(
+            marker="triangle", size=16, color=INK),
+        hv.Scatter(data["borders"], label="segment borders").opts(
+            marker="square", size=9, color="white", line_color=INK, line_width=2),
+    ]
+    return hv.Overlay(layers)
+
+
+def _grid_lines(surface: kl.NurbsSurface, us: np.ndarray, vs: np.ndarray,
+                n: int = 60) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Projected iso-parameter lines u = const (for us) and v = const (for vs)."""
+    (u0, u1), (v0, v1) = surface.domain
+    along_v = surface.evaluate(np.asarray(us, float), np.linspace(v0, v1, n))  # (len(us), n, 3)
+    along_u = surface.evaluate(np.linspace(u0, u1, n), np.asarray(vs, float))  # (n, len(vs), 3)
+    lines_u = [np.column_stack(project(along_v[i])) for i in range(len(us))]
+    lines_v = [np.column_stack(project(along_u[:, j])) for j in range(len(vs))]
+    return lines_u, lines_v
+
+
+def patch_frame(original: kl.NurbsSurface, current: kl.NurbsSurface) -> dict[str, Any]:
+    """Wireframes of a patch: fine grid, knot iso-lines (segment borders), control net."""
+    def fine(s: kl.NurbsSurface) -> list[np.ndarray]:
+        us = np.linspace(*s.domain[0], 13)
+        vs = np.linspace(*s.domain[1], 13)
+        a, b = _grid_lines(s, us, vs)
+        return a + b
+
+    bu = _border_params(current.knots_u, current.domain[0])
+    bv = _border_params(current.knots_v, current.domain[1])
+    a, b = _grid_lines(current, bu, bv)
+    cp = np.asarray(current.control_points)
+    net = [np.column_stack(project(cp[i])) for i in range(cp.shape[0])]
+    net += [np.column_stack(project(cp[:, j])) for j in range(cp.shape[1])]
+    cx, cy = project(cp.reshape(-1, cp.shape[-1]))
+    return {"original": fine(original), "current": fine(current), "borders": a + b,
+            "net": net, "control": (cx, cy)}
+
+
+def patch_plot(data: dict[str, Any] | None = None) -> hv.Overlay:
+    if not data:
+        return hv.Overlay([hv.Curve([])])
+    return hv.Overlay([
+        hv.Path(data["original"], label="original").opts(color=GREY, line_width=1, alpha=0.6),
+        hv.Path(data["net"]).opts(color=INK, line_width=0.8, line_dash="dotted", alpha=0.5),
+        hv.Path(data["current"], label="current").opts(color=ACCENT, line_width=1, alpha=0.7),
+        hv.Path(data["borders"], label="knot lines").opts(color=INK, line_width=2.5),
+        hv.Scatter(data["control"], label="control points").opts(
+            marker="triangle", size=10, color=INK),
+    ])
+
+
+def empty_trace(keys: tuple[str, ...]) -> dict[str, np.ndarray]:
+    return {k: np.zeros(0) for k in keys}
+
+
+# ------------------------------------------------------------------------------------------
+# fit
+# ------------------------------------------------------------------------------------------
+def _as_2d(points: np.ndarray) -> np.ndarray:
+    p = np.asarray(points, dtype=float)
+    return p[:, None] if p.ndim == 1 else p
+
+
+def fit_frame(t: np.ndarray, points: np.ndarray, initial: kl.NurbsCurve | None,
+              current: kl.NurbsCurve | None, best: kl.NurbsCurve | None = None
+              ) -> dict[str, Any]:
+    """Data, the initial, current and best fits, the knots on the axis, the residuals.
+
+    Knots, residuals and weights are those of ``best`` (the fit so far), or of ``current``.
+    """
+    t = np.asarray(t, dtype=float)
+    p = _as_2d(points)
+    scalar = p.shape[1] == 1
+    frame: dict[str, Any] = {"scalar": scalar}
+    frame["data"] = (t, p[:, 0]) if scalar else (p[:, 0], p[:, 1])
+
+    def line(c: kl.NurbsCurve | None) -> tuple[np.ndarray, np.ndarray] | None:
+        if c is None:
+            return None
+        u = _samples(c.domain)
+        y = _as_2d(c.evaluate(u))
+        return (u, y[:, 0]) if scalar else (y[:, 0], y[:, 1])
+
+    frame["initial"] = line(initial)
+    frame["current"] = line(current)
+    frame["best"] = line(best)
+    current = best if best is not None else current
+    if current is not None:
+        interior = np.asarray(current.interior_knots)
+        frame["knots"] = interior
+        y = _as_2d(current.evaluate(interior)) if len(interior) else np.zeros((0, p.shape[1]))
+        frame["knot_images"] = (interior, y[:, 0]) if scalar else (y[:, 0], y[:, 1])
+        tt = np.clip(t, *current.domain)
+        r = p - _as_2d(current.evaluate(tt))
+        frame["residuals"] = (t, r[:, 0] if scalar else np.linalg.norm(r, axis=1))
+        frame["weights"] = np.asarray(current.weights, dtype=float)
+    return frame
+
+
+def fit_plot(data: dict[str, Any] | None = None) -> hv.Overlay:
+    if not data:
+        return hv.Overlay([hv.Curve([])])
+    xlabel, ylabel = ("t", "value") if data["scalar"] else ("x", "y")
+    layers = [hv.Scatter(data["data"], xlabel, ylabel, label="data").opts(
+        color=GREY, size=5, alpha=0.8)]
+    if data.get("initial") is not None:
+        layers.append(hv.Curve(data["initial"], xlabel, ylabel, label="initial fit").opts(
+            color=WARM, line_dash="dashed", line_width=2))
+    if data.get("current") is not None:
+        layers.append(hv.Curve(data["current"], xlabel, ylabel, label="current iterate").opts(
+            color=INK, line_width=1.5, alpha=0.7))
+    if data.get("best") is not None:
+        layers.append(hv.Curve(data["best"], xlabel, ylabel, label="best fit so far").opts(
+            color=ACCENT, line_width=3.5))
+    if data.get("knot_images") is not None:
+        layers.append(hv.Scatter(data["knot_images"], xlabel, ylabel, label="knots").opts(
+            marker="square", size=9, color="white", line_color=INK, line_width=2))
+    if data["scalar"] and data.get("knots") is not None and len(data["knots"]):
+        layers.append(hv.VLines(list(data["knots"])).opts(color=ACCENT, alpha=0.35,
+                                                           line_width=1.5))
+    return hv.Overlay(layers)
+
+
+def residual_plot(data: dict[str, Any] | None = None) -> hv.Overlay:
+    if not data or data.get("residuals") is None:
+        return hv.Overlay([hv.Spikes([], "t", "residual")])
+    t, r = data["residuals"]
+    layers = [hv.Spikes((t, r), "t", "residual").opts(color=ACCENT, line_width=2),
+              hv.HLine(0).opts(color=INK, line_width=1)]
+    if data.get("knots") is not None and len(data["knots"]):
+        layers.append(hv.VLines(list(data["knots"])).opts(color=INK, alpha=0.35))
+    return hv.Overlay(layers)
+
+
+def weights_plot(data: dict[str, Any] | None = None) -> hv.Overlay:
+    if not data or data.get("weights") is None:
+        return hv.Overlay([hv.Spikes([], "control point", "weight")])
+    w = data["weights"]
+    i = np.arange(len(w))
+    return hv.Overlay([
+        hv.Spikes((i, w), "control point", "weight").opts(color=ACCENT, line_width=4),
+        hv.Scatter((i, w), "control point", "weight").opts(color=INK, size=7),
+        hv.HLine(1.0).opts(color=GREY, line_dash="dashed"),
+    ])

@@ -1,0 +1,164 @@
+"""Widgets and small view helpers shared by the tabs (Panel only, no numerics)."""
+
+from __future__ import annotations
+
+import html
+import math
+from collections.abc import Callable
+from typing import Any
+
+import panel as pn
+import param
+from bokeh.models import CustomJSTickFormatter
+
+__all__ = [
+    "buttons",
+    "cooling_slider",
+    "labelled_select",
+    "log_slider",
+    "message_pane",
+    "readout_html",
+    "status_badge",
+]
+
+PLOT_OPTS = {"fontsize": {"title": 15, "labels": 14, "xticks": 12, "yticks": 12, "legend": 12},
+             "toolbar": "above", "active_tools": []}
+
+# slider value x = -log10(1 - rate): 3 -> 0.99900, 4 -> 0.99990 (five decimals always)
+COOLING_JS = "return (1 - Math.pow(10, -tick)).toFixed(5)"
+POW10_JS = """
+    const v = Math.pow(10, tick);
+    return (v >= 1e4 || v < 1e-3) ? v.toExponential(1) : v.toPrecision(3);
+"""
+# (a Bokeh model belongs to one document: every widget gets its own formatter)
+
+
+def _link(widget: pn.widgets.Widget, model: param.Parameterized, name: str,
+          to_model: Callable[[float], Any], to_widget: Callable[[Any], float]) -> None:
+    """Keep ``widget.value`` and ``model.<name>`` in step through a transform."""
+    guard = {"busy": False}
+
+    def w2m(event: Any) -> None:
+        if guard["busy"]:
+            return
+        guard["busy"] = True
+        try:
+            setattr(model, name, to_model(event.new))
+        finally:
+            guard["busy"] = False
+
+    def m2w(event: Any) -> None:
+        if guard["busy"]:
+            return
+        guard["busy"] = True
+        try:
+            widget.value = to_widget(event.new)
+        finally:
+            guard["busy"] = False
+
+    widget.param.watch(w2m, "value")
+    model.param.watch(m2w, name)
+
+
+def cooling_slider(model: param.Parameterized, name: str = "cooling") -> pn.widgets.FloatSlider:
+    """Cooling rate on a log scale of ``1 - rate``, shown with five decimals."""
+    value = getattr(model, name)
+    lo, hi = model.param[name].bounds
+    widget = pn.widgets.FloatSlider(
+        name="Cooling rate", start=round(-math.log10(1 - lo), 2),
+        end=round(-math.log10(1 - hi), 2), step=0.05,
+        value=round(-math.log10(1 - value), 4), format=CustomJSTickFormatter(code=COOLING_JS),
+        sizing_mode="stretch_width",
+    )
+    _link(widget, model, name, lambda x: round(1 - 10 ** (-x), 8),
+          lambda v: round(-math.log10(1 - v), 4))
+    return widget
+
+
+def log_slider(model: param.Parameterized, name: str, label: str, start: float, end: float,
+               step: float = 0.1) -> pn.widgets.FloatSlider:
+    """A slider on ``log10(value)`` between the exponents ``start`` and ``end``."""
+    widget = pn.widgets.FloatSlider(
+        name=label, start=start, end=end, step=step,
+        value=round(math.log10(getattr(model, name)), 4),
+        format=CustomJSTickFormatter(code=POW10_JS),
+        sizing_mode="stretch_width",
+    )
+    _link(widget, model, name, lambda x: float(f"{10 ** x:.6g}"),
+          lambda v: round(math.log10(v), 4))
+    return widget
+
+
+def labelled_select(model: param.Parameterized, name: str, label: str,
+                    options: dict[str, Any], **kw: Any) -> pn.widgets.Select:
+    """A Select showing readable labels for a model parameter's values."""
+    widget = pn.widgets.Select(name=label, options=options, value=getattr(model, name),
+                               sizing_mode="stretch_width", **kw)
+    _link(widget, model, name, lambda v: v, lambda v: v)
+    return widget
+
+
+def hint(text: str) -> pn.pane.HTML:
+    """A one-line explanation under a control, for newcomers."""
+    return pn.pane.HTML(f'<div style="font-size:12.5px;color:#555;line-height:1.3">{text}</div>',
+                        margin=(-8, 12, 6, 12), sizing_mode="stretch_width")
+
+
+def buttons(run: Callable, stop: Callable, reset: Callable) -> tuple[pn.widgets.Button, ...]:
+    b_run = pn.widgets.Button(name="▶ Run", button_type="primary", width=95,
+                              css_classes=["run-button"])
+    b_stop = pn.widgets.Button(name="■ Stop", button_type="warning", width=95, disabled=True,
+                               css_classes=["stop-button"])
+    b_reset = pn.widgets.Button(name="↺ Reset", button_type="light", width=95,
+                                css_classes=["reset-button"])
+    b_run.on_click(lambda e: run())
+    b_stop.on_click(lambda e: stop())
+    b_reset.on_click(lambda e: reset())
+    return b_run, b_stop, b_reset
+
+
+def set_buttons(status: str, b_run: Any, b_stop: Any) -> None:
+    b_run.disabled = status == "running"
+    b_stop.disabled = status != "running"
+    b_run.name = "▶ Resume" if status == "paused" else "▶ Run"
+
+
+_STATUS_COLOURS = {"idle": "#6b7280", "running": "#15803d", "paused": "#b45309",
+                   "finished": "#1f5fa8", "error": "#b91c1c"}
+
+
+def status_badge(status: str) -> str:
+    colour = _STATUS_COLOURS.get(status, "#6b7280")
+    return (f'<span class="run-status" style="background:{colour};color:white;'
+            f'padding:2px 10px;border-radius:10px;font-size:0.9em">{html.escape(status)}</span>')
+
+
+def message_pane() -> pn.pane.Alert:
+    return pn.pane.Alert("", alert_type="danger", visible=False, sizing_mode="stretch_width",
+                         css_classes=["message"])
+
+
+def show_message(pane: pn.pane.Alert, text: str, kind: str = "danger") -> None:
+    pane.object = text
+    pane.alert_type = kind
+    pane.visible = bool(text)
+
+
+def readout_html(fields: list[tuple[str, str, str]], line2: str = "") -> str:
+    """One line of ``label: value`` items; each value in a span with the given class."""
+    items = "".join(
+        f'<span class="item"><span class="label">{html.escape(label)}:</span> '
+        f'<span class="{cls}">{html.escape(value)}</span></span>'
+        for label, value, cls in fields
+    )
+    second = f'<div class="line2">{line2}</div>' if line2 else ""
+    return f'<div class="readout">{items}</div>{second}'
+
+
+READOUT_CSS = """
+.readout { font-family: ui-monospace, 'DejaVu Sans Mono', monospace; font-size: 17px;
+           line-height: 1.6; color: #111; display: flex; flex-wrap: wrap; gap: 4px 26px; }
+.readout .label { color: #555; }
+.readout .energy-value, .readout .rss-value { font-weight: 700; color: #1f5fa8; }
+.line2 { font-size: 14px; color: #444; margin-top: 4px; }
+"""

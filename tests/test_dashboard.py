@@ -1,0 +1,273 @@
+"""The dashboard's model objects, driven without a browser or a server."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+import knotlab as kl
+from dashboard.models import (
+    OWN_SHAPE,
+    CompareModel,
+    FairingModel,
+    FitModel,
+    parse_shape_upload,
+)
+from dashboard.runner import Runner
+
+
+def _fast(**kw):
+    """A fairing model that finishes quickly (fast cooling, high Tmin)."""
+    params = dict(cooling=0.99, t_min_ratio=1e-2, every=10, seed=1)
+    params.update(kw)
+    return FairingModel(**params)
+
+
+# -- fairing model ---------------------------------------------------------------------------
+def test_fairing_step_grows_trace():
+    m = _fast()
+    assert m.status == "idle" and m.trace["energy"] == []
+    got = m.step(3)
+    assert len(got) == 3
+    assert m.status == "paused"
+    assert [len(v) for v in m.trace.values()] == [3] * len(m.TRACE_KEYS)
+    assert m.trace["iteration"] == sorted(m.trace["iteration"])
+    m.step(2)
+    assert len(m.trace["energy"]) == 5
+    # best energy never rises and never exceeds the current energy
+    best = np.asarray(m.trace["best_energy"])
+    assert np.all(np.diff(best) <= 0)
+    assert np.all(best <= np.asarray(m.trace["energy"]) + 1e-12)
+    assert m.latest is got[-1] or m.latest.iteration > got[-1].iteration
+
+
+def test_fairing_matches_kl_fair():
+    """The dashboard streams exactly the run of kl.fair with the same settings."""
+    m = _fast(seed=7)
+    for _ in range(100):
+        m.step(50)
+        if m.status == "finished":
+            break
+    assert m.status == "finished"
+    res = kl.fair(m.shape, cooling=0.99, t0="auto", t_min=m.t0_used * 1e-2, rng=7, every=10)
+    assert res.t0 == pytest.approx(m.t0_used, rel=1e-12)
+    np.testing.assert_array_equal(np.asarray(m.trace["energy"]), res.trace["energy"])
+    assert m.latest.best_energy == pytest.approx(res.energy, rel=1e-12)
+
+
+def test_auto_t0_preview_is_the_t0_used():
+    m = _fast(seed=3)
+    preview = m.preview_t0
+    m.step(1)
+    assert m.t0_used == preview
+    m.t0_auto = False
+    m.t0 = 5.0
+    assert m.preview_t0 == 5.0
+    m.step(1)
+    assert m.t0_used == 5.0
+
+
+def test_thread_run_and_stop():
+    m = FairingModel(cooling=0.9999, every=10, seed=2)  # long run: stop must end it
+    m.start()
+    assert m.status == "running"
+    deadline = time.time() + 10
+    while not m.drain() and time.time() < deadline:
+        time.sleep(0.02)
+    assert m.n_states > 0
+    m.stop()
+    assert m.status == "paused"
+    assert m.wait(timeout=2.0), "the worker must exit soon after stop()"
+    m.drain()
+    n = m.n_states
+    time.sleep(0.3)
+    assert m.drain() == [] and m.n_states == n, "no state may arrive after the worker exited"
+    # resume continues the same run
+    last = m.latest.iteration
+    m.start()
+    deadline = time.time() + 10
+    while not m.drain() and time.time() < deadline:
+        time.sleep(0.02)
+    assert m.latest.iteration > last
+    m.dispose()
+    assert m.wait(timeout=2.0)
+
+
+def test_run_to_the_end_in_thread():
+    m = _fast()
+    m.start()
+    deadline = time.time() + 20
+    while m.status == "running" and time.time() < deadline:
+        m.drain()
+        time.sleep(0.02)
+    assert m.status == "finished"
+    assert m.latest.best_energy <= m.initial_energy
+
+
+def test_reset_clears_and_ignores_old_worker():
+    m = FairingModel(cooling=0.9999, every=10)
+    m.start()
+    time.sleep(0.2)
+    m.reset()
+    assert m.status == "idle" and m.n_states == 0 and m.latest is None
+    assert m.wait(timeout=2.0)
+    assert m.drain() == []
+    assert m.trace["energy"] == []
+
+
+def test_parameter_change_resets_a_paused_run():
+    m = _fast()
+    m.step(2)
+    m.cooling = 0.995
+    assert m.status == "idle" and m.n_states == 0
+    m.problem = "Curve: helix"
+    assert m.shape.dim == 3
+
+
+def test_parameter_change_while_running_applies_next_run():
+    m = FairingModel(cooling=0.9999, every=10)
+    m.start()
+    m.metric = "length"
+    assert m.status == "running" and "next Run" in m.message
+    m.stop()
+    m.wait()
+    m.start()  # stale: a new run with the new metric
+    assert m.metric_label == "Length"
+    m.dispose()
+
+
+def test_two_models_do_not_share_state():
+    a, b = _fast(seed=1), _fast(seed=1)
+    a.step(4)
+    assert b.trace["energy"] == [] and b.latest is None
+    b.cooling = 0.98
+    assert a.cooling == 0.99 and a.n_states == 4
+    assert a._queue is not b._queue and a.trace is not b.trace
+
+
+def test_bad_settings_show_a_message_not_a_traceback():
+    m = _fast(t0_auto=False, t0=1e-6, t_min_ratio=0.5)
+    m.metric = "elastic"
+    m.problem = "Patch: gauss"  # elastic is a curve-only metric
+    m.start()
+    assert m.status == "error" and m.message
+
+
+def test_patch_runs():
+    m = _fast(problem="Patch: gauss")
+    assert m.is_patch
+    m.step(2)
+    r = m.readout()
+    assert r["knots"].startswith("u: [")
+    assert float(r["energy"]) > 0
+
+
+def test_emcee_sampler_runs():
+    m = _fast(sampler="emcee")
+    got = m.step(2)
+    assert len(got) == 2 and got[-1].n_evaluations > 0
+
+
+def test_readout_has_paper_fields():
+    m = _fast()
+    r = m.readout()
+    assert r["energy"] == r["original"]
+    m.step(5)
+    r = m.readout()
+    assert r["knots"].startswith("[0.00, 0.00, 0.00, 0.00,")
+    assert float(r["best"]) <= float(r["original"])
+
+
+# -- uploads ---------------------------------------------------------------------------------
+def test_parse_shape_csv_and_json():
+    c = parse_shape_upload(b"x,y\n0,0\n1,1\n2,0\n3,1\n4,0\n", "mine.csv")
+    assert isinstance(c, kl.NurbsCurve) and c.n_basis == 5
+    j = parse_shape_upload(
+        b'{"control_points": [[0,0],[1,2],[2,0],[3,2],[4,0]], "weights": [1,2,1,2,1]}',
+        "mine.json")
+    assert np.allclose(j.weights, [1, 2, 1, 2, 1])
+
+
+@pytest.mark.parametrize(("data", "name", "match"), [
+    (b"x,y\n0,0\n1\n", "bad.csv", "row 3 has 1 columns"),
+    (b"x,y\n0,0\n1,a\n", "bad.csv", "row 3"),
+    (b"{", "bad.json", "invalid JSON"),
+    (b"[1, 2]", "bad.json", "control_points"),
+    (b"x" * (5 * 1024 * 1024 + 1), "big.csv", "5 MB"),
+    (b"hello", "shape.txt", ".json or .csv"),
+])
+def test_parse_shape_rejects(data, name, match):
+    with pytest.raises(ValueError, match=match):
+        parse_shape_upload(data, name)
+
+
+def test_own_shape_selected_after_upload():
+    m = _fast()
+    m.load_own_shape(b"x,y\n0,0\n1,1\n2,0\n3,1\n4,0\n5,1\n", "mine.csv")
+    assert m.problem == OWN_SHAPE and m.shape.n_basis == 6
+    assert len(m.step(2)) == 2
+
+
+# -- fit model -------------------------------------------------------------------------------
+def test_fit_model_streams_and_improves():
+    m = FitModel(dataset="synthetic", n_points=60, n_knots=3, strategy="equidistant", seed=0)
+    got = m.step(4)
+    assert got and len(m.trace["rss"]) == len(got)
+    assert m.best.rss == min(m.trace["rss"])
+    assert isinstance(m.latest.curve, kl.NurbsCurve)
+
+
+def test_fit_csv_upload_validation(tmp_path):
+    m = FitModel()
+    with pytest.raises(ValueError, match="5 MB"):
+        m.load_csv(b"0" * (5 * 1024 * 1024 + 10), "big.csv")
+    with pytest.raises(ValueError):
+        m.load_csv(b"t,y\n0,1\n1,x\n", "bad.csv")
+    t = np.linspace(0, 1, 40)
+    text = "t,y\n" + "\n".join(f"{a},{np.sin(6 * a)}" for a in t)
+    m.load_csv(text.encode(), "good.csv")
+    assert m.dataset == "upload" and len(m.data[0]) == 40
+
+
+def test_fit_models_independent():
+    a, b = FitModel(dataset="synthetic", n_points=40), FitModel(dataset="titanium")
+    a.step(1)
+    assert b.latest is None and len(b.data[0]) != 40
+
+
+# -- runner machinery ------------------------------------------------------------------------
+class _Counter(Runner):
+    TRACE_KEYS = ("iteration",)
+
+    def _build(self):
+        def gen():
+            i = 0
+            while True:
+                time.sleep(0.01)
+                i += 1
+                yield i
+        return gen()
+
+    def _record(self, state):
+        return {"iteration": state}
+
+
+def test_runner_stops_between_states():
+    r = _Counter()
+    r.start()
+    time.sleep(0.2)
+    r.stop()
+    assert r.wait(1.0)
+    assert r.stop_latency is not None  # measured (figures in the report, never asserted)
+    r.drain()
+    assert r.trace["iteration"] == list(range(1, len(r.trace["iteration"]) + 1))
+
+
+def test_compare_model_runs():
+    m = CompareModel(budget=400, n_seeds=1)
+    m.start()
+    assert m.wait(timeout=60)
+    assert m.status == "finished", m.message
+    assert set(m.table["sampler"]) == {"metropolis", "emcee"}

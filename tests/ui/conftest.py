@@ -1,0 +1,137 @@
+"""Browser-test fixtures: a `panel serve` subprocess and Debian's chromium through playwright.
+
+The tests never skip: without chromium (``apt-get install chromium``, as ``.ci/run`` does) they
+fail with a message saying so.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+SCREENSHOTS = Path(__file__).resolve().parent / "screenshots"
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--headless=new",
+]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _listening(port: int) -> bool:
+    with socket.socket() as s:
+        s.settimeout(0.2)
+        return s.connect_ex(("127.0.0.1", port)) == 0
+
+
+@pytest.fixture(scope="session")
+def server():
+    """``panel serve dashboard/app.py`` on a free port; yields (url, start time)."""
+    port = _free_port()
+    cmd = [sys.executable, "-m", "panel", "serve", "dashboard/app.py", "--address", "127.0.0.1",
+           "--port", str(port), f"--allow-websocket-origin=127.0.0.1:{port}",
+           f"--allow-websocket-origin=localhost:{port}"]
+    SCREENSHOTS.mkdir(exist_ok=True)
+    log = open(SCREENSHOTS / "server.log", "w")  # closed below (screenshots/ is gitignored)
+    start = time.perf_counter()
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT,
+                            env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    try:
+        deadline = time.time() + 90
+        while not _listening(port):
+            if proc.poll() is not None:
+                pytest.fail(f"panel serve exited with {proc.returncode}; "
+                            "see tests/ui/screenshots/server.log")
+            if time.time() > deadline:
+                pytest.fail("panel serve did not listen within 90 s")
+            time.sleep(0.1)
+        yield {"url": f"http://127.0.0.1:{port}/app", "start": start,
+               "listening": time.perf_counter() - start}
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        log.close()
+
+
+@pytest.fixture(scope="session")
+def browser():
+    exe = shutil.which("chromium")
+    if exe is None:
+        pytest.fail("Debian's chromium is not installed (apt-get install -y chromium); "
+                    "the browser tests need it")
+    from playwright.sync_api import sync_playwright
+
+    SCREENSHOTS.mkdir(exist_ok=True)
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+class Page:
+    """A page of the app in its own browser context, with its console errors recorded."""
+
+    def __init__(self, browser, url: str) -> None:
+        self.context = browser.new_context(viewport={"width": 1600, "height": 1000},
+                                           accept_downloads=True)
+        self.page = self.context.new_page()
+        self.errors: list[str] = []
+        self.page.on("console", self._console)
+        self.page.on("pageerror", lambda exc: self.errors.append(f"pageerror: {exc}"))
+        self.page.on("requestfailed", lambda r: self.errors.append(f"request failed: {r.url}"))
+        self.url = url
+
+    def _console(self, msg) -> None:
+        if msg.type == "error":
+            self.errors.append(f"console: {msg.text}")
+
+    def open(self, timeout: float = 60_000) -> float:
+        t = time.perf_counter()
+        self.page.goto(self.url)
+        self.page.locator(".energy-value").first.wait_for(timeout=timeout)
+        self.page.locator(".bk-Canvas, canvas").first.wait_for(timeout=timeout)
+        return time.perf_counter() - t
+
+    def text(self, selector: str) -> str:
+        return self.page.locator(selector).first.inner_text()
+
+    def shot(self, name: str) -> None:
+        self.page.screenshot(path=str(SCREENSHOTS / f"{name}.png"))
+
+    def close(self) -> None:
+        self.context.close()
+
+
+@pytest.fixture
+def app_page(server, browser):
+    pages: list[Page] = []
+
+    def make() -> Page:
+        p = Page(browser, server["url"])
+        pages.append(p)
+        return p
+
+    yield make
+    for p in pages:
+        p.close()

@@ -1,0 +1,188 @@
+"""The dashboard in a real browser (playwright + Debian's chromium, see conftest.py).
+
+Measured figures (first page, updates per second, stop latency as seen in the page) are
+printed, never asserted; run with ``-s`` to see them.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.ui
+
+
+def _wait_change(read, old: str, timeout: float) -> str:
+    deadline = time.perf_counter() + timeout
+    while time.perf_counter() < deadline:
+        new = read()
+        if new != old:
+            return new
+        time.sleep(0.05)
+    return read()
+
+
+def _click(page, name: str) -> None:
+    page.get_by_role("button", name=name).first.click()
+
+
+def test_first_page_has_no_console_errors(app_page, server):
+    p = app_page()
+    seconds = p.open()
+    since_start = time.perf_counter() - server["start"]
+    print(f"\nfirst page: {seconds:.2f} s after the request, {since_start:.2f} s after "
+          f"`panel serve` started (listening after {server['listening']:.2f} s)")
+    time.sleep(1.0)  # late errors (websocket, rendering)
+    p.shot("fairing_idle")
+    assert p.errors == []
+    assert "Knot vector" in p.text(".readout")
+    assert p.text(".energy-value") == p.text(".original-value")
+    assert p.page.locator(".run-status").first.inner_text() == "idle"
+
+
+def test_sliders_found_by_label(app_page):
+    p = app_page()
+    p.open()
+    page = p.page
+    cooling = page.get_by_text(re.compile(r"^Cooling rate:")).first
+    assert cooling.inner_text().strip() == "Cooling rate: 0.99900"
+    assert page.get_by_text(re.compile(r"^Final temperature Tmin")).first.is_visible()
+    assert page.get_by_text(re.compile(r"^Boltzmann constant k")).first.is_visible()
+    # auto T0 shows the value it picked
+    note = p.text(".t0-value")
+    assert float(note) > 0
+    # the manual T0 slider appears when auto is switched off
+    page.get_by_text("auto: 80 % acceptance").first.click()
+    t0 = page.get_by_text(re.compile(r"^Initial temperature T0:")).first
+    t0.wait_for(timeout=5000)
+    # cooling: 0.999 and 0.9999 display differently (keyboard: 20 steps of 0.05 in -log10(1-r))
+    handle = page.locator(".noUi-handle").first
+    handle.focus()
+    for _ in range(20):
+        handle.press("ArrowRight")
+    page.wait_for_function(
+        "() => [...document.querySelectorAll('*')].some(e => e.shadowRoot && "
+        "e.shadowRoot.textContent.includes('Cooling rate: 0.99990'))", timeout=5000)
+    # alpha on the fit tab
+    page.get_by_role("tab", name="Free-knot fit").click()
+    alpha = page.get_by_text(re.compile(r"^Alpha \(order penalty α\):")).first
+    alpha.wait_for(timeout=10000)
+    assert "1.0e+9" in alpha.inner_text()
+    p.shot("fit_idle")
+
+
+def test_run_changes_energy_stop_freezes(app_page):
+    p = app_page()
+    p.open()
+    before = p.text(".energy-value")
+    iters = p.text(".iteration-value")
+    t = time.perf_counter()
+    _click(p.page, "▶ Run")
+    after = _wait_change(lambda: p.text(".energy-value"), before, timeout=5.0)
+    first_change = time.perf_counter() - t
+    assert after != before, "the energy readout did not change within 5 s of Run"
+    # update rate: distinct readouts of the iteration counter seen in 2 s
+    seen, t1 = [iters], time.perf_counter()
+    while time.perf_counter() - t1 < 2.0:
+        v = p.text(".iteration-value")
+        if v != seen[-1]:
+            seen.append(v)
+        time.sleep(0.02)
+    rate = (len(seen) - 1) / (time.perf_counter() - t1)
+    p.shot("fairing_running")
+    t_stop = time.perf_counter()
+    _click(p.page, "■ Stop")
+    last, last_t = p.text(".iteration-value"), time.perf_counter()
+    while time.perf_counter() - t_stop < 1.0:
+        v = p.text(".iteration-value")
+        if v != last:
+            last, last_t = v, time.perf_counter()
+        time.sleep(0.02)
+    frozen = p.text(".energy-value"), p.text(".iteration-value")
+    time.sleep(1.0)
+    print(f"\nfirst energy change {first_change:.2f} s after Run; {rate:.1f} readout "
+          f"updates/s while running; last change {last_t - t_stop:.3f} s after Stop")
+    assert (p.text(".energy-value"), p.text(".iteration-value")) == frozen
+    assert p.page.locator(".run-status").first.inner_text() in ("paused", "finished")
+    assert p.errors == []
+
+
+def test_second_session_is_independent(app_page):
+    a, b = app_page(), app_page()
+    a.open()
+    b.open()
+    _click(a.page, "▶ Run")
+    _wait_change(lambda: a.text(".iteration-value"), "0", timeout=5.0)
+    time.sleep(0.5)
+    assert a.text(".iteration-value") != "0"
+    assert b.text(".iteration-value") == "0"
+    assert b.page.locator(".run-status").first.inner_text() == "idle"
+    _click(a.page, "■ Stop")
+    # a change in b leaves a alone
+    b.page.get_by_role("combobox").first.select_option(label="Curve: helix")
+    b.page.wait_for_function(
+        "() => [...document.querySelectorAll('*')].some(e => e.shadowRoot && "
+        "e.shadowRoot.textContent.includes('helix'))", timeout=10000)
+    assert "wave" in a.page.locator(".bk-Select select, select").first.input_value()
+    b.shot("second_session_helix")
+    assert a.errors == [] and b.errors == []
+
+
+def test_patch_and_fit_and_compare_render(app_page):
+    p = app_page()
+    p.open()
+    p.page.get_by_role("combobox").first.select_option(label="Patch: gauss")
+    p.page.wait_for_function(
+        "() => [...document.querySelectorAll('*')].some(e => e.shadowRoot && "
+        "e.shadowRoot.textContent.includes('Knot vectors'))", timeout=10000)
+    _click(p.page, "▶ Run")
+    _wait_change(lambda: p.text(".iteration-value"), "0", timeout=10.0)
+    time.sleep(1.0)
+    _click(p.page, "■ Stop")
+    p.shot("fairing_patch")
+    p.page.get_by_role("tab", name="Free-knot fit").click()
+    _click(p.page, "▶ Run")
+    p.page.locator(".rss-value").first.wait_for(timeout=5000)
+    _wait_change(lambda: p.text(".rss-value"), "–", timeout=15.0)
+    time.sleep(2.0)
+    _click(p.page, "■ Stop")
+    assert p.text(".rss-value") != "–"
+    p.shot("fit_running")
+    p.page.get_by_role("tab", name="Compare samplers").click()
+    _click(p.page, "▶ Compare")
+    p.page.get_by_text("evaluations to within").first.wait_for(timeout=60000)
+    time.sleep(0.5)
+    p.shot("compare")
+    assert p.errors == []
+
+
+def test_report_download_opens_offline(app_page, tmp_path: Path, browser):
+    p = app_page()
+    p.open()
+    _click(p.page, "▶ Run")
+    _wait_change(lambda: p.text(".iteration-value"), "0", timeout=5.0)
+    time.sleep(0.5)
+    _click(p.page, "■ Stop")
+    with p.page.expect_download(timeout=60000) as info:
+        p.page.get_by_role("button", name="Download report").first.click()
+    path = tmp_path / "report.html"
+    info.value.save_as(path)
+    text = path.read_text(encoding="utf-8")
+    assert "Dashboard" in text
+    assert not re.search(r"<script[^>]+src=[\"']https?:", text), "report loads a remote script"
+    assert not re.search(r"<link[^>]+href=[\"']https?:", text), "report loads a remote style"
+    # open it with the network switched off: no errors, the figures render
+    ctx = browser.new_context()
+    ctx.set_offline(True)
+    page = ctx.new_page()
+    errors: list[str] = []
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    page.on("requestfailed", lambda r: errors.append(f"request failed: {r.url}"))
+    page.goto(path.as_uri())
+    page.locator("canvas").first.wait_for(timeout=20000)
+    ctx.close()
+    assert errors == []
+    assert p.errors == []
