@@ -328,3 +328,17 @@ def test_nan_energy_raises():
 
     with pytest.raises(ValueError, match="NaN"):
         list(EnsembleSampler(init_scale=1.0).states(NanAbove(2), GeometricCooling(1.0, 0.9, 0.1)))
+
+
+def test_initial_ball():
+    problem = FairingProblem(_wave(), bound=0.8)
+    s = EnsembleSampler(init_scale=0.25)
+    X = s.initial_walkers(problem, 40, np.random.default_rng(0))
+    x0, lo, hi = problem.x0, problem.lower, problem.upper
+    assert X.shape == (40, problem.ndim)
+    assert np.all(X >= x0 - 0.25 * (x0 - lo)) and np.all(X <= x0 + 0.25 * (hi - x0))
+    assert all(problem.in_bounds(x) for x in X)
+    # independent walkers spread in every knot; full-box draws are redrawn until feasible
+    assert np.all(X.std(axis=0) > 0.02)
+    Y = EnsembleSampler(init_scale=1.0).initial_walkers(problem, 40, np.random.default_rng(0))
+    assert all(problem.in_bounds(x) for x in Y)
