@@ -464,7 +464,9 @@ def _state_section(doc: _Doc, state: Mapping[str, Any]) -> None:
         doc.add(_table(["Original", "Improved", "Iterations", "Evaluations"],
                        [[res.initial_energy, res.energy, res.n_iterations, res.n_evaluations]],
                        "Dashboard fairing run", table_id="state-fairing"))
-        before = state.get("shape") or res.problem.shape_at(res.initial_knots)
+        before = state.get("shape")
+        if before is None:
+            before = res.problem.shape_at(res.initial_knots)
         if hasattr(res.shape, "knots_u"):
             doc.fig(F.surface_wireframe(before, res.shape, "dashboard patch"))
         else:
@@ -478,6 +480,15 @@ def _state_section(doc: _Doc, state: Mapping[str, Any]) -> None:
             t, pts = state["data"]
             doc.fig(F.fit_figure(np.asarray(t), np.asarray(pts), {"fit": fitres.curve},
                                  "dashboard fit", {"knots": _interior(fitres.curve)}))
+    comp = state.get("compare")
+    if comp is not None:
+        from .compare import summarize
+
+        summ = summarize(comp)
+        cols = [c for c in ("median", "q25", "q75", "min", "reached", "median_seconds", "runs")
+                if c in summ.columns]
+        doc.add(_table(["Sampler", *cols], [[i, *summ.loc[i, cols]] for i in summ.index],
+                       "Dashboard sampler comparison", table_id="state-compare", digits=3))
     if state.get("sweep") is not None:
         _sweep_section(doc, state["sweep"])
 
@@ -579,7 +590,8 @@ def build_report(path: str | os.PathLike, *, quick: bool = False, sweep: Any = N
         What a dashboard shows: ``parameters`` (a mapping; any other scalar entries are added
         to it), ``fairing`` (a :class:`~knotlab.fairing.FairingResult`; ``shape`` the shape it
         started from), ``fit`` (a :class:`~knotlab.fit.FitResult`) with ``data`` ``(t,
-        points)``, ``sweep`` (as ``sweep=``), ``title``. Shown first.
+        points)``, ``compare`` (a :func:`~knotlab.compare.compare_samplers` table), ``sweep``
+        (as ``sweep=``), ``title``. Shown first.
     seed : int, optional
         Seed of every random choice (default 0); same seed, same report numbers.
     sections : sequence of str or str, optional

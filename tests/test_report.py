@@ -11,6 +11,7 @@ import pytest
 
 import knotlab as kl
 from knotlab import cli, data
+from knotlab.compare import compare_samplers
 from knotlab.fit import fit, fixed_knot_fit
 from knotlab.report import build_report, fitpack_reference
 from knotlab.sweep import sweep
@@ -38,7 +39,8 @@ def report(tmp_path_factory):
     t, pts = data.titanium()
     state = {"title": "Dashboard", "parameters": {"shape": "wave", "cooling": 0.9},
              "alpha": 1e9, "fairing": kl.fair(wave, cooling=0.9, rng=0), "shape": wave,
-             "fit": fit(t, pts, n_knots=4, n_starts=2, rng=0), "data": (t, pts)}
+             "fit": fit(t, pts, n_knots=4, n_starts=2, rng=0), "data": (t, pts),
+             "compare": compare_samplers(wave, ["metropolis", "emcee"], seeds=2, budget=300)}
     (d / "report.html").write_text("old contents")
     path = build_report(d / "report.html", quick=True, sweep=results, state=state)
     return path, path.read_text(encoding="utf-8")
@@ -62,7 +64,7 @@ def test_report_has_every_table(report):
     _, text = report
     assert 'class="error"' not in text, re.findall(r'<div class="error">(.*?)</div>', text)
     for table_id in ("table-1", "table-2", "table-3", "table-4", "sweep-table", "settings",
-                     "versions", "state-parameters", "state-fairing", "state-fit"):
+                     "versions", "state-parameters", "state-fairing", "state-fit", "state-compare"):
         assert _table(text, table_id), table_id
 
 
