@@ -123,9 +123,12 @@ def _fmt(v: Any, digits: int = 2) -> str:
 def _table(columns: Sequence[str], rows: Sequence[Sequence[Any]], caption: str, *,
            table_id: str = "", digits: int = 2) -> str:
     head = "".join(f"<th>{_esc(c)}</th>" for c in columns)
-    body = "".join(
-        "<tr>" + "".join(f"<td>{_esc(_fmt(v, digits))}</td>" for v in row) + "</tr>"
-        for row in rows)
+    def cell(v: Any) -> str:
+        num = isinstance(v, int | float | np.number) and not isinstance(v, bool)
+        return f"<td>{_esc(_fmt(v, digits))}</td>" if num else (
+            f'<td class="t">{_esc(_fmt(v, digits))}</td>')
+
+    body = "".join("<tr>" + "".join(cell(v) for v in row) + "</tr>" for row in rows)
     ident = f' id="{_esc(table_id)}"' if table_id else ""
     return (f'<table class="data"{ident}><caption>{_esc(caption)}</caption>'
             f"<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>")
@@ -519,7 +522,7 @@ h1{font-size:1.7em;margin-bottom:.2em}h2{margin-top:2em;border-bottom:1px solid 
 table.data{border-collapse:collapse;margin:1em 0;font-size:.9em}
 table.data caption{caption-side:top;text-align:left;font-weight:600;padding:.3em 0}
 table.data th,table.data td{border:1px solid #ccc;padding:.25em .6em;text-align:right}
-table.data th{background:#f3f3f3}table.data td:first-child{text-align:left}
+table.data th{background:#f3f3f3}table.data td.t{text-align:left}
 figure{margin:1em 0}figcaption{font-size:.85em;color:#555;max-width:900px}
 .error{background:#fee;border:1px solid #c66;padding:.5em;margin:1em 0}
 .meta{color:#666;font-size:.9em}nav a{margin-right:1em}

@@ -25,7 +25,7 @@ def _table(text: str, table_id: str) -> list[list[str]]:
     m = re.search(rf'<table class="data" id="{re.escape(table_id)}">(.*?)</table>', text, re.S)
     assert m, f"table {table_id!r} missing"
     body = m.group(1).split("<tbody>", 1)[1]
-    return [[html.unescape(c) for c in re.findall(r"<td>(.*?)</td>", row, re.S)]
+    return [[html.unescape(c) for c in re.findall(r"<td[^>]*>(.*?)</td>", row, re.S)]
             for row in re.findall(r"<tr>(.*?)</tr>", body, re.S)]
 
 
