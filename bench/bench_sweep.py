@@ -1,5 +1,7 @@
 """Sweep throughput: 1 worker process against 2 on the same 40-run fairing sweep.
 
+The ratio is only meaningful on an otherwise idle machine: the load average is printed.
+
 Prints runs per second for each, the ratio (goal: 2 workers >= 1.7x the throughput of 1 on a
 2-core machine), the in-process time of the same runs, and the cold time (pool start included).
 The pools are warmed up first (workers spawned, knotlab imported, numba caches loaded), so the
@@ -74,6 +76,9 @@ def main() -> None:
     print(f"  2 workers (cold, pool start included): {t_cold:7.2f} s  "
           f"{n_runs / t_cold:6.2f} runs/s")
     print(f"throughput ratio 2 workers / 1 worker: {rates[2] / rates[1]:.2f}x (goal >= 1.7x)")
+    load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
+    print(f"load average now: {load} (other processes on a {os.cpu_count()}-core machine take "
+          "cores from the 2-worker pool; a run's mean time above shows it)")
 
 
 if __name__ == "__main__":
