@@ -154,6 +154,7 @@ _SWEEP_LISTS = (
     ("--k", "k", "Boltzmann constants"),
     ("--t-min", "t_min", "final temperatures"),
     ("--bound", "bound", "knot bounds"),
+    ("--sweeps", "sweeps", "Metropolis sweeps per iteration"),
     ("--data", "data", "fit data: titanium, w_form or a CSV path (with --task fit)"),
     ("--n-knots", "n_knots", "numbers of interior knots (with --task fit)"),
     ("--alpha", "alpha", "order-penalty weights (with --task fit)"),

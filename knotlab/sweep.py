@@ -201,6 +201,33 @@ def _as_values(name: str, values: Any) -> list[Any]:
     return values
 
 
+def _check_names(task: Any, grid: Mapping[str, Any]) -> None:
+    """Names that must exist (a shape, a sampler, a data set), checked before anything runs."""
+    def values(name):
+        v = grid.get(name, ())
+        return [v] if isinstance(v, str) or not isinstance(v, Iterable) else list(v)
+
+    if task == "fair":
+        from . import shapes
+        from .energy import METRICS
+        from .fairing import SAMPLERS
+
+        checks = (("shape", (*shapes.CURVES, *shapes.SURFACES)), ("kind", ("curve", "surface")),
+                  ("sampler", SAMPLERS), ("metric", METRICS))
+    elif task == "fit":
+        checks = (("data", ("titanium", "w_form", "w-form")),)
+    else:
+        return
+    for name, known in checks:
+        for v in values(name):
+            if not isinstance(v, str):
+                continue  # an object (a sampler, a metric callable) is the task's to check
+            if v not in known and not (name == "data" and Path(v).is_file()):
+                raise ValueError(f"grid[{name!r}] has an unknown value {v!r}; known: "
+                                 f"{', '.join(known)}" + (" or a CSV path" if name == "data"
+                                                         else ""))
+
+
 def _grid(grid: Mapping[str, Any]) -> tuple[list[str], list[dict[str, Any]]]:
     if not isinstance(grid, Mapping):
         raise TypeError(f"grid must be a mapping of parameter -> values, got {type(grid).__name__}")
@@ -516,6 +543,7 @@ def sweep(
     if not (callable(task) or task in RESULT_COLUMNS):
         raise ValueError(f"task must be 'fair', 'fit' or a callable, got {task!r}")
     names, configs = _grid(grid)
+    _check_names(task, grid)
     seed_list = _seeds(seeds)
     given = [n for n, v in (("scheduler", scheduler), ("client", client),
                             ("executor", executor)) if v is not None]

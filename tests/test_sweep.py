@@ -155,6 +155,17 @@ def test_out_of_another_sweep_is_refused(tmp_path):
 
 
 @pytest.mark.parametrize(
+    ("grid", "task", "match"),
+    [({"shape": "nosuch"}, "fair", "shape"), ({"shape": "wave", "sampler": "gibbs"}, "fair",
+                                                "sampler"),
+     ({"metric": "beauty"}, "fair", "metric"), ({"data": "no/such.csv"}, "fit", "data")],
+)
+def test_unknown_names_fail_before_running(grid, task, match):
+    with pytest.raises(ValueError, match=match):
+        sweep(grid, task=task, workers=0)
+
+
+@pytest.mark.parametrize(
     ("kwargs", "match"),
     [
         ({"grid": {"cooling": ["fast"]}}, "cooling"),
@@ -225,6 +236,7 @@ def test_cli_sweep(tmp_path, capsys):
         ["sweep", "--seeds", "0", "--out", "x.csv"],
         ["sweep", "--set", "novalue", "--out", "x.csv"],
         ["sweep", "--shape", "wave"],
+        ["sweep", "--shape", "nosuch", "--out", "x.csv"],
     ],
 )
 def test_cli_bad_input_exit_2(argv, tmp_path, capsys):
