@@ -86,6 +86,9 @@ def test_dask_local_cluster_two_workers():
         df = sweep({"a": [1.0, 2.0, 3.0], "b": "x"}, task=standin, seeds=5, client=client)
         real = sweep({"shape": "wave", "cooling": [0.9, 0.95], "t_min": 1e-3}, seeds=3,
                      client=client)
+        by_address = sweep({"a": [1.0, 2.0], "b": "x"}, task=standin, seeds=2,
+                           scheduler=cluster.scheduler_address)
+    assert len(by_address) == 4 and (by_address["error"] == "").all()
     assert len(real) == 6 and (real["error"] == "").all(), real["error"].tolist()
     for _, g in real.groupby("cooling"):
         assert g["energy"].nunique() == 3 and g["knots"].nunique() == 3
