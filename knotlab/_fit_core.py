@@ -108,6 +108,11 @@ class Data:
         self.m, self.dim = self.y.shape
         self._z: dict[bool, np.ndarray] = {}
 
+    def subsample(self, size: int) -> Data:
+        """Every ``m/size``-th point (ends kept), same domain: for a coarse search."""
+        idx = np.unique(np.linspace(0, self.m - 1, size).round().astype(np.int64))
+        return Data(self.t[idx], self.p[idx], (self.a, self.a + self.width))
+
     def z(self, rational: bool) -> np.ndarray:
         """Per-point blocks ``Z_i`` (F and c of the paper, eq. 19), computed once per data set."""
         if rational not in self._z:

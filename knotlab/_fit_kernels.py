@@ -204,6 +204,8 @@ def residuals(spans, vals, degree, y, q, rational, y_data, out):
 @njit(cache=True, nogil=True)
 def evaluate(knots, degree, u, y_data, z_data, rational, lam0, wtol, spans, vals, y, res):
     """Basis, assembly, solve and residuals at one knot vector; returns ``lambda`` (-1 failed)."""
+    if not rational:
+        return evaluate_bspline(knots, degree, u, y_data, spans, vals, y, res)
     n_basis = knots.shape[0] - degree - 1
     q = y_data.shape[1] + (1 if rational else 0)
     basis_rows(knots, degree, u, spans, vals)
@@ -449,9 +451,13 @@ def lm(x0, jupp, degree, u, y_data, z_data, rational, lam0, wtol, alpha, eps, h,
     for _ in range(max_iter):
         if ns >= max_solves:
             break
-        jtj, jtr, colsum, nj = jacobian_normal(kn, p, u, y_data, z_data, rational,
-                                               max(lam, 0.0), wtol, free, hh, spans, vals,
-                                               coef, res)
+        if rational:
+            jtj, jtr, colsum, nj = jacobian_normal(kn, p, u, y_data, z_data, rational,
+                                                   max(lam, 0.0), wtol, free, hh, spans, vals,
+                                                   coef, res)
+        else:
+            jtj, jtr, colsum, nj = jacobian_bspline(kn, p, u, y_data, free, hh, spans, vals,
+                                                    coef, res)
         ns += nj
         if jupp:
             g = jupp_to_knots(x, theta)
@@ -507,7 +513,8 @@ def lm(x0, jupp, degree, u, y_data, z_data, rational, lam0, wtol, alpha, eps, h,
                 break
         if not accepted:
             break
-        done = cost - cn <= ftol * cost
+        small = np.max(np.abs(xn - x)) <= 1e-9 * (1.0 + np.max(np.abs(x)))
+        done = cost - cn <= ftol * cost or small
         x = xn
         cost = cn
         rss = rn
@@ -689,3 +696,227 @@ def joint_normal(knots, degree, u, free, h, pts, logw, y_data):
                 for g in range(e):
                     jtj[cf, cols[g]] += vf * jv[g, c]
     return cost, jtj, jtr, colsum, ressum
+
+
+# --------------------------------------------------------------------------------------------
+# B-spline fast path: Gram matrix G (n, degree+1) shared by the coordinates (G kron I)
+# --------------------------------------------------------------------------------------------
+@njit(cache=True, nogil=True)
+def _gram_point(g, r, s, nv, row, degree, y_data, i, sign):
+    p = degree
+    dim = y_data.shape[1]
+    for a in range(p + 1):
+        ja = s - p + a
+        na = nv[row, a] * sign
+        for c in range(dim):
+            r[ja, c] += na * y_data[i, c]
+        for b in range(a + 1):
+            g[ja, a - b] += na * nv[row, b]
+
+
+@njit(cache=True, nogil=True)
+def band_chol(band):
+    """Lower banded Cholesky factor of an SPD band matrix (ridge added if singular)."""
+    n, w = band.shape
+    bw = w - 1
+    big = 0.0
+    for i in range(n):
+        big = max(big, abs(band[i, 0]))
+    low = np.empty((n, w))
+    if big == 0.0:
+        return low, False
+    for attempt in range(3):
+        ridge = _RIDGE * big * (1e4 ** attempt)
+        ok = True
+        for i in range(n):
+            k0 = min(bw, i)
+            for k in range(k0, 0, -1):
+                j = i - k
+                s = band[i, k]
+                for ll in range(i - k0, j):
+                    s -= low[i, i - ll] * low[j, j - ll]
+                low[i, k] = s / low[j, 0]
+            s = band[i, 0] + ridge
+            for ll in range(i - k0, i):
+                s -= low[i, i - ll] ** 2
+            if s <= ridge * 1e-3:
+                ok = False
+                break
+            low[i, 0] = np.sqrt(s)
+        if ok:
+            return low, True
+    return low, False
+
+
+@njit(cache=True, nogil=True)
+def band_subst(low, rhs, out):
+    """Solve ``L L^T x = rhs`` for every column of ``rhs`` ``(n, d)`` into ``out``."""
+    n, w = low.shape
+    bw = w - 1
+    for c in range(rhs.shape[1]):
+        for i in range(n):
+            s = rhs[i, c]
+            for ll in range(max(0, i - bw), i):
+                s -= low[i, i - ll] * out[ll, c]
+            out[i, c] = s / low[i, 0]
+        for i in range(n - 1, -1, -1):
+            s = out[i, c]
+            for ll in range(i + 1, min(n, i + bw + 1)):
+                s -= low[ll, ll - i] * out[ll, c]
+            out[i, c] = s / low[i, 0]
+
+
+@njit(cache=True, nogil=True)
+def evaluate_bspline(knots, degree, u, y_data, spans, vals, y, res):
+    """:func:`evaluate` for a B-spline via the Gram matrix; returns ``0`` (``-1`` failed)."""
+    p = degree
+    m, dim = y_data.shape
+    n = knots.shape[0] - p - 1
+    basis_rows(knots, p, u, spans, vals)
+    g = np.zeros((n, p + 1))
+    r = np.zeros((n, dim))
+    for i in range(m):
+        _gram_point(g, r, spans[i], vals, i, p, y_data, i, 1.0)
+    low, ok = band_chol(g)
+    if not ok:
+        return -1.0
+    c = y.reshape((n, dim))
+    band_subst(low, r, c)
+    for i in range(m):
+        s0 = spans[i] - p
+        for cc in range(dim):
+            acc = 0.0
+            for a in range(p + 1):
+                acc += vals[i, a] * c[s0 + a, cc]
+            res[i, cc] = acc - y_data[i, cc]
+    return 0.0
+
+
+@njit(cache=True, nogil=True)
+def jacobian_bspline(knots, degree, u, y_data, free, h, spans, vals, y, res):
+    """:func:`jacobian_normal` for a B-spline, exploiting ``J = N Delta + E``.
+
+    Moving knot ``k`` by ``h_k`` changes the coefficients by ``h_k Delta_k`` (a band solve
+    with the Gram matrix updated on the knot's support window) and the basis only inside the
+    window, where ``E_ik = (N'_i - N_i) c_k / h_k``. Hence
+    ``JtJ = Delta^T G Delta + Delta^T F + F^T Delta + E^T E`` with ``F = N^T E``; only window
+    entries are visited. Same returns as :func:`jacobian_normal`.
+    """
+    p = degree
+    m, dim = y_data.shape
+    n = knots.shape[0] - p - 1
+    nk = free.shape[0]
+    g = np.zeros((n, p + 1))
+    rr = np.zeros((n, dim))
+    ntr = np.zeros((n, dim))  # N^T r
+    nt1 = np.zeros(n)  # N^T 1
+    for i in range(m):
+        _gram_point(g, rr, spans[i], vals, i, p, y_data, i, 1.0)
+        s0 = spans[i] - p
+        for a in range(p + 1):
+            nt1[s0 + a] += vals[i, a]
+            for c in range(dim):
+                ntr[s0 + a, c] += vals[i, a] * res[i, c]
+    c0 = y.reshape((n, dim))
+    lo = np.zeros(nk, dtype=np.int64)
+    hi = np.zeros(nk, dtype=np.int64)
+    for k in range(nk):
+        j = free[k]
+        lo[k] = np.searchsorted(u, min(knots[j - p - 1], knots[j]), side="left")
+        hi[k] = np.searchsorted(u, knots[j + p + 1], side="right")
+    off = np.zeros(nk + 1, dtype=np.int64)
+    for k in range(nk):
+        off[k + 1] = off[k] + hi[k] - lo[k]
+    e_val = np.zeros((off[nk], dim))
+    delta = np.zeros((nk, n, dim))
+    fmat = np.zeros((nk, n, dim))  # F_k = N^T E_k
+    ok = np.zeros(nk, dtype=np.bool_)
+    wmax = 0
+    for k in range(nk):
+        wmax = max(wmax, hi[k] - lo[k])
+    wsp = np.empty(wmax, dtype=np.int64)
+    wv = np.empty((max(wmax, 1), p + 1))
+    work = np.empty((2, p + 1))
+    ck = np.empty((n, dim))
+    jtr = np.zeros(nk)
+    colsum = np.zeros(nk)
+    n_solves = 0
+    for k in range(nk):
+        j = free[k]
+        hk = h[k]
+        if knots[j] + hk > knots[j + 1]:
+            hk = -hk
+        if knots[j] + hk < knots[j - 1]:
+            continue
+        kn = knots.copy()
+        kn[j] += hk
+        g2 = g.copy()
+        r2 = rr.copy()
+        for ii in range(lo[k], hi[k]):
+            w = ii - lo[k]
+            _gram_point(g2, r2, spans[ii], vals, ii, p, y_data, ii, -1.0)
+            s = find_span(kn, p, u[ii])
+            wsp[w] = s
+            basis_funs(kn, p, s, u[ii], wv[w], work)
+            _gram_point(g2, r2, s, wv, w, p, y_data, ii, 1.0)
+        low, good = band_chol(g2)
+        n_solves += 1
+        if not good:
+            continue
+        band_subst(low, r2, ck)
+        ok[k] = True
+        inv = 1.0 / hk
+        for a in range(n):
+            for c in range(dim):
+                delta[k, a, c] = (ck[a, c] - c0[a, c]) * inv
+        for ii in range(lo[k], hi[k]):
+            w = ii - lo[k]
+            s_new = wsp[w] - p
+            s_old = spans[ii] - p
+            for c in range(dim):
+                v = 0.0
+                for a in range(p + 1):
+                    v += wv[w, a] * ck[s_new + a, c] - vals[ii, a] * ck[s_old + a, c]
+                v *= inv
+                e_val[off[k] + w, c] = v
+                jtr[k] += v * res[ii, c]
+                colsum[k] += v
+                for a in range(p + 1):
+                    fmat[k, s_old + a, c] += vals[ii, a] * v
+    # assemble JtJ, Jtr, colsum
+    jtj = np.zeros((nk, nk))
+    gd = np.zeros((nk, n, dim))  # G Delta_k (G symmetric band)
+    for k in range(nk):
+        if not ok[k]:
+            continue
+        for c in range(dim):
+            for a in range(n):
+                acc = g[a, 0] * delta[k, a, c]
+                for b in range(max(0, a - p), a):
+                    acc += g[a, a - b] * delta[k, b, c]
+                for b in range(a + 1, min(n, a + p + 1)):
+                    acc += g[b, b - a] * delta[k, b, c]
+                gd[k, a, c] = acc
+    for k in range(nk):
+        if not ok[k]:
+            continue
+        for c in range(dim):
+            for a in range(n):
+                jtr[k] += delta[k, a, c] * ntr[a, c]
+                colsum[k] += delta[k, a, c] * nt1[a]
+        for ll in range(k + 1):
+            if not ok[ll]:
+                continue
+            acc = 0.0
+            for c in range(dim):
+                for a in range(n):
+                    acc += delta[k, a, c] * (gd[ll, a, c] + fmat[ll, a, c]) \
+                        + fmat[k, a, c] * delta[ll, a, c]
+            i0 = max(lo[k], lo[ll])
+            i1 = min(hi[k], hi[ll])
+            for ii in range(i0, i1):
+                for c in range(dim):
+                    acc += e_val[off[k] + ii - lo[k], c] * e_val[off[ll] + ii - lo[ll], c]
+            jtj[k, ll] = acc
+            jtj[ll, k] = acc
+    return jtj, jtr, colsum, n_solves

@@ -45,8 +45,10 @@ STRATEGIES = ("multistart", "equidistant")
 _FTOL_SCOUT = 1e-4  # relative cost decrease that ends a scouting start
 _N_REFINE = 3  # best scouting starts refined to convergence
 _MAX_ITER_SCOUT = 60
-_FTOL = 1e-8  # relative cost decrease that ends a converging run
+_FTOL = 1e-6  # relative cost decrease that ends a converging run
 _MAX_ITER = 100
+_SUBSAMPLE = 10000  # above this many points the multi-start search runs on a thinned copy
+_FTOL_FINE, _MAX_ITER_FINE = 1e-6, 3  # then LM on all points from its knots
 CRITERIA = ("bic", "aic", "gcv")
 
 
@@ -286,17 +288,36 @@ def _search(data: C.Data, n_knots: int, degree: int, rational: bool, alpha: floa
     equi = np.arange(1, n_knots + 1) / (n_knots + 1)
     first = equi if knots0 is None else knots0
     mode = "raw" if strategy == "equidistant" else "jupp"
-    prob = C.KnotProblem(data, n_knots, degree, rational, alpha, eps, mode)
-    best = np.inf
     starts = 1 if strategy == "equidistant" else n_starts
+    offset = 0
+    if strategy == "multistart" and knots0 is None and data.m > _SUBSAMPLE:
+        # coarse to fine: the global search on an evenly thinned copy of the data, then LM on
+        # all the data from its best knots (cost linear in m with a small constant)
+        sub = data.subsample(_SUBSAMPLE)
+        best_sub, best_rss = equi, np.inf
+        for rec in _search(sub, n_knots, degree, rational, alpha, eps, rng, strategy,
+                           n_starts, max_evaluations, None):
+            offset = rec[3]
+            if rec[5] is not None or rec[2] < best_rss:
+                best_sub, best_rss = rec[1], (-np.inf if rec[5] is not None else rec[2])
+        first, starts = best_sub, 1
+        max_evaluations -= offset
+    prob = C.KnotProblem(data, n_knots, degree, rational, alpha, eps, mode)
+    prob.n_solves = offset
+    best = np.inf
     ends: list[tuple[float, int, np.ndarray]] = []
     # phase 1: every start with a loose tolerance; phase 2: the best few to convergence
     for s in range(starts):
-        left = max_evaluations - prob.n_solves
+        left = max_evaluations + offset - prob.n_solves
         if left <= 0:
             return
         theta0 = first if s == 0 else _random_start(rng, n_knots, eps)
-        ftol, iters = (_FTOL, _MAX_ITER) if starts == 1 else (_FTOL_SCOUT, _MAX_ITER_SCOUT)
+        if offset:  # the fine stage of coarse to fine: a few steps on all the data
+            ftol, iters = _FTOL_FINE, _MAX_ITER_FINE
+        elif starts == 1:
+            ftol, iters = _FTOL, _MAX_ITER
+        else:
+            ftol, iters = _FTOL_SCOUT, _MAX_ITER_SCOUT
         xs, costs, rss, solves = prob.run(prob.variables_of(theta0), ftol=ftol,
                                           max_iter=iters, max_solves=left)
         for i in range(xs.shape[0]):
@@ -307,7 +328,7 @@ def _search(data: C.Data, n_knots: int, degree: int, rational: bool, alpha: floa
     if starts > 1:
         ends.sort(key=lambda e: e[0])
         for _, s, x0 in ends[:_N_REFINE]:
-            left = max_evaluations - prob.n_solves
+            left = max_evaluations + offset - prob.n_solves
             if left <= 0:
                 break
             xs, costs, rss, solves = prob.run(x0, ftol=_FTOL, max_iter=_MAX_ITER,
