@@ -9,7 +9,9 @@ free ``knots`` (JSON) and ``error`` (empty unless the run failed).
 The runs go in-process (tiny grids, ``workers=0``), to a local process pool (the default;
 ``spawn`` workers, so numba never runs in a forked child) or to a Dask distributed cluster
 (``scheduler="tcp://host:port"`` or ``client=``). Every task carries its own seed and is
-submitted with ``pure=False``. A run that raises becomes a row with its error. With ``out=``
+submitted with ``pure=False``. A run that raises becomes a row with its error (a run whose
+worker process died is returned with ``error="worker lost: ..."`` but not written, so a
+rerun tries it again). With ``out=``
 every row is appended to a CSV file as soon as it finishes (one ``write`` per row, flushed), so
 an interrupted sweep keeps what it finished and a rerun skips the configurations already in the
 file (the key is the parameters plus the seed).
@@ -52,6 +54,7 @@ RESULT_COLUMNS: dict[str, tuple[str, ...]] = {
 # parameters whose values must be real numbers (checked before anything runs)
 _REAL = {"cooling", "k", "bound", "t_min", "alpha", "eps", "noise", "step"}
 _INT = {"n_knots", "degree", "sweeps", "every", "n_walkers", "n", "max_iterations"}
+_NOT_PERSISTED = "_not_persisted"
 # below this many pending runs, ``workers=None`` runs in-process (a pool costs ~1-2 s to start)
 _IN_PROCESS_BELOW = 4
 
@@ -434,38 +437,37 @@ def _run_local(task, jobs: list[_Job]) -> Iterator[dict[str, Any]]:
 
 
 def _run_executor(task, jobs: list[_Job], executor: Executor) -> Iterator[dict[str, Any]]:
-    futures = [executor.submit(run_one, task, j.params, j.seed) for j in jobs]
+    futures = {executor.submit(run_one, task, j.params, j.seed): j for j in jobs}
     try:
         for fut in as_completed(futures):
-            yield _result_or_row(fut, futures, jobs)
+            yield _result_or_row(fut, futures[fut])
     finally:
         for fut in futures:
             fut.cancel()
 
 
-def _result_or_row(fut, futures, jobs) -> dict[str, Any]:
+def _result_or_row(fut, job: _Job) -> dict[str, Any]:
     try:
         return fut.result()
-    except Exception as exc:  # a worker died (BrokenProcessPool, KilledWorker, ...)
-        job = jobs[futures.index(fut)]
+    except Exception as exc:  # the worker died (BrokenProcessPool, KilledWorker, ...)
         row = dict(job.params)
-        row.update(seed=job.seed, error=f"{type(exc).__name__}: {exc}".splitlines()[0])
+        msg = f"{type(exc).__name__}: {exc}".splitlines()[0]
+        row.update(seed=job.seed, error=f"worker lost: {msg}")
+        row[_NOT_PERSISTED] = True  # not the run's fault: a rerun tries it again
         return row
 
 
 def _run_dask(task, jobs: list[_Job], client) -> Iterator[dict[str, Any]]:
     from distributed import as_completed as dask_as_completed
 
-    futures = [
-        client.submit(run_one, task, j.params, j.seed, pure=False, key=f"knotlab-sweep-{i}-"
-                      f"{os.getpid()}-{time.time_ns()}")
-        for i, j in enumerate(jobs)
-    ]
+    stamp = f"{os.getpid()}-{time.time_ns()}"
+    futures = {client.submit(run_one, task, j.params, j.seed, pure=False,
+                             key=f"knotlab-sweep-{stamp}-{i}"): j for i, j in enumerate(jobs)}
     try:
-        for fut in dask_as_completed(futures):
-            yield _result_or_row(fut, futures, jobs)
+        for fut in dask_as_completed(list(futures)):
+            yield _result_or_row(fut, futures[fut])
     finally:
-        client.cancel(futures)
+        client.cancel(list(futures))
 
 
 def _pool(workers: int) -> ProcessPoolExecutor:
@@ -579,6 +581,7 @@ def sweep(
     rows = [r for k, r in done.items() if k in wanted]
     bar = _Progress(len(jobs), len(jobs) - len(pending), progress)
     own_pool = own_client = None
+    lost: list[dict[str, Any]] = []  # rows of runs whose worker died: returned, not written
     try:
         if not pending:
             stream: Iterator[dict[str, Any]] = iter(())
@@ -602,8 +605,10 @@ def sweep(
                 own_pool = _pool(n)
                 stream = _run_executor(task, pending, own_pool)
         for row in stream:
-            if writer is not None:
+            if writer is not None and not row.pop(_NOT_PERSISTED, False):
                 writer.write(row)
+            elif writer is not None:
+                lost.append(row)
             rows.append(row)
             bar.update(row)
     finally:
@@ -618,6 +623,8 @@ def sweep(
     order = {_key(j.params, names, j.seed): i for i, j in enumerate(jobs)}
     if out is not None:  # the file's values (as a rerun would see them), in grid order
         df = read_results(out)
+        if lost:
+            df = pd.concat([df, pd.DataFrame(lost, columns=columns)], ignore_index=True)
         keys = [_key(r, names, r["seed"]) for r in df.to_dict("records")]
         pos = np.array([order.get(k, -1) for k in keys])
         keep = np.flatnonzero(pos >= 0)

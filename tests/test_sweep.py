@@ -139,6 +139,27 @@ def test_interrupted_sweep_keeps_rows_and_resumes(tmp_path):
     assert not df.duplicated(["a", "seed"]).any()
 
 
+def standin_dies(rng=None, a=1.0, b="x"):
+    if a == 3.0:
+        os._exit(1)  # the worker process dies (like an out-of-memory kill)
+    return standin(rng=rng, a=a, b=b)
+
+
+def test_lost_worker_rows_are_not_persisted(tmp_path):
+    out = tmp_path / "r.csv"
+    df = sweep({"a": [1.0, 2.0, 3.0], "b": "x"}, task=standin_dies, seeds=2, out=out,
+               workers=2)
+    assert len(df) == 6
+    lost = df[df["error"].str.startswith("worker lost")]
+    assert len(lost) >= 2 and set(lost["a"]) >= {3.0}
+    on_disk = read_results(out)
+    assert not on_disk["error"].str.startswith("worker lost").any()
+    assert len(on_disk) == 6 - len(lost)
+    CALLS.clear()
+    again = sweep({"a": [1.0, 2.0, 3.0], "b": "x"}, task=standin, seeds=2, out=out, workers=0)
+    assert len(CALLS) == len(lost) and (again["error"] == "").all()
+
+
 def test_failed_rows_are_kept_unless_retried(tmp_path):
     out = tmp_path / "r.csv"
     sweep({"a": 1.0, "fail": True}, task=standin, seeds=2, out=out, workers=0)
