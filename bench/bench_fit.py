@@ -1,0 +1,162 @@
+"""Free-knot fit benchmarks: quality and speed against SciPy peers measured in the same run.
+
+Run: ``.venv/bin/python bench/bench_fit.py`` (add ``--quick`` to skip the 1e6-point case).
+Prints a README-ready Markdown table and the scaling figures; asserts nothing.
+
+Peers
+-----
+* SciPy FITPACK knots: ``scipy.interpolate.generate_knots`` (the first knot vector with the
+  requested interior count) + ``make_lsq_spline``.
+* Gauss-Newton from equidistant knots (the BSFK-style local method): SciPy's
+  ``least_squares(method="lm")`` on the interior knots, residuals of ``make_lsq_spline``
+  (variable projection), 2-point finite-difference Jacobian.
+* knotlab ``strategy="equidistant"``: the paper's method (LM on the knots from equidistant).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+from scipy.interpolate import generate_knots, make_lsq_spline
+from scipy.optimize import least_squares
+
+import knotlab as kl
+
+
+def timed(fn, repeat=5):
+    """(result, median seconds) of ``repeat`` calls."""
+    out, times = None, []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return out, float(np.median(times))
+
+
+def clamped(x, interior, k=3):
+    return np.r_[[x[0]] * (k + 1), interior, [x[-1]] * (k + 1)]
+
+
+def rss_lsq(x, y, interior):
+    spl = make_lsq_spline(x, y, clamped(x, interior), 3)
+    return float(np.sum((spl(x) - y) ** 2))
+
+
+def scipy_fitpack(x, y, n_knots):
+    for t in generate_knots(x, y, s=1e-12 * np.sum(y**2)):
+        if len(t) - 8 >= n_knots:
+            break
+    spl = make_lsq_spline(x, y, t, 3)
+    return float(np.sum((spl(x) - y) ** 2)), len(t) - 8
+
+
+def gauss_newton_equidistant(x, y, n_knots):
+    a, b = x[0], x[-1]
+
+    def resid(z):
+        inner = np.sort(np.clip(z, a, b))
+        try:
+            spl = make_lsq_spline(x, y, clamped(x, inner), 3)
+        except (np.linalg.LinAlgError, ValueError):
+            return np.full(x.size, 1e3)
+        return spl(x) - y
+
+    z0 = np.linspace(a, b, n_knots + 2)[1:-1]
+    sol = least_squares(resid, z0, method="lm")
+    return rss_lsq(x, y, np.sort(np.clip(sol.x, a, b))), sol.nfev
+
+
+def _sub():
+    from knotlab.fit import _SUBSAMPLE
+
+    return _SUBSAMPLE
+
+
+def smooth_data(m, rng):
+    t = np.sort(rng.uniform(0, 1, m))
+    y = (np.sin(12 * t) * np.exp(-2 * t) + 10 * np.maximum(t - 0.6, 0) ** 2
+         + rng.normal(0, 0.05, m))
+    return t, y
+
+
+def main(quick=False):
+    rng = np.random.default_rng(0)
+    x, y = kl.data.titanium()
+    # warm up the compiled kernels (numba cache) once
+    kl.fit(x, y, n_knots=5, rational=False, rng=0)
+    kl.fit(*kl.data.w_form(rng=0), n_knots=4, rng=0)
+    kl.fit(*smooth_data(20000, rng), n_knots=10, rational=False, rng=0)
+
+    print("## Titanium (de Boor), 49 points, cubic, 5 free interior knots\n")
+    rows = []
+    res, sec = timed(lambda: kl.fit(x, y, n_knots=5, rational=False))
+    rows.append(("knotlab `fit(x, y, n_knots=5, rational=False)` (default multi-start)",
+                 res.rss, sec, res.n_evaluations))
+    res_n, sec_n = timed(lambda: kl.fit(x, y, n_knots=5))
+    rows.append(("knotlab NURBS `fit(x, y, n_knots=5)`", res_n.rss, sec_n, res_n.n_evaluations))
+    res_e, sec_e = timed(lambda: kl.fit(x, y, n_knots=5, rational=False,
+                                        strategy="equidistant"))
+    rows.append(("knotlab `strategy=\"equidistant\"` (the paper's LM)", res_e.rss, sec_e,
+                 res_e.n_evaluations))
+    (r_gn, nfev), sec_gn = timed(lambda: gauss_newton_equidistant(x, y, 5), repeat=3)
+    rows.append(("Gauss-Newton from equidistant knots (SciPy `least_squares` lm)", r_gn, sec_gn,
+                 nfev))
+    (r_fp, _), sec_fp = timed(lambda: scipy_fitpack(x, y, 5))
+    rows.append(("SciPy `generate_knots` + `make_lsq_spline`", r_fp, sec_fp, None))
+    r_eq = rss_lsq(x, y, np.linspace(x[0], x[-1], 7)[1:-1])
+    rows.append(("equidistant knots, no search", r_eq, None, None))
+    print("| method | rss | seconds | evaluations |")
+    print("|---|---:|---:|---:|")
+    for name, rss_i, sec_i, ev in rows:
+        s_i = "" if sec_i is None else f"{sec_i:.4f}"
+        e_i = "" if ev is None else str(ev)
+        print(f"| {name} | {rss_i:.6f} | {s_i} | {e_i} |")
+    print(f"\nknotlab B-spline knots: {np.round(res.knots, 1)}; best known rss 0.007653")
+    print(f"knotlab vs SciPy FITPACK knots: rss ratio {res.rss / r_fp:.3f}, "
+          f"time ratio {sec / sec_fp:.1f}x")
+    print(f"knotlab vs Gauss-Newton from equidistant: rss ratio {res.rss / r_gn:.3f}, "
+          f"time ratio {sec / sec_gn:.2f}x")
+
+    print("\n## W-form (75 points, noise amplitude 0.1), NURBS, 4 free knots, default call\n")
+    t, p = kl.data.w_form(rng=1)
+    rw, sw = timed(lambda: kl.fit(t, p, n_knots=4, rng=0), repeat=7)
+    rb, sb = timed(lambda: kl.fit(t, p, n_knots=4, rational=False, rng=0), repeat=7)
+    print(f"NURBS:    rss {rw.rss:.5f}  {sw * 1e3:.1f} ms  ({rw.n_evaluations} solves; "
+          f"the paper: 12 s)")
+    print(f"B-spline: rss {rb.rss:.5f}  {sb * 1e3:.1f} ms")
+
+    print("\n## Cost against the number of points (B-spline, 10 free knots, default call)\n")
+    print("| points | knotlab s | knotlab rss | SciPy FITPACK knots s | SciPy rss |")
+    print("|---:|---:|---:|---:|---:|")
+    secs = {}
+    for m in (10**4, 10**5):
+        tt, yy = smooth_data(m, rng)
+        r, s = timed(lambda tt=tt, yy=yy: kl.fit(tt, yy, n_knots=10, rational=False, rng=0),
+                     repeat=3)
+        (rf, _), sf = timed(lambda tt=tt, yy=yy: scipy_fitpack(tt, yy, 10), repeat=1)
+        secs[m] = s
+        print(f"| {m:,} | {s:.3f} | {r.rss:.4f} | {sf:.3f} | {rf:.4f} |")
+    print(f"\n1e4 -> 1e5 points: {secs[10**5] / secs[10**4]:.1f}x the time (target <= 12x; "
+          f"above {_sub():,} points the global search runs on a thinned copy, then LM steps on "
+          f"all points)")
+    fixed = {}
+    for m in (10**4, 10**5, 10**6) if not quick else (10**4, 10**5):
+        tt, yy = smooth_data(m, rng)
+        r, s = timed(lambda tt=tt, yy=yy: kl.fit(tt, yy, n_knots=10, rational=False,
+                                                 strategy="equidistant", max_evaluations=60),
+                     repeat=3 if m < 10**6 else 1)
+        fixed[m] = s / r.n_evaluations
+    print("fixed work (LM from equidistant knots, <= 60 solves), seconds per solve: "
+          + ", ".join(f"{m:,}: {v * 1e3:.2f} ms" for m, v in fixed.items())
+          + f"; 1e4 -> 1e5: {fixed[10**5] / fixed[10**4]:.1f}x")
+    if not quick:
+        tt, yy = smooth_data(10**6, rng)
+        r, s = timed(lambda: kl.fit(tt, yy, n_knots=20, rational=False, rng=0), repeat=1)
+        print(f"1e6 points, 20 knots: {s:.2f} s, rss {r.rss:.3f}, {r.n_evaluations} solves "
+              f"(target <= 10 s)")
+
+
+if __name__ == "__main__":
+    main(quick="--quick" in sys.argv)
