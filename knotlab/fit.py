@@ -11,14 +11,20 @@ knots*), completed:
   B-spline fit, so a NURBS never fits worse than a B-spline on the same knots.
 * **Free knots** (:func:`fit`): variable projection, the knots are the only unknowns; the
   residuals are ``S_i + alpha * Tail(T)`` (eq. 17) with ``Tail = sum R(gap - eps)`` (eq. 18),
-  ``R(x) = (-x)^3`` for ``x <= 0``, gaps to the domain ends included. Levenberg-Marquardt with a
-  forward-difference Jacobian in the knots (step ``1e-7`` of the domain; each column re-solves the
-  band system updated only on the support of the moved knot; ``J^T J`` is accumulated in one pass
-  over the data without storing ``J``).
+  ``R(x) = (-x)^3`` for ``x <= 0``, gaps to the domain ends included. Levenberg-Marquardt
+  (compiled; Marquardt scaling, Nielsen's damping) with a *forward-difference* Jacobian in the
+  knots: step ``1e-7`` of the domain; each column re-solves the band system updated only on the
+  support window of the moved knot; ``J^T J`` is accumulated without storing ``J`` (for a
+  B-spline through ``J = N Delta + E``, touching only the window entries). The Jacobian agrees
+  with central differences to ~1e-4 (tested). For a NURBS the search uses Elsässer's solution;
+  from the best knots, LM then refines knots, control points and weights together on the true
+  residual, so data sampled from a NURBS with as many knots are reproduced to rounding error.
 * **Global search** (``strategy="multistart"``, the default): LM in Jupp's log-gap variables
-  (knots always ordered) from the equidistant knots and from random starts, within a budget of
-  linear solves; ``strategy="equidistant"`` is the paper's method (LM on the knots themselves
-  from equidistant knots, ordering kept by the penalty alone).
+  (knots always ordered) from the equidistant knots and from random starts (Dirichlet gaps),
+  each with a loose tolerance, then the best three to convergence; above 10 000 points the
+  search runs on an evenly thinned copy and three LM steps on all points finish it (cost linear
+  in the points). ``strategy="equidistant"`` is the paper's method (LM on the knots themselves
+  from equidistant knots, the order kept by the penalty alone).
 * ``n_knots="auto"`` picks the number of interior knots by BIC (or GCV) and returns the curve of
   the criterion.
 
@@ -425,7 +431,7 @@ def fit_states(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
         n_knots = res.n_knots
     _check_count(data, n_knots, degree)
     q = data.dim + (1 if rational else 0)
-    ns = _default_starts(data.m, n_knots, q) if n_starts is None else int(n_starts)
+    ns = _default_starts(min(data.m, _SUBSAMPLE), n_knots, q) if n_starts is None else int(n_starts)
     budget = int(max_evaluations) if max_evaluations is not None else 10**9
     th0 = _interior0(knots0, data, n_knots)
     for i, (s, theta, rss, nsol, best, y) in enumerate(
@@ -470,8 +476,9 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
         LM on the knots from equidistant knots.
     n_starts : int, optional
         Starts of the multi-start search; default ``8000 / (m n_knots q^2)`` clipped to
-        ``[1, 30]``, ``q`` = unknowns per control point (``dim``, or ``dim + 1`` for a NURBS):
-        30 for titanium, 1 for large data sets.
+        ``[1, 30]``, ``q`` = unknowns per control point (``dim``, or ``dim + 1`` for a NURBS),
+        ``m`` at most 10 000 (the thinned copy): 30 for titanium, 2 for the W-form NURBS, 1 for
+        large data sets.
     max_evaluations : int, optional
         Budget of linear solves (each Jacobian column is one); default unlimited.
     knots0 : array_like, shape (n_knots,), optional
@@ -505,7 +512,7 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
                          max_evaluations, criterion, max_knots, t0)
     _check_count(data, n_knots, degree)
     q = data.dim + (1 if rational else 0)
-    ns = _default_starts(data.m, n_knots, q) if n_starts is None else int(n_starts)
+    ns = _default_starts(min(data.m, _SUBSAMPLE), n_knots, q) if n_starts is None else int(n_starts)
     budget = int(max_evaluations) if max_evaluations is not None else 10**9
     th0 = _interior0(knots0, data, n_knots)
     rows: list[tuple] = []
@@ -552,7 +559,8 @@ def _fit_auto(t, p, data, degree, rational, alpha, eps, gen, strategy, n_starts,
     q = data.dim + (1 if rational else 0)
     for k in range(kmax + 1):
         # each count gets a third of the default starts
-        ns = n_starts if n_starts is not None else max(1, _default_starts(data.m, k, q) // 3)
+        m_eff = min(data.m, _SUBSAMPLE)
+        ns = n_starts if n_starts is not None else max(1, _default_starts(m_eff, k, q) // 3)
         r = fit(t, p, n_knots=k, degree=degree, rational=rational, alpha=alpha, eps=eps,
                 rng=gen, strategy=strategy, n_starts=ns, max_evaluations=max_evaluations)
         aic, bic, gcv = _information(data, r.rss, k, degree, rational)
