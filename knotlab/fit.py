@@ -286,10 +286,8 @@ def _search(data: C.Data, n_knots: int, degree: int, rational: bool, alpha: floa
     iterates carry ``start = n_starts``.
     """
     if n_knots == 0:
-        kn = data.full_knots(np.empty(0), degree)
-        _, rss, _, _ = C.solve_fixed(data, kn, degree, rational)
-        y = _fixed(data, np.empty(0), degree, rational)[0] if rational else None
-        yield 0, np.empty(0), rss, 1, rss, y
+        y, rss = _fixed(data, np.empty(0), degree, rational)
+        yield 0, np.empty(0), rss, 1, rss, (y if rational else None)
         return
     equi = np.arange(1, n_knots + 1) / (n_knots + 1)
     first = equi if knots0 is None else knots0

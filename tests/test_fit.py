@@ -359,3 +359,40 @@ def test_fixed_knot_fit_bad_knots():
         kl.fixed_knot_fit(T, Y, [np.nan])
     with pytest.raises(ValueError, match="params='chord': all 30 points coincide"):
         kl.fit("chord", np.ones((30, 2)), n_knots=1)
+
+
+def test_large_data_coarse_to_fine_reaches_the_least_squares_knots():
+    rng = np.random.default_rng(8)
+    true = np.array([0.25, 0.5, 0.6, 0.8])
+    c = kl.NurbsCurve([0.0, 1.0, -1.0, 2.0, 0.0, 1.5, -0.5, 0.5],
+                      knots=np.r_[[0] * 4, true, [1] * 4])
+    t = np.sort(rng.uniform(0, 1, 30000))
+    y = c.evaluate(t)[:, 0] + rng.normal(0, 0.01, t.size)
+    r = kl.fit(t, y, n_knots=4, rational=False, rng=0)
+    at_true = kl.fixed_knot_fit(t, y, true, rational=False)
+    assert r.rss <= np.sum((at_true.evaluate(t)[:, 0] - y) ** 2)
+    np.testing.assert_allclose(r.knots, true, atol=2e-3)
+    assert r.params.shape == (30000,)
+
+
+@pytest.mark.parametrize("rational", [False, True])
+def test_zero_interior_knots_is_a_single_bezier_segment(rational):
+    t, p = kl.data.w_form(rng=0)
+    r = kl.fit(t, p, n_knots=0, rational=rational)
+    assert r.n_knots == 0 and r.curve.n_basis == 4
+    ref = kl.fixed_knot_fit(t, p, [], rational=rational)
+    assert r.rss == pytest.approx(np.sum((ref.evaluate(t) - p) ** 2), rel=1e-9)
+
+
+def test_fit_states_auto_and_knots0():
+    rng = np.random.default_rng(2)
+    t = np.sort(rng.uniform(0, 1, 120))
+    y = np.abs(t - 0.4) + rng.normal(0, 0.002, 120)
+    states = list(kl.fit_states(t, y, n_knots="auto", rational=False, rng=0, max_knots=3,
+                                n_starts=1))
+    assert states and all(s.knots.shape == states[-1].knots.shape for s in states)
+    s0 = next(kl.fit_states(t, y, n_knots=2, rational=False, knots0=[0.3, 0.6],
+                            strategy="equidistant"))
+    np.testing.assert_allclose(s0.knots, [0.3, 0.6], atol=1e-12)
+    with pytest.raises(AttributeError):
+        s0.rss = 0.0  # frozen
