@@ -206,11 +206,6 @@ class KnotProblem:
             return knots_to_jupp(theta)
         return np.array(theta, dtype=float)
 
-    def tail(self, x: np.ndarray) -> float:
-        """``Tail`` (eq. 18, ends included) at the variables ``x``."""
-        raw = jupp_to_knots(x) if self.mode == "jupp" else np.asarray(x, dtype=float)
-        return float(FK.tail(np.ascontiguousarray(raw), self.eps, np.empty(self.k)))
-
     def run(self, x0: np.ndarray, *, ftol: float = 1e-10, max_iter: int = 200,
             max_solves: int = 10**9) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Levenberg-Marquardt from ``x0``: accepted iterates ``(xs, costs, rss, n_solves)``."""

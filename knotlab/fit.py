@@ -414,8 +414,10 @@ def fit_states(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
     """The free-knot search as a generator of :class:`FitState` (one per LM iterate).
 
     Same arguments as :func:`fit`. For ``n_knots="auto"`` the count is chosen first (see
-    :func:`fit`), then its search is streamed. The final polish of a NURBS is not part of the
-    stream; :func:`fit` does it.
+    :func:`fit`), then its search is streamed. For a NURBS the stream ends with the joint
+    refinement of knots, control points and weights (``start == n_starts``), whose last state
+    is :func:`fit`'s curve. Above 10 000 points the search on the thinned copy is not streamed,
+    only the LM steps on all the points.
     """
     degree, rational, alpha, eps, gen = _options(degree, rational, alpha, eps, strategy,
                                                  n_starts, max_evaluations, rng)
