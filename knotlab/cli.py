@@ -200,7 +200,8 @@ def _add_sweep(sub) -> None:
     p.add_argument("--out", required=True, help="results CSV (appended to; resumes a sweep)")
     p.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler, e.g. tcp://host:8786")
     p.add_argument("--workers", type=int, metavar="N",
-                   help="local worker processes (0: in this process; default: all cores)")
+                   help="local worker processes (0: in this process; default: in this "
+                   "process for short sweeps, else one per core)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print a JSON summary")
     p.set_defaults(func=_cmd_sweep)

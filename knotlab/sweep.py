@@ -6,9 +6,10 @@ parameters, the ``seed``, the result (``energy``/``initial_energy`` for fairing,
 ``rss``/``initial_rss`` for fitting), ``iterations``, ``evaluations``, ``seconds``, the final
 free ``knots`` (JSON) and ``error`` (empty unless the run failed).
 
-The runs go in-process (tiny grids, ``workers=0``), to a local process pool (the default;
-``spawn`` workers, so numba never runs in a forked child) or to a Dask distributed cluster
-(``scheduler="tcp://host:port"`` or ``client=``). Every task carries its own seed and is
+The runs go in-process (``workers=0``), to a local process pool (``workers=N``; ``spawn``
+workers, so numba never runs in a forked child), to a Dask distributed cluster
+(``scheduler="tcp://host:port"`` or ``client=``), or by default in-process until the remaining
+runs look long enough to be worth starting a pool. Every task carries its own seed and is
 submitted with ``pure=False``. A run that raises becomes a row with its error (a run whose
 worker process died is returned with ``error="worker lost: ..."`` but not written, so a
 rerun tries it again). With ``out=``
@@ -55,8 +56,9 @@ RESULT_COLUMNS: dict[str, tuple[str, ...]] = {
 _REAL = {"cooling", "k", "bound", "t_min", "alpha", "eps", "noise", "step"}
 _INT = {"n_knots", "degree", "sweeps", "every", "n_walkers", "n", "max_iterations"}
 _NOT_PERSISTED = "_not_persisted"
-# below this many pending runs, ``workers=None`` runs in-process (a pool costs ~1-2 s to start)
-_IN_PROCESS_BELOW = 4
+# ``workers=None`` starts a pool once the remaining runs would take longer than this in-process
+# (starting spawn workers that import knotlab costs a few seconds)
+_POOL_WORTH = 5.0
 
 
 # --------------------------------------------------------------------------------------------
@@ -470,6 +472,24 @@ def _run_dask(task, jobs: list[_Job], client) -> Iterator[dict[str, Any]]:
         client.cancel(list(futures))
 
 
+def _run_auto(task, jobs: list[_Job], pools: list) -> Iterator[dict[str, Any]]:
+    """In-process while the sweep is cheap, then a process pool for the rest.
+
+    The first runs go in this process (the very first pays for imports and compilation);
+    once the second run's time projects the remaining runs past :data:`_POOL_WORTH` seconds,
+    a pool of ``min(os.cpu_count(), remaining)`` workers takes over.
+    """
+    n_cpu = os.cpu_count() or 1
+    for i, job in enumerate(jobs):
+        row = run_one(task, job.params, job.seed)
+        yield row
+        rest = jobs[i + 1:]
+        if i >= 1 and rest and n_cpu > 1 and (row.get("seconds") or 0) * len(rest) > _POOL_WORTH:
+            pools.append(_pool(min(n_cpu, len(rest))))
+            yield from _run_executor(task, rest, pools[-1])
+            return
+
+
 def _pool(workers: int) -> ProcessPoolExecutor:
     return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
 
@@ -513,8 +533,9 @@ def sweep(
         A CSV file. Every row is appended as soon as its run finishes; rows already in the
         file (same parameters and seed) are skipped, so a rerun resumes an interrupted sweep.
     workers : int, optional
-        Local worker processes. ``0`` runs in this process; the default is in-process for
-        fewer than 4 pending runs, else a pool of ``min(os.cpu_count(), pending)``.
+        Local worker processes; ``0`` runs in this process. The default starts in this
+        process and moves the rest to a pool of ``min(os.cpu_count(), remaining)`` spawn
+        workers once the remaining runs would take more than about 5 s here.
     scheduler : str, optional
         Address of a Dask distributed scheduler (``"tcp://host:port"``); runs go there.
     client : distributed.Client, optional
@@ -580,7 +601,8 @@ def sweep(
 
     rows = [r for k, r in done.items() if k in wanted]
     bar = _Progress(len(jobs), len(jobs) - len(pending), progress)
-    own_pool = own_client = None
+    own_client = None
+    pools: list[ProcessPoolExecutor] = []
     lost: list[dict[str, Any]] = []  # rows of runs whose worker died: returned, not written
     try:
         if not pending:
@@ -595,15 +617,13 @@ def sweep(
         elif executor is not None:
             stream = _run_executor(task, pending, executor)
         else:
-            n = workers
-            if n is None:
-                n = 0 if len(pending) < _IN_PROCESS_BELOW else min(os.cpu_count() or 1,
-                                                                   len(pending))
-            if n == 0:
+            if workers is None:
+                stream = _run_auto(task, pending, pools)
+            elif workers == 0:
                 stream = _run_local(task, pending)
             else:
-                own_pool = _pool(n)
-                stream = _run_executor(task, pending, own_pool)
+                pools.append(_pool(workers))
+                stream = _run_executor(task, pending, pools[0])
         for row in stream:
             if writer is not None and not row.pop(_NOT_PERSISTED, False):
                 writer.write(row)
@@ -615,8 +635,8 @@ def sweep(
         bar.close()
         if writer is not None:
             writer.close()
-        if own_pool is not None:
-            own_pool.shutdown(wait=True, cancel_futures=True)
+        for pool in pools:
+            pool.shutdown(wait=True, cancel_futures=True)
         if own_client is not None:
             own_client.close()
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 
 import distributed
 import numpy as np
@@ -14,26 +15,16 @@ import knotlab as kl
 from knotlab import cli
 from knotlab.sweep import RESULT_COLUMNS, read_results, sweep, sweep_pivot
 
-CALLS: list[tuple] = []
+from _sweep_tasks import (  # isort: skip
+    CALLS,
+    LIMIT,
+    standin,
+    standin_dies,
+    standin_interrupt_after,
+    standin_pid,
+)
 
-
-def standin(rng=None, a=1.0, b="x", fail=False):
-    """A cheap run: energy depends on the parameters and the seed."""
-    CALLS.append((a, b, rng))
-    if fail:
-        raise RuntimeError("boom\nsecond line")
-    g = np.random.default_rng(rng)
-    return {"energy": a + g.random(), "initial_energy": a + 1.0, "iterations": 7,
-            "evaluations": 11, "knots": g.random(3)}
-
-
-LIMIT = [10**6]
-
-
-def standin_interrupt_after(rng=None, a=1.0, b="x"):
-    if len(CALLS) >= LIMIT[0]:
-        raise KeyboardInterrupt  # like Ctrl-C in the middle of a sweep
-    return standin(rng=rng, a=a, b=b)
+sweep_module = sys.modules["knotlab.sweep"]
 
 
 @pytest.fixture(autouse=True)
@@ -57,6 +48,18 @@ def test_one_row_per_configuration_and_seed():
     knots = json.loads(df["knots"].iloc[0])
     assert len(knots) == 3
     assert (df["seconds"] >= 0).all()
+
+
+@pytest.mark.parametrize("delay", [0.0, 0.1])
+def test_default_moves_to_a_pool_only_when_worth_it(monkeypatch, delay):
+    monkeypatch.setattr(sweep_module, "_POOL_WORTH", 0.5)
+    df = sweep({"a": [1.0, 2.0, 3.0, 4.0], "delay": delay}, task=standin_pid, seeds=2)
+    pids = df["energy"].astype(int)
+    assert len(df) == 8 and (df["error"] == "").all()
+    if delay == 0.0:  # cheap runs: all here
+        assert set(pids) == {os.getpid()}
+    else:  # 6 remaining runs x 0.1 s > 0.5 s: the rest went to worker processes
+        assert (pids == os.getpid()).sum() == 2 and pids.nunique() > 1
 
 
 def test_failed_run_is_a_row_with_its_error():
@@ -137,12 +140,6 @@ def test_interrupted_sweep_keeps_rows_and_resumes(tmp_path):
     df = sweep(grid, task=standin_interrupt_after, seeds=2, out=out, workers=0)
     assert len(CALLS) == 2 and len(df) == 6
     assert not df.duplicated(["a", "seed"]).any()
-
-
-def standin_dies(rng=None, a=1.0, b="x"):
-    if a == 3.0:
-        os._exit(1)  # the worker process dies (like an out-of-memory kill)
-    return standin(rng=rng, a=a, b=b)
 
 
 def test_lost_worker_rows_are_not_persisted(tmp_path):
