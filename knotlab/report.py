@@ -78,7 +78,7 @@ class ReportSettings:
 
     seed: int = 0
     curve_cooling: float = 0.999
-    surface_cooling: float = 0.997
+    surface_cooling: float = 0.999
     fit_knots: dict = field(default_factory=lambda: {"titanium": 5, "w_form": 6})
     fit_starts: int | None = None
     compare_shape: str = "wave"
@@ -179,6 +179,8 @@ def _fair_all(kind: str, names: Sequence[str], cooling: float, seed: int) -> lis
     from .fairing import fair
 
     seeds = np.random.SeedSequence(seed).spawn(len(names))
+    warm = shapes.curve("gauss") if kind == "curve" else shapes.surface("question-mark")
+    fair(warm, cooling=0.5, rng=0)  # load the compiled kernels: "Seconds" times the runs only
     out = []
     for name, ss in zip(names, seeds, strict=True):
         shape = shapes.curve(name) if kind == "curve" else shapes.surface(name)
