@@ -440,7 +440,7 @@ def _sweep_section(doc: _Doc, sweep: Any) -> None:
     from .sweep import _order
 
     combos = list(itertools.product(*[_order(df[o]) for o in others]))[:12]
-    for combo in combos:
+    for n, combo in enumerate(combos):
         fixed = dict(zip(others, combo, strict=True))
         pv = sweep_pivot(df, x, y, value, **fixed)
         label = ", ".join(f"{k}={v}" for k, v in fixed.items())
@@ -448,7 +448,8 @@ def _sweep_section(doc: _Doc, sweep: Any) -> None:
         doc.fig(F.heatmap(pv, title, value), f"Sweep: {title}; rows {y}, columns {x}.")
         rows = [[_fmt(i, 4), *pv.loc[i].tolist()] for i in pv.index]
         doc.add(_table([f"{y} \\ {x}", *[_fmt(c, 4) for c in pv.columns]], rows,
-                       f"Sweep table: {title}", table_id="sweep-table", digits=4))
+                       f"Sweep table: {title}",
+                       table_id="sweep-table" if n == 0 else f"sweep-table-{n + 1}", digits=4))
     if len(combos) < math.prod(len(_order(df[o])) for o in others):
         doc.add("<p>(first 12 combinations of the other parameters shown)</p>")
 

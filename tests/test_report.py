@@ -153,3 +153,17 @@ def test_cli_report(tmp_path, capsys):
     assert cli.main(["report", "--out", str(out), "--sections", "nope"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all("error" in line for line in err)
+
+
+def test_sweep_heat_maps_per_other_parameter(tmp_path):
+    df = sweep({"a": [1.0, 2.0, 3.0], "b": ["x", "y"], "c": [0.0, 1.0]},
+               task=lambda rng=None, a=0, b="x", c=0: {"energy": a + 10 * c + (b == "y")},
+               seeds=2, workers=0)
+    text = build_report(tmp_path / "r.html", sections=(), sweep=df).read_text()
+    ids = re.findall(r'<table class="data" id="(sweep-table[^"]*)"', text)
+    assert ids == ["sweep-table", "sweep-table-2"]  # one heat map per value of c
+    first, second = _table(text, "sweep-table"), _table(text, "sweep-table-2")
+    # rows b, columns a (the most distinct values), c fixed at 0 then 1
+    assert [r[0] for r in first] == ["x", "y"]
+    assert [float(v) for v in first[1][1:]] == [2.0, 3.0, 4.0]
+    assert [float(v) for v in second[0][1:]] == [11.0, 12.0, 13.0]
