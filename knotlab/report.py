@@ -433,6 +433,15 @@ def _sweep_section(doc: _Doc, sweep: Any) -> None:
     else:
         by_size = sorted(varying, key=lambda p: -df[p].astype(str).nunique())
         x, y, others = by_size[0], by_size[1], by_size[2:]
+    if varying:
+        good = df[ok].assign(**{value: df.loc[ok, value].astype(float)})
+        g = good.groupby([good[p].astype(str) for p in varying], sort=False)[value]
+        best = g.agg(["mean", "std", "min", "count"]).sort_values("mean").head(5)
+        rows = [[*(k if isinstance(k, tuple) else (k,)), *best.loc[k].tolist()]
+                for k in best.index]
+        doc.add(_table([*varying, f"mean {value}", "std", "best", "runs"], rows,
+                       "Sweep: the five best configurations (mean over seeds)",
+                       table_id="sweep-best", digits=4))
     if y is None:
         doc.add(_table(["seed", value], df[["seed", value]].to_numpy().tolist(),
                        "Sweep results", table_id="sweep-table"))

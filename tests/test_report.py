@@ -167,3 +167,6 @@ def test_sweep_heat_maps_per_other_parameter(tmp_path):
     assert [r[0] for r in first] == ["x", "y"]
     assert [float(v) for v in first[1][1:]] == [2.0, 3.0, 4.0]
     assert [float(v) for v in second[0][1:]] == [11.0, 12.0, 13.0]
+    best = _table(text, "sweep-best")
+    assert best[0][:3] == ["1.0", "x", "0.0"] and float(best[0][3]) == 1.0
+    assert [float(r[3]) for r in best] == sorted(float(r[3]) for r in best)
