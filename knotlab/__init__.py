@@ -5,6 +5,7 @@ from .energy import energy
 from .fairing import FairingResult, fair, fair_states
 from .fit import FitResult, FitState, fit, fit_states, fixed_knot_fit
 from .nurbs import NurbsCurve, NurbsSurface, default_knots, design_matrix, validate_knots
+from .sweep import sweep, sweep_pivot  # eager: the module loads no pandas until a sweep runs
 
 __version__ = "0.1.0"
 
@@ -12,8 +13,6 @@ __version__ = "0.1.0"
 # ``import knotlab`` stays fast for scripts, workers and the dashboard's first page.
 _LAZY = {
     "compare_samplers": ("compare", "compare_samplers"),
-    "sweep": ("sweep", "sweep"),
-    "sweep_pivot": ("sweep", "sweep_pivot"),
 }
 
 
