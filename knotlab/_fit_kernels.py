@@ -95,47 +95,10 @@ def band_solve(band, rhs, out):
 
     Returns ``False`` only if the matrix is not positive definite even with the ridge.
     """
-    n, w = band.shape
-    bw = w - 1
-    big = 0.0
-    for i in range(n):
-        big = max(big, abs(band[i, 0]))
-    if big == 0.0:
-        return False
-    low = np.empty((n, w))
-    for attempt in range(3):
-        ridge = _RIDGE * big * (1e4 ** attempt)
-        ok = True
-        for i in range(n):
-            k0 = min(bw, i)
-            for k in range(k0, 0, -1):
-                j = i - k
-                s = band[i, k]
-                for ll in range(i - k0, j):
-                    s -= low[i, i - ll] * low[j, j - ll]
-                low[i, k] = s / low[j, 0]
-            s = band[i, 0] + ridge
-            for ll in range(i - k0, i):
-                s -= low[i, i - ll] ** 2
-            if s <= ridge * 1e-3:
-                ok = False
-                break
-            low[i, 0] = np.sqrt(s)
-        if ok:
-            break
-    if not ok:
-        return False
-    for i in range(n):
-        s = rhs[i]
-        for ll in range(max(0, i - bw), i):
-            s -= low[i, i - ll] * out[ll]
-        out[i] = s / low[i, 0]
-    for i in range(n - 1, -1, -1):
-        s = out[i]
-        for ll in range(i + 1, min(n, i + bw + 1)):
-            s -= low[ll, ll - i] * out[ll]
-        out[i] = s / low[i, 0]
-    return True
+    low, ok = band_chol(band)
+    if ok:
+        _band_subst_col(low, rhs, out)
+    return ok
 
 
 @njit(cache=True, nogil=True)
@@ -748,22 +711,28 @@ def band_chol(band):
     return low, False
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _band_subst_col(low, rhs, out):
+    """Solve ``L L^T x = rhs`` for one vector ``rhs`` ``(n,)`` into ``out`` ``(n,)``."""
+    n, w = low.shape
+    bw = w - 1
+    for i in range(n):
+        s = rhs[i]
+        for ll in range(max(0, i - bw), i):
+            s -= low[i, i - ll] * out[ll]
+        out[i] = s / low[i, 0]
+    for i in range(n - 1, -1, -1):
+        s = out[i]
+        for ll in range(i + 1, min(n, i + bw + 1)):
+            s -= low[ll, ll - i] * out[ll]
+        out[i] = s / low[i, 0]
+
+
 @njit(cache=True, nogil=True)
 def band_subst(low, rhs, out):
     """Solve ``L L^T x = rhs`` for every column of ``rhs`` ``(n, d)`` into ``out``."""
-    n, w = low.shape
-    bw = w - 1
     for c in range(rhs.shape[1]):
-        for i in range(n):
-            s = rhs[i, c]
-            for ll in range(max(0, i - bw), i):
-                s -= low[i, i - ll] * out[ll, c]
-            out[i, c] = s / low[i, 0]
-        for i in range(n - 1, -1, -1):
-            s = out[i, c]
-            for ll in range(i + 1, min(n, i + bw + 1)):
-                s -= low[ll, ll - i] * out[ll, c]
-            out[i, c] = s / low[i, 0]
+        _band_subst_col(low, rhs[:, c], out[:, c])
 
 
 @njit(cache=True, nogil=True)
