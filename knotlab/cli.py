@@ -269,7 +269,7 @@ def _cmd_report(args) -> int:
     import time
     from pathlib import Path
 
-    from .report import build_report
+    from .report import ReportError, build_report
 
     if args.sweep is not None and not Path(args.sweep).is_file():
         raise UsageError(f"--sweep file {args.sweep!r} not found")
@@ -278,8 +278,12 @@ def _cmd_report(args) -> int:
     sections = None if args.sections is None else [
         s.strip() for s in args.sections.split(",") if s.strip()]
     start = time.perf_counter()
-    path = build_report(args.out, quick=args.quick, sweep=args.sweep, seed=args.seed,
-                        sections=sections)
+    try:
+        path = build_report(args.out, quick=args.quick, sweep=args.sweep, seed=args.seed,
+                            sections=sections, strict=True)
+    except ReportError as exc:  # the report is written, with the failures shown in it
+        sys.stderr.write(f"knotlab report: error: {str(exc).splitlines()[0]}\n")
+        return 1
     sys.stdout.write(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB) in "
                      f"{time.perf_counter() - start:.1f} s\n")
     return 0

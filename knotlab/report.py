@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["PAPER_TABLES", "ReportSettings", "build_report", "fitpack_reference"]
+__all__ = ["PAPER_TABLES", "ReportError", "ReportSettings", "build_report", "fitpack_reference"]
 
 #: The fairing paper's Tables 1 and 2: name -> (original, improved, iteration steps).
 PAPER_TABLES: dict[str, dict[str, tuple[float, float, int]]] = {
@@ -52,6 +52,22 @@ PAPER_TABLES: dict[str, dict[str, tuple[float, float, int]]] = {
 
 _CURVES = ("wave", "helix", "gauss", "circle")
 _SURFACES = ("gauss", "rugby", "terrain", "cloth", "question-mark")
+
+
+class ReportError(RuntimeError):
+    """Raised by ``build_report(..., strict=True)`` after writing a report with failed sections.
+
+    Attributes
+    ----------
+    path : pathlib.Path
+        The report, written with the errors shown in place.
+    errors : list of str
+        One line per failed section.
+    """
+
+    def __init__(self, path: Path, errors: list[str]):
+        self.path, self.errors = path, list(errors)
+        super().__init__(f"{len(errors)} report section(s) failed ({path}): {errors[0]}")
 
 
 @dataclass(frozen=True)
@@ -589,7 +605,7 @@ def _write_atomic(path: Path, text: str) -> None:
 def build_report(path: str | os.PathLike, *, quick: bool = False, sweep: Any = None,
                  state: Mapping[str, Any] | None = None, seed: int = 0,
                  sections: Sequence[str] | None = None,
-                 settings: ReportSettings | None = None) -> Path:
+                 settings: ReportSettings | None = None, strict: bool = False) -> Path:
     """Compute the papers' experiments and write them as one self-contained HTML file.
 
     Parameters
@@ -614,6 +630,9 @@ def build_report(path: str | os.PathLike, *, quick: bool = False, sweep: Any = N
         all, ``()`` none); the sweep and state sections appear when given.
     settings : ReportSettings, optional
         Overrides ``quick``/``seed``.
+    strict : bool, optional
+        Raise :class:`ReportError` (after writing the file) if a section failed; by default
+        a failed section shows its error in the report and the others are kept.
 
     Returns
     -------
@@ -626,6 +645,8 @@ def build_report(path: str | os.PathLike, *, quick: bool = False, sweep: Any = N
         Unknown section names, a bad ``seed``.
     TypeError
         ``state`` not a mapping.
+    ReportError
+        With ``strict=True``, when a section failed.
     """
     all_sections = ("fairing", "fit", "samplers")
     if isinstance(sections, str):
@@ -686,6 +707,8 @@ def build_report(path: str | os.PathLike, *, quick: bool = False, sweep: Any = N
     text = _render(doc, title, f"seed {s.seed}; {len(doc.models)} figures; "
                    f"{len(doc.errors)} section errors")
     _write_atomic(path, text)
+    if strict and doc.errors:
+        raise ReportError(path, doc.errors)
     return path
 
 

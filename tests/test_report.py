@@ -13,7 +13,7 @@ import knotlab as kl
 from knotlab import cli, data
 from knotlab.compare import compare_samplers
 from knotlab.fit import fit, fixed_knot_fit
-from knotlab.report import build_report, fitpack_reference
+from knotlab.report import ReportError, build_report, fitpack_reference
 from knotlab.sweep import sweep
 
 # a tag that loads something: <script src=...>, <link href=...>, <img src=...>, <iframe src=...>
@@ -170,3 +170,19 @@ def test_sweep_heat_maps_per_other_parameter(tmp_path):
     best = _table(text, "sweep-best")
     assert best[0][:3] == ["1.0", "x", "0.0"] and float(best[0][3]) == 1.0
     assert [float(r[3]) for r in best] == sorted(float(r[3]) for r in best)
+
+
+def test_failed_section_is_shown_and_strict_raises(tmp_path, capsys):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("a,b\n1,2\n")  # not a sweep's results file
+    text = build_report(tmp_path / "r.html", sections=(), sweep=bad).read_text()
+    assert 'class="error"' in text and "not a sweep results file" in text
+    assert _table(text, "versions")  # the rest of the report is there
+    with pytest.raises(ReportError, match="1 report section") as exc:
+        build_report(tmp_path / "r2.html", sections=(), sweep=bad, strict=True)
+    assert exc.value.path.is_file() and len(exc.value.errors) == 1
+    assert cli.main(["report", "--out", str(tmp_path / "r3.html"), "--sections", "",
+                     "--sweep", str(bad)]) == 1
+    assert (tmp_path / "r3.html").is_file()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "section" in err[0]
