@@ -12,6 +12,7 @@ import os
 import sys
 import tempfile
 import threading
+import time
 from typing import Any, ClassVar
 
 import panel as pn
@@ -23,11 +24,12 @@ if __package__ in (None, ""):  # run as a script by `panel serve dashboard/app.p
 from dashboard.compare_view import CompareView
 from dashboard.fairing_view import FairingView
 from dashboard.fit_view import FitView
-from dashboard.models import report_state
+from dashboard.models import dump_state, report_state
 
 __all__ = ["KnotlabApp", "create_app"]
 
 TICK_MS = 80  # >= 12 plot updates per second while a run streams
+TICK_LOG = os.environ.get("KNOTLAB_TICK_LOG", "")
 
 ABOUT = """
 **knotlab** moves the knots of a NURBS so that the curve becomes fairer
@@ -82,13 +84,13 @@ class KnotlabApp(pn.viewable.Viewer):
         self.compare = CompareView()
         self._views = [self.fairing, self.fit, self.compare]
         self.tabs = pn.Tabs(("Fairing", self.fairing), ("Free-knot fit", self.fit),
-                            ("Compare samplers", self.compare), dynamic=False,
+                            ("Compare samplers", self.compare), dynamic=True,
                             sizing_mode="stretch_width", css_classes=["main-tabs"])
         self.sidebar = pn.Column(self.fairing.controls, sizing_mode="stretch_width")
         self.tabs.param.watch(self._tab_changed, "active")
         self.download = pn.widgets.FileDownload(
             callback=self._report, filename="knotlab-report.html", label="Download report",
-            button_type="success", sizing_mode="stretch_width", css_classes=["report-download"],
+            color="success", sizing_mode="stretch_width", css_classes=["report-download"],
             description="One self-contained HTML file of the current runs (works offline).")
         self._callback: Any = None
 
@@ -100,8 +102,13 @@ class KnotlabApp(pn.viewable.Viewer):
         return self
 
     def tick(self) -> None:
+        """Drain every tab's new states into its plots (the periodic callback)."""
+        t = time.perf_counter()
         for view in self._views:
             view.tick()
+        if TICK_LOG:  # KNOTLAB_TICK_LOG=file: one line "unix time, seconds" per tick
+            with open(TICK_LOG, "a") as fh:
+                fh.write(f"{time.time():.3f} {time.perf_counter() - t:.4f}\n")
 
     def close(self) -> None:
         for view in (self.fairing, self.fit):
@@ -121,14 +128,8 @@ class KnotlabApp(pn.viewable.Viewer):
         return report_state(self.fairing.model, self.fit.model, self.compare.model)
 
     def _report(self) -> str:
-        from knotlab.report import build_report
-
-        fd, path = tempfile.mkstemp(suffix=".html", prefix="knotlab-report-")
-        os.close(fd)
-        # only the dashboard's own state: the paper's experiments take too long for a click
-        # (`knotlab report` writes the full report)
-        build_report(path, quick=True, state=self.report_state(), sections=())
-        return path
+        """Write the report of the current state; returns the file's path."""
+        return write_report(self.report_state())
 
     def __panel__(self) -> pn.template.FastListTemplate:
         return pn.template.FastListTemplate(
@@ -145,12 +146,50 @@ class KnotlabApp(pn.viewable.Viewer):
         )
 
 
+_REPORT_SCRIPT = """
+import pickle, sys
+import dashboard.models  # noqa: F401 (rebuilds the curves of the state)
+from knotlab.report import build_report
+with open(sys.argv[2], "rb") as fh:
+    state = pickle.load(fh)
+build_report(sys.argv[1], quick=True, state=state, sections=())
+"""
+
+
+def write_report(state: dict[str, Any], timeout: float = 120.0) -> str:
+    """``knotlab.report.build_report`` of the dashboard ``state`` in a fresh process.
+
+    Only the dashboard's own state goes in (the paper's experiments take too long for a
+    click; ``knotlab report`` writes the full report). A fresh process because a Python that
+    has imported Panel makes Bokeh bundle Panel's extension files, by relative URLs, into any
+    standalone page -- the report would not open offline.
+
+    Raises
+    ------
+    RuntimeError
+        When the report could not be written (the message has the last error line).
+    """
+    import subprocess
+
+    tmp = tempfile.mkdtemp(prefix="knotlab-report-")
+    out = os.path.join(tmp, "knotlab-report.html")
+    state_file = os.path.join(tmp, "state.pickle")
+    dump_state(state, state_file)
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    proc = subprocess.run([sys.executable, "-c", _REPORT_SCRIPT, out, state_file],
+                          capture_output=True, text=True, timeout=timeout, cwd=root)
+    if proc.returncode != 0:
+        lines = (proc.stderr or proc.stdout).strip().splitlines()
+        raise RuntimeError(f"the report failed: {lines[-1] if lines else proc.returncode}")
+    return out
+
+
 def create_app() -> KnotlabApp:
     """Build one session's app (panel serve calls this once per browser session)."""
-    warm_up()
+    pn.state.onload(warm_up)  # after the page is up: do not compete with the first render
     return KnotlabApp().start()
 
 
 if pn.state.served:
-    pn.extension("tabulator", notifications=False)
+    pn.extension(notifications=False)
     create_app().servable()

@@ -17,6 +17,12 @@ from .views import PLOT_OPTS, message_pane, show_message, status_badge
 __all__ = ["CompareView"]
 
 SAMPLER_COLOURS = {"metropolis": plots.ACCENT, "emcee": plots.WARM}
+TABLE_CSS = """
+table { border-collapse: collapse; font-size: 15px; width: 100%; }
+th { background: #1f5fa8; color: white; padding: 6px 10px; text-align: right; }
+td { padding: 5px 10px; text-align: right; border-bottom: 1px solid #ddd; }
+tr:nth-child(even) td { background: #f4f6f9; }
+"""
 
 
 class CompareView(pn.viewable.Viewer):
@@ -34,7 +40,7 @@ class CompareView(pn.viewable.Viewer):
             sizing_mode="stretch_width")
         self.w_seeds = pn.widgets.IntSlider.from_param(m.param.n_seeds, name="Seeds per sampler",
                                                        sizing_mode="stretch_width")
-        self.b_run = pn.widgets.Button(name="▶ Compare", button_type="primary", width=140,
+        self.b_run = pn.widgets.Button(label="▶ Compare", color="primary", width=140,
                                        css_classes=["compare-button"])
         self.b_run.on_click(lambda e: m.start())
         self.message = message_pane()
@@ -45,9 +51,8 @@ class CompareView(pn.viewable.Viewer):
             "reaching an energy. Press **Compare**.", sizing_mode="stretch_width")
         self.plot = pn.pane.HoloViews(self._traces_plot(), sizing_mode="stretch_width",
                                       min_height=430, linked_axes=False)
-        self.table = pn.widgets.Tabulator(pd.DataFrame(), sizing_mode="stretch_width",
-                                          height=260, disabled=True, show_index=False,
-                                          css_classes=["compare-table"])
+        self.table = pn.pane.DataFrame(None, index=False, sizing_mode="stretch_width",
+                                       css_classes=["compare-table"], stylesheets=[TABLE_CSS])
         m.param.watch(self._status_changed, ["status", "message"])
 
     @property
@@ -88,7 +93,7 @@ class CompareView(pn.viewable.Viewer):
         with pn.io.hold():
             self.plot.object = self._traces_plot()
             if m.table is not None:
-                self.table.value = _display_table(m.table)
+                self.table.object = _display_table(m.table)
         return True
 
     def _status_changed(self, *events: Any) -> None:
@@ -122,4 +127,5 @@ def _display_table(df: pd.DataFrame) -> pd.DataFrame:
     if within in df.columns:
         cols[within] = "evaluations to within 0.5 %"
     out = df[[c for c in cols if c in df.columns]].rename(columns=cols)
+    out.attrs = {}  # the traces stay out of the table (pandas compares attrs on concat)
     return out.round({"best energy": 2, "gap to best (%)": 2, "time (s)": 3})

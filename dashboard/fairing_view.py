@@ -5,16 +5,14 @@ from __future__ import annotations
 import html
 from typing import Any
 
-import holoviews as hv
 import numpy as np
 import panel as pn
 import param
-from holoviews.streams import Buffer, Pipe
 
 from . import plots
+from .live import ShapePlot, TracePlots
 from .models import METRIC_LABELS, OWN_SHAPE, FairingModel
 from .views import (
-    PLOT_OPTS,
     READOUT_CSS,
     buttons,
     cooling_slider,
@@ -57,9 +55,9 @@ class FairingView(pn.viewable.Viewer):
             m, "metric", "Energy to minimise",
             {label: key for key, label in METRIC_LABELS.items()})
         self.w_sampler = pn.widgets.RadioButtonGroup(
-            name="Sampler", options={"Metropolis annealing": "metropolis",
+            label="Sampler", options={"Metropolis annealing": "metropolis",
                                      "emcee ensemble": "emcee"},
-            value=m.sampler, button_type="primary", button_style="outline",
+            value=m.sampler, color="primary", variant="outline",
             sizing_mode="stretch_width")
         self.w_sampler.link(m, value="sampler")
         self.w_cooling = cooling_slider(m)
@@ -81,7 +79,7 @@ class FairingView(pn.viewable.Viewer):
             m.param.move, name="Move", sizing_mode="stretch_width")
         self.w_seed = pn.widgets.IntInput.from_param(m.param.seed, name="Seed", width=120)
         self.w_speed = pn.widgets.Select(
-            name="Animation speed", options=SPEEDS, value=m.delay, width=170)
+            label="Animation speed", options=SPEEDS, value=m.delay, width=170)
         self.w_speed.link(m, value="delay")
         self.b_run, self.b_stop, self.b_reset = buttons(m.start, m.stop, m.reset)
         self.message = message_pane()
@@ -92,20 +90,18 @@ class FairingView(pn.viewable.Viewer):
         m.param.watch(self._status_changed, ["status", "message"])
         m.param.watch(self._reset_plots, "resets")
 
-        # -- plots ----------------------------------------------------------------------
-        self.buffer = Buffer(plots.empty_trace(m.TRACE_KEYS), length=1_000_000, index=False)
-        self.shape_pane = pn.pane.HoloViews(sizing_mode="stretch_width", min_height=460,
-                                            linked_axes=False)
+        # -- plots (Bokeh, updated in place: see dashboard.live) ---------------------------
+        self.shape_plot = ShapePlot()
+        self.trace_plots = TracePlots()
+        self.shape_pane = pn.pane.Bokeh(self.shape_plot.figure, sizing_mode="stretch_width",
+                                        height=560)
         self.readout = pn.pane.HTML("", sizing_mode="stretch_width", css_classes=["readout-pane"],
                                     stylesheets=[READOUT_CSS], min_height=60)
         self.status = pn.pane.HTML("", margin=(12, 10))
-        energy = hv.DynamicMap(self._energy_plot, streams=[self.buffer])
-        temperature = hv.DynamicMap(self._temperature_plot, streams=[self.buffer])
-        acceptance = hv.DynamicMap(self._acceptance_plot, streams=[self.buffer])
+        tp = self.trace_plots
         self.traces = pn.Column(
-            pn.pane.HoloViews(energy, sizing_mode="stretch_width", linked_axes=False),
-            pn.pane.HoloViews(temperature, sizing_mode="stretch_width", linked_axes=False),
-            pn.pane.HoloViews(acceptance, sizing_mode="stretch_width", linked_axes=False),
+            *(pn.pane.Bokeh(f, sizing_mode="stretch_width")
+              for f in (tp.energy, tp.temperature, tp.acceptance)),
             sizing_mode="stretch_width",
         )
         self._new_shape_plot()
@@ -143,31 +139,6 @@ class FairingView(pn.viewable.Viewer):
         )
 
     # -- plots ----------------------------------------------------------------------------
-    def _plot_opts(self, **kw: Any) -> dict[str, Any]:
-        opts = dict(PLOT_OPTS, responsive=True, show_grid=True, toolbar=None)
-        opts.update(kw)
-        return opts
-
-    def _energy_plot(self, data: dict[str, np.ndarray]) -> hv.Overlay:
-        label = self.model.metric_label
-        return (hv.Curve(data, "iteration", "energy", label="current").opts(
-                    color=plots.GREY, line_width=1.5)
-                * hv.Curve(data, "iteration", "best_energy", label="best").opts(
-                    color=plots.ACCENT, line_width=3)
-                ).opts(**self._plot_opts(title=f"{label} against iteration", height=230,
-                                         ylabel=label, legend_position="top_right"))
-
-    def _temperature_plot(self, data: dict[str, np.ndarray]) -> hv.Curve:
-        return hv.Curve(data, "iteration", "temperature").opts(
-            **self._plot_opts(title="Temperature T", height=170, logy=True, color=plots.WARM,
-                              line_width=2.5))
-
-    def _acceptance_plot(self, data: dict[str, np.ndarray]) -> hv.Overlay:
-        return (hv.Curve(data, "iteration", "acceptance").opts(color="#15803d", line_width=2)
-                * hv.HLine(0.8).opts(color=plots.GREY, line_dash="dashed", line_width=1)
-                ).opts(**self._plot_opts(title="Acceptance rate (dashed: 80 %)", height=170,
-                                         ylim=(0, 1.02)))
-
     def _frame(self) -> dict[str, Any]:
         m = self.model
         current = m.current_shape
@@ -176,39 +147,19 @@ class FairingView(pn.viewable.Viewer):
         return plots.curve_frame(m.shape, current, self._history)
 
     def _new_shape_plot(self) -> None:
-        """A fresh Pipe and DynamicMap for the selected problem (its own axis ranges)."""
+        """Show the selected problem: its shape, ranges and title; empty traces."""
         m = self.model
         self._history = []
+        self.trace_plots.set_label(m.metric_label)
         try:
             frame = self._frame()
         except (ValueError, TypeError) as exc:
             show_message(self.message, str(exc))
-            self.shape_pane.object = hv.Curve([]).opts(responsive=True, min_height=460)
-            self.pipe = None
             return
-        self.pipe = Pipe(data=frame)
-        render = plots.patch_plot if m.is_patch else plots.curve_plot
-        xs = np.concatenate([np.ravel(a) for a in (
-            [p[:, 0] for p in frame["original"]] if m.is_patch else [frame["original"][0]])]
-            + [frame["control"][0]])
-        ys = np.concatenate([np.ravel(a) for a in (
-            [p[:, 1] for p in frame["original"]] if m.is_patch else [frame["original"][1]])]
-            + [frame["control"][1]])
-        pad_x = 0.06 * (xs.max() - xs.min() or 1.0)
-        pad_y = 0.08 * (ys.max() - ys.min() or 1.0)
         name = m.problem.split(": ", 1)[-1]
         title = (f"{name} patch: black lines at the knots, grey the original" if m.is_patch
                  else f"{name}: grey the original, black the current curve")
-        dm = hv.DynamicMap(render, streams=[self.pipe]).opts(
-            hv.opts.Overlay(
-                responsive=True, min_height=460, title=title, data_aspect=1,
-                xlim=(xs.min() - pad_x, xs.max() + pad_x),
-                ylim=(ys.min() - pad_y, ys.max() + pad_y),
-                legend_position="bottom", legend_cols=4, show_grid=True, xlabel="x",
-                ylabel="y",
-                **PLOT_OPTS,
-            ))
-        self.shape_pane.object = dm
+        self.shape_plot.show(frame, m.is_patch, title)
 
     # -- events ---------------------------------------------------------------------------
     def tick(self) -> bool:
@@ -220,12 +171,12 @@ class FairingView(pn.viewable.Viewer):
         self._ticks += 1
         chunk = {k: np.asarray([float(getattr(s, k)) for s in new]) for k in m.TRACE_KEYS}
         with pn.io.hold():
-            self.buffer.send(chunk)
-            if self.pipe is not None:
-                if (not m.is_patch and self._ticks % HISTORY_EVERY == 0):
-                    self._history = [*self._history[-(HISTORY - 1):],
-                                     plots.curve_xy(m.current_shape)]
-                self.pipe.send(self._frame())
+            self.trace_plots.stream(chunk)
+            snap = not m.is_patch and self._ticks % HISTORY_EVERY == 0
+            if snap:
+                self._history = [*self._history[-(HISTORY - 1):],
+                                 plots.curve_xy(m.current_shape)]
+            self.shape_plot.update(self._frame(), m.is_patch, history=snap)
             self._update_text()
         return True
 
@@ -265,7 +216,7 @@ class FairingView(pn.viewable.Viewer):
 
     def _reset_plots(self, *events: Any) -> None:
         with pn.io.hold():
-            self.buffer.clear()
+            self.trace_plots.clear()
             self._new_shape_plot()
             self._update_text()
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import holoviews as hv
@@ -26,6 +27,8 @@ from .views import (
 )
 
 __all__ = ["FitView"]
+
+PLOT_EVERY = 0.3  # seconds between two updates of the fit plots while running
 
 
 class FitView(pn.viewable.Viewer):
@@ -57,13 +60,13 @@ class FitView(pn.viewable.Viewer):
         self.w_degree = pn.widgets.IntSlider.from_param(
             m.param.degree, name="Degree", sizing_mode="stretch_width")
         self.w_rational = pn.widgets.RadioButtonGroup(
-            name="Model", options={"NURBS": True, "B-spline": False}, value=m.rational,
-            button_type="primary", button_style="outline", sizing_mode="stretch_width")
+            label="Model", options={"NURBS": True, "B-spline": False}, value=m.rational,
+            color="primary", variant="outline", sizing_mode="stretch_width")
         self.w_rational.link(m, value="rational")
         self.w_alpha = log_slider(m, "alpha", "Alpha (order penalty α)", -4, 12, step=0.1)
         self.w_eps = log_slider(m, "eps", "Epsilon (minimum knot gap ε)", -6, -1, step=0.1)
         self.w_strategy = pn.widgets.RadioButtonGroup.from_param(
-            m.param.strategy, name="Search", button_type="primary", button_style="outline",
+            m.param.strategy, name="Search", color="primary", variant="outline",
             sizing_mode="stretch_width")
         self.w_seed = pn.widgets.IntInput.from_param(m.param.seed, name="Seed", width=120)
         self.b_run, self.b_stop, self.b_reset = buttons(m.start, m.stop, m.reset)
@@ -75,6 +78,8 @@ class FitView(pn.viewable.Viewer):
         m.param.watch(self._reset_plots, "resets")
         self._dataset_changed()
 
+        self._pending: list = []
+        self._last_plot = 0.0
         self.buffer = Buffer(plots.empty_trace(m.TRACE_KEYS), length=1_000_000, index=False)
         self.pipe = Pipe(data=None)
         opts = dict(PLOT_OPTS, responsive=True, show_grid=True)
@@ -131,7 +136,7 @@ class FitView(pn.viewable.Viewer):
                 * hv.Curve(data, "iteration", "best_rss", label="best").opts(
                     color=plots.ACCENT, line_width=3)
                 ).opts(responsive=True, height=420, logy=True, ylabel="rss",
-                       title="Residual sum of squares (each jump: a new start)",
+                       title="RSS against iteration (jumps: a new start)",
                        show_grid=True, legend_position="top_right", **PLOT_OPTS)
 
     def _send_frame(self) -> None:
@@ -146,6 +151,14 @@ class FitView(pn.viewable.Viewer):
         current = None if m.latest is None else m.latest.curve
         best = None if m.best is None else m.best.curve
         self.pipe.send(plots.fit_frame(t, points, initial, current, best))
+        self._update_readout()
+
+    def _update_readout(self) -> None:
+        m = self.model
+        try:
+            t, _ = m.data
+        except (ValueError, TypeError, OSError, ImportError):
+            return
         r = m.readout()
         fields = [("RSS", r["rss"], "rss-value"), ("best", r["best"], "best-value"),
                   ("Interior knots", r["knots"], "knots-value")]
@@ -156,11 +169,22 @@ class FitView(pn.viewable.Viewer):
                     f"{r['evaluations']} linear solves · {len(t)} data points")
 
     def tick(self) -> bool:
+        """New states: readout at every tick, the four HoloViews plots at most every
+        PLOT_EVERY seconds (one DynamicMap update costs tens of ms)."""
         m = self.model
         new = m.drain()
-        if not new:
+        if new:
+            self._pending.extend(new)
+        if not self._pending:
             return False
-        chunk = {k: np.asarray([float(getattr(s, k)) for s in new]) for k in m.TRACE_KEYS}
+        now = time.perf_counter()
+        if m.running and now - self._last_plot < PLOT_EVERY:
+            self._update_readout()
+            return True
+        chunk = {k: np.asarray([float(getattr(s, k)) for s in self._pending])
+                 for k in m.TRACE_KEYS}
+        self._pending = []
+        self._last_plot = now
         with pn.io.hold():
             self.buffer.send(chunk)
             self._send_frame()
@@ -173,6 +197,7 @@ class FitView(pn.viewable.Viewer):
         show_message(self.message, m.message, "danger" if m.status == "error" else "warning")
 
     def _reset_plots(self, *events: Any) -> None:
+        self._pending = []
         with pn.io.hold():
             self.buffer.clear()
             self._send_frame()

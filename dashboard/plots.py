@@ -1,10 +1,11 @@
-"""Drawing: knotlab objects in, HoloViews elements out (no optimisation numerics here).
+"""Drawing: knotlab objects in, arrays and HoloViews elements out (no optimisation numerics).
 
 The frames (``curve_frame``, ``patch_frame``, ``fit_frame``) sample a shape with the knotlab
-API (``evaluate``) into plain arrays; the ``*_plot`` functions are the DynamicMap callbacks
-that turn a frame into an overlay. The style follows the fairing paper's Figures 4 and 6:
-control points as big black triangles, the images of the knots (segment borders) as small
-squares, the original curve grey and the current one black, earlier states fading.
+API (``evaluate``) into plain arrays; :mod:`dashboard.live` draws the fairing frames with
+Bokeh, and the ``*_plot`` functions here are the fit tab's DynamicMap callbacks. The style
+follows the fairing paper's Figures 4 and 6: control points as big black triangles, the
+images of the knots (segment borders) as small squares, the original curve grey and the
+current one black, earlier states fading.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ hv.extension("bokeh", logo=False)
 
 __all__ = [
     "curve_frame",
-    "curve_plot",
+    "curve_xy",
     "empty_trace",
     "fit_frame",
     "fit_plot",
@@ -35,7 +36,7 @@ GREY = "#9a9a9a"
 ACCENT = "#1f5fa8"
 WARM = "#c2410c"
 FONT = {"title": 15, "labels": 14, "xticks": 12, "yticks": 12, "legend": 12}
-N_SAMPLES = 400
+N_SAMPLES = 240
 
 _COS, _SIN = np.cos(np.radians(30.0)), np.sin(np.radians(30.0))
 
@@ -84,29 +85,6 @@ def _paths(xys: list[tuple[np.ndarray, np.ndarray]]) -> list[np.ndarray]:
     return [np.column_stack(xy) for xy in xys]
 
 
-def curve_plot(data: dict[str, Any] | None = None) -> hv.Overlay:
-    """Original grey, earlier states fading, current black, CVs ▲, segment borders ■."""
-    if not data:
-        return hv.Overlay([hv.Curve([])])
-    layers = [hv.Path(_paths([data["original"]]), label="original").opts(
-        color=GREY, line_width=3)]
-    hist = data.get("history") or []
-    for i, xy in enumerate(hist):
-        alpha = 0.08 + 0.3 * (i + 1) / len(hist)
-        layers.append(hv.Path(_paths([xy])).opts(color=ACCENT, line_width=1.5, alpha=alpha))
-    cx, cy = data["control"]
-    layers += [
-        hv.Path([np.column_stack([cx, cy])]).opts(color=INK, line_width=1, line_dash="dotted",
-                                                   alpha=0.6),
-        hv.Path(_paths([data["current"]]), label="current").opts(color=INK, line_width=3),
-        hv.Scatter((cx, cy), label="control points").opts(
-            marker="triangle", size=16, color=INK),
-        hv.Scatter(data["borders"], label="segment borders").opts(
-            marker="square", size=9, color="white", line_color=INK, line_width=2),
-    ]
-    return hv.Overlay(layers)
-
-
 def _grid_lines(surface: kl.NurbsSurface, us: np.ndarray, vs: np.ndarray,
                 n: int = 60) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """Projected iso-parameter lines u = const (for us) and v = const (for vs)."""
@@ -135,19 +113,6 @@ def patch_frame(original: kl.NurbsSurface, current: kl.NurbsSurface) -> dict[str
     cx, cy = project(cp.reshape(-1, cp.shape[-1]))
     return {"original": fine(original), "current": fine(current), "borders": a + b,
             "net": net, "control": (cx, cy)}
-
-
-def patch_plot(data: dict[str, Any] | None = None) -> hv.Overlay:
-    if not data:
-        return hv.Overlay([hv.Curve([])])
-    return hv.Overlay([
-        hv.Path(data["original"], label="original").opts(color=GREY, line_width=1, alpha=0.6),
-        hv.Path(data["net"]).opts(color=INK, line_width=0.8, line_dash="dotted", alpha=0.5),
-        hv.Path(data["current"], label="current").opts(color=ACCENT, line_width=1, alpha=0.7),
-        hv.Path(data["borders"], label="knot lines").opts(color=INK, line_width=2.5),
-        hv.Scatter(data["control"], label="control points").opts(
-            marker="triangle", size=10, color=INK),
-    ])
 
 
 def empty_trace(keys: tuple[str, ...]) -> dict[str, np.ndarray]:
@@ -198,46 +163,51 @@ def fit_frame(t: np.ndarray, points: np.ndarray, initial: kl.NurbsCurve | None,
     return frame
 
 
+def _xy(pair: Any) -> tuple[np.ndarray, np.ndarray]:
+    if pair is None:
+        return np.zeros(0), np.zeros(0)
+    return np.asarray(pair[0], dtype=float), np.asarray(pair[1], dtype=float)
+
+
+def _vlines(data: dict[str, Any] | None) -> list[float]:
+    knots = None if not data else data.get("knots")
+    return [] if knots is None or not data.get("scalar", True) else [float(k) for k in knots]
+
+
+# A DynamicMap overlay must keep the layers of its first frame: every callback below returns
+# the same layers, empty ones included.
 def fit_plot(data: dict[str, Any] | None = None) -> hv.Overlay:
-    if not data:
-        return hv.Overlay([hv.Curve([])])
+    data = data or {"scalar": True}
     xlabel, ylabel = ("t", "value") if data["scalar"] else ("x", "y")
-    layers = [hv.Scatter(data["data"], xlabel, ylabel, label="data").opts(
-        color=GREY, size=5, alpha=0.8)]
-    if data.get("initial") is not None:
-        layers.append(hv.Curve(data["initial"], xlabel, ylabel, label="initial fit").opts(
-            color=WARM, line_dash="dashed", line_width=2))
-    if data.get("current") is not None:
-        layers.append(hv.Curve(data["current"], xlabel, ylabel, label="current iterate").opts(
-            color=INK, line_width=1.5, alpha=0.7))
-    if data.get("best") is not None:
-        layers.append(hv.Curve(data["best"], xlabel, ylabel, label="best fit so far").opts(
-            color=ACCENT, line_width=3.5))
-    if data.get("knot_images") is not None:
-        layers.append(hv.Scatter(data["knot_images"], xlabel, ylabel, label="knots").opts(
-            marker="square", size=9, color="white", line_color=INK, line_width=2))
-    if data["scalar"] and data.get("knots") is not None and len(data["knots"]):
-        layers.append(hv.VLines(list(data["knots"])).opts(color=ACCENT, alpha=0.35,
-                                                           line_width=1.5))
-    return hv.Overlay(layers)
+    kd = [xlabel, ylabel]
+    return hv.Overlay([
+        hv.Scatter(_xy(data.get("data")), *kd, label="data").opts(
+            color=GREY, size=5, alpha=0.8),
+        hv.Curve(_xy(data.get("initial")), *kd, label="initial fit").opts(
+            color=WARM, line_dash="dashed", line_width=2),
+        hv.Curve(_xy(data.get("current")), *kd, label="current iterate").opts(
+            color=INK, line_width=1.5, alpha=0.7),
+        hv.Curve(_xy(data.get("best")), *kd, label="best fit so far").opts(
+            color=ACCENT, line_width=3.5),
+        hv.Scatter(_xy(data.get("knot_images")), *kd, label="knots").opts(
+            marker="square", size=9, color="white", line_color=INK, line_width=2),
+        hv.VLines(_vlines(data)).opts(color=ACCENT, alpha=0.35, line_width=1.5),
+    ])
 
 
 def residual_plot(data: dict[str, Any] | None = None) -> hv.Overlay:
-    if not data or data.get("residuals") is None:
-        return hv.Overlay([hv.Spikes([], "t", "residual")])
-    t, r = data["residuals"]
-    layers = [hv.Spikes((t, r), "t", "residual").opts(color=ACCENT, line_width=2),
-              hv.HLine(0).opts(color=INK, line_width=1)]
-    if data.get("knots") is not None and len(data["knots"]):
-        layers.append(hv.VLines(list(data["knots"])).opts(color=INK, alpha=0.35))
-    return hv.Overlay(layers)
+    data = data or {}
+    return hv.Overlay([
+        hv.Spikes(_xy(data.get("residuals")), "t", "residual").opts(color=ACCENT, line_width=2),
+        hv.HLine(0).opts(color=INK, line_width=1),
+        hv.VLines(_vlines(data)).opts(color=INK, alpha=0.35),
+    ])
 
 
 def weights_plot(data: dict[str, Any] | None = None) -> hv.Overlay:
-    if not data or data.get("weights") is None:
-        return hv.Overlay([hv.Spikes([], "control point", "weight")])
-    w = data["weights"]
-    i = np.arange(len(w))
+    w = None if not data else data.get("weights")
+    w = np.zeros(0) if w is None else np.asarray(w, dtype=float)
+    i = np.arange(len(w), dtype=float)
     return hv.Overlay([
         hv.Spikes((i, w), "control point", "weight").opts(color=ACCENT, line_width=4),
         hv.Scatter((i, w), "control point", "weight").opts(color=INK, size=7),

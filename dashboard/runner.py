@@ -66,10 +66,11 @@ class Runner(param.Parameterized):
         self.stop_requested_at: float | None = None
         self.stop_latency: float | None = None
         self.seconds = 0.0  # wall time spent inside the generator in this run
-        self.trace: dict[str, list] = {k: [] for k in self.TRACE_KEYS}
+        self.trace: dict[str, list] = {}
         self.states: list = []
         self.first: Any = None
         self.latest: Any = None
+        self._clear()
         watched = [p for p in self.param if p not in self._runner_params]
         self.param.watch(self._problem_changed, watched)
 

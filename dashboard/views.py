@@ -65,7 +65,7 @@ def cooling_slider(model: param.Parameterized, name: str = "cooling") -> pn.widg
     value = getattr(model, name)
     lo, hi = model.param[name].bounds
     widget = pn.widgets.FloatSlider(
-        name="Cooling rate", start=round(-math.log10(1 - lo), 2),
+        label="Cooling rate", start=round(-math.log10(1 - lo), 2),
         end=round(-math.log10(1 - hi), 2), step=0.05,
         value=round(-math.log10(1 - value), 4), format=CustomJSTickFormatter(code=COOLING_JS),
         sizing_mode="stretch_width",
@@ -79,7 +79,7 @@ def log_slider(model: param.Parameterized, name: str, label: str, start: float, 
                step: float = 0.1) -> pn.widgets.FloatSlider:
     """A slider on ``log10(value)`` between the exponents ``start`` and ``end``."""
     widget = pn.widgets.FloatSlider(
-        name=label, start=start, end=end, step=step,
+        label=label, start=start, end=end, step=step,
         value=round(math.log10(getattr(model, name)), 4),
         format=CustomJSTickFormatter(code=POW10_JS),
         sizing_mode="stretch_width",
@@ -92,7 +92,7 @@ def log_slider(model: param.Parameterized, name: str, label: str, start: float, 
 def labelled_select(model: param.Parameterized, name: str, label: str,
                     options: dict[str, Any], **kw: Any) -> pn.widgets.Select:
     """A Select showing readable labels for a model parameter's values."""
-    widget = pn.widgets.Select(name=label, options=options, value=getattr(model, name),
+    widget = pn.widgets.Select(label=label, options=options, value=getattr(model, name),
                                sizing_mode="stretch_width", **kw)
     _link(widget, model, name, lambda v: v, lambda v: v)
     return widget
@@ -105,11 +105,11 @@ def hint(text: str) -> pn.pane.HTML:
 
 
 def buttons(run: Callable, stop: Callable, reset: Callable) -> tuple[pn.widgets.Button, ...]:
-    b_run = pn.widgets.Button(name="▶ Run", button_type="primary", width=95,
+    b_run = pn.widgets.Button(label="▶ Run", color="primary", width=95,
                               css_classes=["run-button"])
-    b_stop = pn.widgets.Button(name="■ Stop", button_type="warning", width=95, disabled=True,
+    b_stop = pn.widgets.Button(label="■ Stop", color="warning", width=95, disabled=True,
                                css_classes=["stop-button"])
-    b_reset = pn.widgets.Button(name="↺ Reset", button_type="light", width=95,
+    b_reset = pn.widgets.Button(label="↺ Reset", color="light", width=95,
                                 css_classes=["reset-button"])
     b_run.on_click(lambda e: run())
     b_stop.on_click(lambda e: stop())
@@ -120,7 +120,7 @@ def buttons(run: Callable, stop: Callable, reset: Callable) -> tuple[pn.widgets.
 def set_buttons(status: str, b_run: Any, b_stop: Any) -> None:
     b_run.disabled = status == "running"
     b_stop.disabled = status != "running"
-    b_run.name = "▶ Resume" if status == "paused" else "▶ Run"
+    b_run.label = "▶ Resume" if status == "paused" else "▶ Run"
 
 
 _STATUS_COLOURS = {"idle": "#6b7280", "running": "#15803d", "paused": "#b45309",

@@ -271,3 +271,43 @@ def test_compare_model_runs():
     assert m.wait(timeout=60)
     assert m.status == "finished", m.message
     assert set(m.table["sampler"]) == {"metropolis", "emcee"}
+
+
+# -- the views, built without a server -------------------------------------------------------
+def test_app_builds_and_ticks_without_a_server():
+    from dashboard.app import KnotlabApp
+
+    app = KnotlabApp()
+    app.__panel__()
+    fm = app.fairing.model
+    fm.param.update(cooling=0.99, t_min_ratio=1e-2)
+    fm.step(3)  # states go to the trace directly; tick() drains the (empty) queue
+    fm.start()
+    assert fm.wait(20)
+    assert app.fairing.tick()
+    assert "Knot vector" in app.fairing.readout.object
+    assert len(app.fairing.trace_plots.source.data["iteration"]) > 0
+    app.fit.model.param.update(dataset="synthetic", n_points=40, n_knots=2,
+                               strategy="equidistant")
+    app.fit.model.start()
+    assert app.fit.model.wait(30)
+    assert app.fit.tick()
+    assert "RSS" in app.fit.readout.object
+    state = app.report_state()
+    assert state["fairing"].energy <= state["fairing"].initial_energy
+    assert state["fit"].rss > 0 and "fairing.cooling" in state["parameters"]
+    app.close()
+
+
+def test_report_of_the_state_is_self_contained(tmp_path):
+    from dashboard.app import write_report
+    from dashboard.models import report_state
+
+    fm = _fast()
+    fm.step(5)
+    fit = FitModel(dataset="synthetic", n_points=40, n_knots=2, strategy="equidistant")
+    fit.step(2)
+    path = write_report(report_state(fm, fit, CompareModel()))
+    text = open(path, encoding="utf-8").read()
+    assert "Dashboard" in text and "fairing.cooling" in text
+    assert "src=\"static/" not in text and "href=\"static/" not in text

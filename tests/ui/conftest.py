@@ -47,7 +47,7 @@ def server():
     port = _free_port()
     cmd = [sys.executable, "-m", "panel", "serve", "dashboard/app.py", "--address", "127.0.0.1",
            "--port", str(port), f"--allow-websocket-origin=127.0.0.1:{port}",
-           f"--allow-websocket-origin=localhost:{port}"]
+           f"--allow-websocket-origin=localhost:{port}", "--warm"]
     SCREENSHOTS.mkdir(exist_ok=True)
     log = open(SCREENSHOTS / "server.log", "w")  # closed below (screenshots/ is gitignored)
     start = time.perf_counter()

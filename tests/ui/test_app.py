@@ -15,18 +15,43 @@ import pytest
 pytestmark = pytest.mark.ui
 
 
-def _wait_change(read, old: str, timeout: float) -> str:
+def _wait_change(read, old: str, timeout: float, poll: float = 0.1) -> str:
+    """Poll (gently: every query walks the page's shadow roots) until ``read()`` changes."""
     deadline = time.perf_counter() + timeout
     while time.perf_counter() < deadline:
         new = read()
         if new != old:
             return new
-        time.sleep(0.05)
+        time.sleep(poll)
     return read()
+
+
+# counts, inside the page, how often the readout's text changes in 2 s (sampled every 20 ms)
+COUNT_UPDATES = """el => new Promise(resolve => {
+    const root = el.getRootNode();
+    const read = () => { const e = root.querySelector('.iteration-value');
+                         return e ? e.textContent : ''; };
+    let last = read(), n = 0;
+    const id = setInterval(() => { const v = read(); if (v !== last) { n += 1; last = v; } }, 20);
+    setTimeout(() => { clearInterval(id); resolve(n); }, 2000);
+})"""
+
+
+def _tab(page, title: str):
+    return page.locator(".bk-tab", has_text=title).first
 
 
 def _click(page, name: str) -> None:
     page.get_by_role("button", name=name).first.click()
+
+
+def _stop(page) -> None:
+    """Press Stop unless the run already ended; wait until the page says so."""
+    button = page.get_by_role("button", name="■ Stop").first
+    if button.is_enabled():
+        button.click()
+    status = page.locator(".run-status").first
+    _wait_change(lambda: status.inner_text(), "running", timeout=10.0)
 
 
 def test_first_page_has_no_console_errors(app_page, server):
@@ -55,58 +80,55 @@ def test_sliders_found_by_label(app_page):
     note = p.text(".t0-value")
     assert float(note) > 0
     # the manual T0 slider appears when auto is switched off
-    page.get_by_text("auto: 80 % acceptance").first.click()
+    assert page.get_by_text("auto: 80 % acceptance").first.is_visible()
+    page.get_by_role("checkbox").first.click()  # the first checkbox: auto T0
     t0 = page.get_by_text(re.compile(r"^Initial temperature T0:")).first
     t0.wait_for(timeout=5000)
     # cooling: 0.999 and 0.9999 display differently (keyboard: 20 steps of 0.05 in -log10(1-r))
-    handle = page.locator(".noUi-handle").first
-    handle.focus()
-    for _ in range(20):
-        handle.press("ArrowRight")
-    page.wait_for_function(
-        "() => [...document.querySelectorAll('*')].some(e => e.shadowRoot && "
-        "e.shadowRoot.textContent.includes('Cooling rate: 0.99990'))", timeout=5000)
+    _slow_cooling(page)
     # alpha on the fit tab
-    page.get_by_role("tab", name="Free-knot fit").click()
+    _tab(page, "Free-knot fit").click()
     alpha = page.get_by_text(re.compile(r"^Alpha \(order penalty α\):")).first
     alpha.wait_for(timeout=10000)
     assert "1.0e+9" in alpha.inner_text()
     p.shot("fit_idle")
 
 
+def _slow_cooling(page) -> None:
+    """Cooling rate 0.9999 (a run of about 90 000 iterations, so Stop comes first)."""
+    handle = page.locator(".noUi-handle").first
+    handle.focus()
+    for _ in range(20):
+        handle.press("ArrowRight")
+    page.get_by_text("Cooling rate: 0.99990").first.wait_for(timeout=5000)
+
+
 def test_run_changes_energy_stop_freezes(app_page):
     p = app_page()
     p.open()
+    _slow_cooling(p.page)
     before = p.text(".energy-value")
-    iters = p.text(".iteration-value")
     t = time.perf_counter()
     _click(p.page, "▶ Run")
     after = _wait_change(lambda: p.text(".energy-value"), before, timeout=5.0)
     first_change = time.perf_counter() - t
     assert after != before, "the energy readout did not change within 5 s of Run"
-    # update rate: distinct readouts of the iteration counter seen in 2 s
-    seen, t1 = [iters], time.perf_counter()
-    while time.perf_counter() - t1 < 2.0:
-        v = p.text(".iteration-value")
-        if v != seen[-1]:
-            seen.append(v)
-        time.sleep(0.02)
-    rate = (len(seen) - 1) / (time.perf_counter() - t1)
+    # update rate: changes of the readout seen by the page itself in 2 s
+    rate = p.page.locator(".iteration-value").first.evaluate(COUNT_UPDATES) / 2.0
     p.shot("fairing_running")
     t_stop = time.perf_counter()
     _click(p.page, "■ Stop")
-    last, last_t = p.text(".iteration-value"), time.perf_counter()
-    while time.perf_counter() - t_stop < 1.0:
-        v = p.text(".iteration-value")
-        if v != last:
-            last, last_t = v, time.perf_counter()
-        time.sleep(0.02)
+    status = p.page.locator(".run-status").first
+    _wait_change(lambda: status.inner_text(), "running", timeout=10.0)
+    confirmed = time.perf_counter() - t_stop
+    assert status.inner_text() in ("paused", "finished")
+    time.sleep(0.3)  # the last states drained before the worker stopped
     frozen = p.text(".energy-value"), p.text(".iteration-value")
     time.sleep(1.0)
     print(f"\nfirst energy change {first_change:.2f} s after Run; {rate:.1f} readout "
-          f"updates/s while running; last change {last_t - t_stop:.3f} s after Stop")
+          f"updates/s while running; Stop confirmed in the page {confirmed:.3f} s after "
+          f"the click")
     assert (p.text(".energy-value"), p.text(".iteration-value")) == frozen
-    assert p.page.locator(".run-status").first.inner_text() in ("paused", "finished")
     assert p.errors == []
 
 
@@ -114,6 +136,7 @@ def test_second_session_is_independent(app_page):
     a, b = app_page(), app_page()
     a.open()
     b.open()
+    _slow_cooling(a.page)
     _click(a.page, "▶ Run")
     _wait_change(lambda: a.text(".iteration-value"), "0", timeout=5.0)
     time.sleep(0.5)
@@ -121,12 +144,15 @@ def test_second_session_is_independent(app_page):
     assert b.text(".iteration-value") == "0"
     assert b.page.locator(".run-status").first.inner_text() == "idle"
     _click(a.page, "■ Stop")
+    _wait_change(lambda: a.text(".run-status"), "running", timeout=10.0)
+    time.sleep(0.3)
     # a change in b leaves a alone
+    knots_a, knots_b = a.text(".knots-value"), b.text(".knots-value")
     b.page.get_by_role("combobox").first.select_option(label="Curve: helix")
-    b.page.wait_for_function(
-        "() => [...document.querySelectorAll('*')].some(e => e.shadowRoot && "
-        "e.shadowRoot.textContent.includes('helix'))", timeout=10000)
-    assert "wave" in a.page.locator(".bk-Select select, select").first.input_value()
+    new_b = _wait_change(lambda: b.text(".knots-value"), knots_b, timeout=10.0)
+    assert new_b.count(",") > knots_b.count(",")  # helix: 13 control points, wave: 9
+    assert a.text(".knots-value") == knots_a
+    assert a.page.get_by_role("combobox").first.input_value() == "Curve: wave"
     b.shot("second_session_helix")
     assert a.errors == [] and b.errors == []
 
@@ -135,23 +161,21 @@ def test_patch_and_fit_and_compare_render(app_page):
     p = app_page()
     p.open()
     p.page.get_by_role("combobox").first.select_option(label="Patch: gauss")
-    p.page.wait_for_function(
-        "() => [...document.querySelectorAll('*')].some(e => e.shadowRoot && "
-        "e.shadowRoot.textContent.includes('Knot vectors'))", timeout=10000)
+    p.page.get_by_text("Knot vectors").first.wait_for(timeout=10000)
     _click(p.page, "▶ Run")
     _wait_change(lambda: p.text(".iteration-value"), "0", timeout=10.0)
     time.sleep(1.0)
-    _click(p.page, "■ Stop")
+    _stop(p.page)
     p.shot("fairing_patch")
-    p.page.get_by_role("tab", name="Free-knot fit").click()
+    _tab(p.page, "Free-knot fit").click()
     _click(p.page, "▶ Run")
     p.page.locator(".rss-value").first.wait_for(timeout=5000)
     _wait_change(lambda: p.text(".rss-value"), "–", timeout=15.0)
     time.sleep(2.0)
-    _click(p.page, "■ Stop")
+    _stop(p.page)
     assert p.text(".rss-value") != "–"
     p.shot("fit_running")
-    p.page.get_by_role("tab", name="Compare samplers").click()
+    _tab(p.page, "Compare samplers").click()
     _click(p.page, "▶ Compare")
     p.page.get_by_text("evaluations to within").first.wait_for(timeout=60000)
     time.sleep(0.5)
@@ -165,7 +189,7 @@ def test_report_download_opens_offline(app_page, tmp_path: Path, browser):
     _click(p.page, "▶ Run")
     _wait_change(lambda: p.text(".iteration-value"), "0", timeout=5.0)
     time.sleep(0.5)
-    _click(p.page, "■ Stop")
+    _stop(p.page)
     with p.page.expect_download(timeout=60000) as info:
         p.page.get_by_role("button", name="Download report").first.click()
     path = tmp_path / "report.html"
