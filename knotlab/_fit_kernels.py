@@ -170,13 +170,24 @@ def evaluate(knots, degree, u, y_data, z_data, rational, lam0, wtol, spans, vals
     if not rational:
         return evaluate_bspline(knots, degree, u, y_data, spans, vals, y, res)
     n_basis = knots.shape[0] - degree - 1
-    q = y_data.shape[1] + (1 if rational else 0)
+    q = y_data.shape[1] + 1
     basis_rows(knots, degree, u, spans, vals)
-    a_band, b_band, rhs = assemble(spans, vals, degree, n_basis, y_data, z_data, rational, q)
-    lam = solve(a_band, b_band, rhs, rational, q, lam0, wtol, y)
+    a_band, b_band, rhs = assemble(spans, vals, degree, n_basis, y_data, z_data, True, q)
+    lam = solve(a_band, b_band, rhs, True, q, lam0, wtol, y)
     if lam >= 0:
-        residuals(spans, vals, degree, y, q, rational, y_data, res)
+        residuals(spans, vals, degree, y, q, True, y_data, res)
     return lam
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _fd_step(knots, j, h):
+    """Forward-difference step of knot ``j``: ``h``, or ``-h`` where the next knot is closer
+    than ``h``; ``0`` if neither keeps the knots ordered."""
+    if knots[j] + h > knots[j + 1]:
+        h = -h
+    if knots[j] + h < knots[j - 1]:
+        return 0.0
+    return h
 
 
 @njit(cache=True, nogil=True)
@@ -209,10 +220,8 @@ def jacobian_normal(knots, degree, u, y_data, z_data, rational, lam, wtol, free,
     n_solves = 0
     for k in range(nk):
         j = free[k]
-        hk = h[k]
-        if knots[j] + hk > knots[j + 1]:
-            hk = -hk
-        if knots[j] + hk < knots[j - 1]:
+        hk = _fd_step(knots, j, h[k])
+        if hk == 0.0:
             step[k] = 0.0
             lo[k] = 0
             hi[k] = 0
@@ -575,10 +584,8 @@ def joint_normal(knots, degree, u, free, h, pts, logw, y_data):
     kts = np.empty((nk, knots.shape[0]))
     for k in range(nk):
         j = free[k]
-        hk = h
-        if knots[j] + hk > knots[j + 1]:
-            hk = -hk
-        if knots[j] + hk < knots[j - 1]:
+        hk = _fd_step(knots, j, h)
+        if hk == 0.0:
             continue
         kts[k] = knots
         kts[k, j] += hk
@@ -812,10 +819,8 @@ def jacobian_bspline(knots, degree, u, y_data, free, h, spans, vals, y, res):
     n_solves = 0
     for k in range(nk):
         j = free[k]
-        hk = h[k]
-        if knots[j] + hk > knots[j + 1]:
-            hk = -hk
-        if knots[j] + hk < knots[j - 1]:
+        hk = _fd_step(knots, j, h[k])
+        if hk == 0.0:
             continue
         kn = knots.copy()
         kn[j] += hk
