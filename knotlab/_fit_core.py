@@ -7,7 +7,7 @@ the points to zero mean and unit RMS; ``alpha`` and ``eps`` act in these units.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -245,6 +245,40 @@ def solve_fixed(data: Data, kn: np.ndarray, degree: int, rational: bool, lam0: f
     return y, float(np.sum(res**2)), spans, vals
 
 
+def _damped_step(v: np.ndarray, cost: float, hmat: np.ndarray, grad: np.ndarray, mu: float,
+                 nu: float, w0: int, trial: Callable[[np.ndarray], tuple]
+                 ) -> tuple[np.ndarray | None, tuple, float, float, int]:
+    """One Levenberg-Marquardt step (Marquardt scaling) that lowers ``cost``, or none.
+
+    The damping ``mu`` grows by ``nu`` (doubling ``nu``) until the step is accepted or
+    ``nu >= 2**30``. The log-weights ``v[w0:]`` of a trial point are centred and clipped to
+    ``+-LOG_WMAX``; ``trial(vn)`` returns a tuple whose first entry is the cost at ``vn``.
+    Returns ``(vn, trial(vn), mu, nu, n_trials)``, with ``vn = None`` if no step was accepted;
+    ``n_trials`` counts the trial points evaluated (finite or not).
+    """
+    diag = np.maximum(np.diag(hmat), 1e-12 * max(np.max(np.diag(hmat)), 1e-300))
+    n_trials = 0
+    while nu < 2.0**30:
+        try:
+            step = np.linalg.solve(hmat + mu * np.diag(diag), -grad)
+        except np.linalg.LinAlgError:
+            mu *= nu
+            nu *= 2.0
+            continue
+        vn = v + step
+        sn = vn[w0:] - vn[w0:].mean()
+        vn[w0:] = np.clip(sn, -LOG_WMAX, LOG_WMAX)
+        n_trials += 1
+        if np.all(np.isfinite(vn)):
+            with np.errstate(all="ignore"):
+                out = trial(vn)
+            if np.isfinite(out[0]) and out[0] < cost:
+                return vn, out, max(mu / 3.0, 1e-12), 2.0, n_trials
+        mu *= nu
+        nu *= 2.0
+    return None, (), mu, nu, n_trials
+
+
 def polish(data: Data, kn: np.ndarray, degree: int, y0: np.ndarray, spans: np.ndarray,
            vals: np.ndarray, max_iter: int = 100) -> tuple[np.ndarray, float]:
     """Levenberg-Marquardt on ``(P, log w)`` minimising the true residual ``sum |X(t_i) - M_i|^2``.
@@ -268,22 +302,11 @@ def polish(data: Data, kn: np.ndarray, degree: int, y0: np.ndarray, spans: np.nd
     cost, hmat, grad, _ = at(v, True)
     mu, nu = 1e-6, 2.0
     for _ in range(max_iter):
-        diag = np.maximum(np.diag(hmat), 1e-12 * max(np.max(np.diag(hmat)), 1e-300))
-        accepted = False
-        while nu < 2.0**30:
-            step = np.linalg.solve(hmat + mu * np.diag(diag), -grad)
-            vn = v + step
-            sn = vn[n * dim:] - vn[n * dim:].mean()
-            vn[n * dim:] = np.clip(sn, -LOG_WMAX, LOG_WMAX)
-            with np.errstate(all="ignore"):
-                cn = at(vn, False)[0] if np.all(np.isfinite(vn)) else np.inf
-            if np.isfinite(cn) and cn < cost:
-                mu, nu, accepted = max(mu / 3.0, 1e-12), 2.0, True
-                break
-            mu *= nu
-            nu *= 2.0
-        if not accepted:
+        vn, out, mu, nu, _ = _damped_step(v, cost, hmat, grad, mu, nu, n * dim,
+                                          lambda w: at(w, False))
+        if vn is None:
             break
+        cn = out[0]
         done = cost - cn <= 1e-14 * cost or cn <= 1e-30
         v = vn
         cost, hmat, grad, _ = at(v, True)
@@ -363,28 +386,11 @@ def joint_refine(data: Data, theta: np.ndarray, y0: np.ndarray, degree: int, alp
     yield (*hom(v), rss, n_eval)
     mu, nu = 1e-6, 2.0
     for _ in range(max_iter):
-        diag = np.maximum(np.diag(hmat), 1e-12 * max(np.max(np.diag(hmat)), 1e-300))
-        accepted = False
-        while nu < 2.0**30:
-            try:
-                step = np.linalg.solve(hmat + mu * np.diag(diag), -grad)
-            except np.linalg.LinAlgError:
-                mu *= nu
-                nu *= 2.0
-                continue
-            vn = v + step
-            sn = vn[k + n * dim:] - vn[k + n * dim:].mean()
-            vn[k + n * dim:] = np.clip(sn, -LOG_WMAX, LOG_WMAX)
-            with np.errstate(all="ignore"):
-                cn, rn = cost_at(vn) if np.all(np.isfinite(vn)) else (np.inf, np.inf)
-            n_eval += 1
-            if np.isfinite(cn) and cn < cost:
-                mu, nu, accepted = max(mu / 3.0, 1e-12), 2.0, True
-                break
-            mu *= nu
-            nu *= 2.0
-        if not accepted:
+        vn, out, mu, nu, tries = _damped_step(v, cost, hmat, grad, mu, nu, k + n * dim, cost_at)
+        n_eval += tries
+        if vn is None:
             return
+        cn, rn = out
         done = cost - cn <= ftol * cost or rn <= 1e-28 * n_res
         v = vn
         cost, rss, hmat, grad = normal(v)
