@@ -241,9 +241,12 @@ def heatmap(pivot, title: str, value: str):
             ct.append("" if np.isnan(vals[i, j]) else f"{vals[i, j]:.4g}")
     finite = vals[np.isfinite(vals)]
     lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+    span = hi - lo if hi > lo else 1.0
+    # dark text on the light (yellow) end of Viridis, white on the dark end
+    tc = ["black" if np.isfinite(v) and (v - lo) / span > 0.6 else "white" for v in cv]
     mapper = LinearColorMapper(palette="Viridis256", low=lo, high=hi if hi > lo else lo + 1,
                                nan_color="#eeeeee")
-    src = ColumnDataSource({"x": cx, "y": cy, "v": cv, "t": ct})
+    src = ColumnDataSource({"x": cx, "y": cy, "v": cv, "t": ct, "tc": tc})
     fig = _figure(title, width=max(300, 90 * len(xs) + 120), height=max(220, 45 * len(ys) + 90),
                   x_range=xs, y_range=ys, x_axis_label=pivot.columns.name,
                   y_axis_label=pivot.index.name, tools="hover,save",
@@ -251,7 +254,7 @@ def heatmap(pivot, title: str, value: str):
     fig.rect("x", "y", 1, 1, source=src, fill_color={"field": "v", "transform": mapper},
              line_color="white")
     fig.text("x", "y", text="t", source=src, text_align="center", text_baseline="middle",
-             text_font_size="8pt", text_color="white")
+             text_font_size="8pt", text_color="tc")
     fig.add_layout(ColorBar(color_mapper=mapper, width=8, title=value), "right")
     fig.grid.visible = False
     return fig

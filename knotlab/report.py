@@ -453,8 +453,8 @@ def _sweep_section(doc: _Doc, sweep: Any) -> None:
         good = df[ok].assign(**{value: df.loc[ok, value].astype(float)})
         g = good.groupby([good[p].astype(str) for p in varying], sort=False)[value]
         best = g.agg(["mean", "std", "min", "count"]).sort_values("mean").head(5)
-        rows = [[*(k if isinstance(k, tuple) else (k,)), *best.loc[k].tolist()]
-                for k in best.index]
+        rows = [[*(k if isinstance(k, tuple) else (k,)), *best.loc[k, ["mean", "std", "min"]],
+                 int(best.loc[k, "count"])] for k in best.index]
         doc.add(_table([*varying, f"mean {value}", "std", "best", "runs"], rows,
                        "Sweep: the five best configurations (mean over seeds)",
                        table_id="sweep-best", digits=4))
