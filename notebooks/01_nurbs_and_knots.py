@@ -72,10 +72,10 @@ basis_plot(curve.knots, title="uniform interior knots")
 # %% [markdown]
 # ## Moving one interior knot
 #
-# Move the knot at $u = 2$ towards $u = 1$. The control points are unchanged, but the basis
-# functions crowd into $[1, 2]$: the part of the curve governed by those knots is traversed
-# in a shorter parameter interval, and the curve's shape itself changes (a B-spline is not
-# reparametrised by its knots; its geometry depends on them).
+# Move the knot at $u = 2$ to $u = 1.2$. The control points are unchanged, but the span
+# $[1, 2]$ shrinks to $[1, 1.2]$ and $[2, 3]$ grows to $[1.2, 3]$: the basis functions change
+# shape, and so does the curve itself (changing the knots is not just a reparametrisation:
+# the geometry depends on them).
 
 # %%
 moved = curve.with_interior_knots([1.0, 1.2])
