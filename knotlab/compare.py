@@ -281,28 +281,29 @@ def compare_samplers(
         ref = min(ref, float(best_known))
     threshold = ref + tolerance * abs(ref)
     within = f"evaluations_to_within_{100 * tolerance:g}%_of_best_known"
-    reached = []
-    for label in named:
-        for tr in traces[label]:
-            hit = np.flatnonzero(tr["best_energy"] <= threshold)
-            reached.append(float(tr["n_evaluations"][hit[0]]) if hit.size else math.nan)
-    df.insert(3, within, reached)
+    runs = [tr for label in named for tr in traces[label]]  # in the order of the rows
+    df.insert(3, within, _evaluations_to(runs, threshold))
     # the 0.5 % criterion is loose where the start is already close (helix, circle): also time
     # the approach to the best known relative to the improvement available
     frac = f"evaluations_to_{100 * improvement:g}%_of_improvement"
     target = ref + (1.0 - improvement) * (e0 - ref)
-    reached = []
-    for label in named:
-        for tr in traces[label]:
-            hit = np.flatnonzero(tr["best_energy"] <= target)
-            reached.append(float(tr["n_evaluations"][hit[0]]) if hit.size else math.nan)
-    df.insert(4, frac, reached)
+    df.insert(4, frac, _evaluations_to(runs, target))
     df.insert(7, "gap_percent", 100.0 * (df["best_energy"] - ref) / abs(ref) if ref else 0.0)
     df["best_known"] = ref
     df.attrs["traces"] = traces
     df.attrs["within_column"] = within
     df.attrs["improvement_column"] = frac
     return df
+
+
+def _evaluations_to(runs: Sequence[dict[str, np.ndarray]], level: float) -> list[float]:
+    """Per trace, the evaluations at the first state whose best energy is ``<= level`` (NaN if
+    none)."""
+    out = []
+    for tr in runs:
+        hit = np.flatnonzero(tr["best_energy"] <= level)
+        out.append(float(tr["n_evaluations"][hit[0]]) if hit.size else math.nan)
+    return out
 
 
 def summarize(df):
