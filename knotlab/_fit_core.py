@@ -235,9 +235,7 @@ def solve_fixed(data: Data, kn: np.ndarray, degree: int, rational: bool, lam0: f
     y = np.empty(n * q)
     z = data.z(rational)
     if rational and lam0 is None:
-        FK.basis_rows(kn, degree, data.u, spans, vals)
-        a, b, _ = FK.assemble(spans, vals, degree, n, data.y, z, True, q)
-        lam0 = LAMBDA0 * float(a[:, 0].sum() / max(b[:, 0].sum(), 1e-300))
+        lam0 = elsasser_lambda0(data, kn, degree)
     lam = FK.evaluate(kn, degree, data.u, data.y, z, rational, lam0 or 0.0, WTOL, spans, vals,
                       y, res)
     if lam < 0:
