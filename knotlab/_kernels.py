@@ -346,21 +346,21 @@ def curve_ders(knots, degree, cpw, u, nder, out):
 
 
 @njit(cache=True, nogil=True)
-def _contract_v(cpw, sv, bv, degree_v, k, row0, row1):
+def _contract_v(cpw, sv, bv, degree_v, k, row0, q):
     """``q[r, c, b] = sum_j d^k N_j(v_b) cpw[row0 + r, sv[b] - degree_v + j, c]``: the net
-    contracted along ``v`` for rows ``row0 <= row < row1``, shape ``(rows, dim + 1, len(v))``
-    (``v`` last, so the ``u`` contraction runs over contiguous memory)."""
+    contracted along ``v`` for the rows ``row0 <= row < row0 + len(q)``, into ``q``
+    ``(rows, dim + 1, len(v))`` (``v`` last, so the ``u`` contraction runs over contiguous
+    memory)."""
     dimw = cpw.shape[2]
     mv = sv.shape[0]
-    q = np.zeros((row1 - row0, dimw, mv))
-    for r in range(row1 - row0):
+    q[:] = 0.0
+    for r in range(q.shape[0]):
         for b in range(mv):
             rv = sv[b] - degree_v
             for j in range(degree_v + 1):
                 nj = bv[k, b, j]
                 for c in range(dimw):
                     q[r, c, b] += nj * cpw[row0 + r, rv + j, c]
-    return q
 
 
 @njit(cache=True, nogil=True)
@@ -371,6 +371,24 @@ def _rows(su, degree_u):
         lo = min(lo, su[a])
         hi = max(hi, su[a])
     return lo - degree_u, hi + 1
+
+
+@njit(cache=True, nogil=True)
+def _grid_setup(knots_u, degree_u, knots_v, degree_v, cpw, u, v, nder):
+    """The basis along ``u`` and the net contracted along ``v``, derivatives up to ``nder``.
+
+    Returns ``(su, bu, row0, q)``: the spans ``(len(u),)`` and basis derivatives
+    ``(nder + 1, len(u), degree_u + 1)`` along ``u``, the first control row the grid touches,
+    and ``q`` ``(nder + 1, rows, dim + 1, len(v))``, ``q[k]`` contracted with the ``k``-th
+    derivatives along ``v`` (:func:`_contract_v`). ``u`` and ``v`` are not empty.
+    """
+    su, bu = basis_ders_batch(knots_u, degree_u, u, nder)
+    sv, bv = basis_ders_batch(knots_v, degree_v, v, nder)
+    row0, row1 = _rows(su, degree_u)
+    q = np.empty((nder + 1, row1 - row0, cpw.shape[2], v.shape[0]))
+    for k in range(nder + 1):
+        _contract_v(cpw, sv, bv, degree_v, k, row0, q[k])
+    return su, bu, row0, q
 
 
 @njit(cache=True, nogil=True)
@@ -386,10 +404,8 @@ def surface_points(knots_u, degree_u, knots_v, degree_v, cpw, u, v, out):
     mv = v.shape[0]
     if mu == 0 or mv == 0:
         return
-    su, bu = basis_ders_batch(knots_u, degree_u, u, 0)
-    sv, bv = basis_ders_batch(knots_v, degree_v, v, 0)
-    row0, row1 = _rows(su, degree_u)
-    q = _contract_v(cpw, sv, bv, degree_v, 0, row0, row1)
+    su, bu, row0, qs = _grid_setup(knots_u, degree_u, knots_v, degree_v, cpw, u, v, 0)
+    q = qs[0]
     acc = np.empty((dimw, mv))
     for a in range(mu):
         ru = su[a] - degree_u - row0
@@ -417,11 +433,9 @@ def surface_ders1(knots_u, degree_u, knots_v, degree_v, cpw, u, v, out):
     mv = v.shape[0]
     if mu == 0 or mv == 0:
         return
-    su, bu = basis_ders_batch(knots_u, degree_u, u, 1)
-    sv, bv = basis_ders_batch(knots_v, degree_v, v, 1)
-    row0, row1 = _rows(su, degree_u)
-    q0 = _contract_v(cpw, sv, bv, degree_v, 0, row0, row1)
-    q1 = _contract_v(cpw, sv, bv, degree_v, 1, row0, row1)
+    su, bu, row0, qs = _grid_setup(knots_u, degree_u, knots_v, degree_v, cpw, u, v, 1)
+    q0 = qs[0]
+    q1 = qs[1]
     h = np.empty((3, dimw, mv))
     for a in range(mu):
         ru = su[a] - degree_u - row0
