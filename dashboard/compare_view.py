@@ -36,7 +36,7 @@ class CompareView(pn.viewable.Viewer):
         self.w_problem = pn.widgets.Select.from_param(m.param.problem, name="Curve or patch",
                                                       sizing_mode="stretch_width")
         self.w_budget = pn.widgets.IntSlider.from_param(
-            m.param.budget, name="Budget (energy evaluations per run)", step=200,
+            m.param.budget, name="Budget (energy evaluations per run)", step=500,
             sizing_mode="stretch_width")
         self.w_seeds = pn.widgets.IntSlider.from_param(m.param.n_seeds, name="Seeds per sampler",
                                                        sizing_mode="stretch_width")
@@ -128,4 +128,9 @@ def _display_table(df: pd.DataFrame) -> pd.DataFrame:
         cols[within] = "evaluations to within 0.5 %"
     out = df[[c for c in cols if c in df.columns]].rename(columns=cols)
     out.attrs = {}  # the traces stay out of the table (pandas compares attrs on concat)
-    return out.round({"best energy": 2, "gap to best (%)": 2, "time (s)": 3})
+    out = out.round({"best energy": 2, "gap to best (%)": 2, "time (s)": 3})
+    within_label = "evaluations to within 0.5 %"
+    if within_label in out.columns:
+        out[within_label] = [("not reached" if v != v else f"{v:.0f}")
+                             for v in out[within_label]]
+    return out

@@ -157,7 +157,7 @@ class FairingView(pn.viewable.Viewer):
             show_message(self.message, str(exc))
             return
         name = m.problem.split(": ", 1)[-1]
-        title = (f"{name} patch: black lines at the knots, grey the original" if m.is_patch
+        title = (f"{name} patch, oblique view: black lines at the knots" if m.is_patch
                  else f"{name}: grey the original, black the current curve")
         self.shape_plot.show(frame, m.is_patch, title)
 

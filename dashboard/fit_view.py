@@ -83,15 +83,19 @@ class FitView(pn.viewable.Viewer):
         self.buffer = Buffer(plots.empty_trace(m.TRACE_KEYS), length=1_000_000, index=False)
         self.pipe = Pipe(data=None)
         opts = dict(PLOT_OPTS, responsive=True, show_grid=True)
+        # axes follow the data (framewise) on every element: the first frame may be empty
+        follow = [hv.opts.Spikes(framewise=True), hv.opts.Scatter(framewise=True),
+                  hv.opts.Curve(framewise=True)]
         self.fit_plot = hv.DynamicMap(plots.fit_plot, streams=[self.pipe]).opts(
-            hv.opts.Overlay(min_height=420, title="Data, initial and current fit", framewise=True,
-                            legend_position="top_right", **opts))
+            hv.opts.Overlay(min_height=420, title="Data, initial and current fit",
+                            legend_position="top_right", **opts), *follow)
         self.rss_plot = hv.DynamicMap(self._rss_plot, streams=[self.buffer])
         self.residual_plot = hv.DynamicMap(plots.residual_plot, streams=[self.pipe]).opts(
-            hv.opts.Overlay(height=220, title="Residuals (vertical lines: knots)",
-                            framewise=True, **opts))
+            hv.opts.Overlay(height=220, title="Residuals (vertical lines: knots)", **opts),
+            *follow)
         self.weights_plot = hv.DynamicMap(plots.weights_plot, streams=[self.pipe]).opts(
-            hv.opts.Overlay(height=220, title="Weights", framewise=True, **opts))
+            hv.opts.Overlay(height=220, title="Weights (log scale)", logy=True, **opts),
+            *follow)
         self.readout = pn.pane.HTML("", sizing_mode="stretch_width", stylesheets=[READOUT_CSS],
                                     min_height=60)
         self.status = pn.pane.HTML("", margin=(12, 10))

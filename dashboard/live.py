@@ -84,17 +84,17 @@ class ShapePlot:
                      tools="pan,wheel_zoom,box_zoom,reset,save", toolbar_location="above",
                      x_axis_label="x", y_axis_label="y")
         s = self.sources
-        r_orig = fig.multi_line("xs", "ys", source=s["original"], line_color=plots.GREY,
-                                line_width=3)
+        self.r_orig = r_orig = fig.multi_line("xs", "ys", source=s["original"],
+                                              line_color=plots.GREY, line_width=3)
         fig.multi_line("xs", "ys", source=s["history"], line_color=plots.ACCENT, line_width=1.5,
                        line_alpha="alpha")
-        fig.multi_line("xs", "ys", source=s["net"], line_color=plots.INK, line_width=1,
-                       line_dash="dotted", line_alpha=0.6)
+        self.r_net = fig.multi_line("xs", "ys", source=s["net"], line_color=plots.INK,
+                                    line_width=1, line_dash="dotted", line_alpha=0.6)
         self.r_current = fig.multi_line("xs", "ys", source=s["current"], line_color=plots.INK,
                                         line_width=3)
         r_knots = fig.multi_line("xs", "ys", source=s["knot_lines"], line_color=plots.INK,
                                  line_width=2.5)
-        r_cp = fig.scatter("x", "y", source=s["control"], marker="triangle", size=17,
+        self.r_cp = r_cp = fig.scatter("x", "y", source=s["control"], marker="triangle", size=17,
                            fill_color=plots.INK, line_color=plots.INK)
         r_b = fig.scatter("x", "y", source=s["borders"], marker="square", size=10,
                           fill_color="white", line_color=plots.INK, line_width=2)
@@ -124,8 +124,16 @@ class ShapePlot:
             ("knot lines",) if patch else ("segment borders",))
         for item in self.legend.items:
             item.visible = item.label["value"] in labels
+        # a patch is a dense wireframe: thinner, lighter lines and smaller points
         self.r_current.glyph.line_width = 1 if patch else 3
         self.r_current.glyph.line_color = plots.ACCENT if patch else plots.INK
+        self.r_current.glyph.line_alpha = 0.55 if patch else 1.0
+        self.r_orig.glyph.line_width = 1 if patch else 3
+        self.r_orig.glyph.line_alpha = 0.45 if patch else 1.0
+        self.r_net.glyph.line_alpha = 0.3 if patch else 0.6
+        self.r_cp.glyph.size = 9 if patch else 17
+        self.figure.xaxis.axis_label = "" if patch else "x"
+        self.figure.yaxis.axis_label = "" if patch else "y"
 
     def update(self, frame: dict[str, Any], patch: bool, history: bool = False) -> None:
         """A new state: only the glyphs that move (the faded history when ``history``)."""

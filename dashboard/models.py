@@ -463,7 +463,7 @@ class CompareModel(param.Parameterized):
     """Metropolis against emcee on one problem (knotlab.compare.compare_samplers)."""
 
     problem = param.Selector(default="Curve: wave", objects=["Curve: wave"])
-    budget = param.Integer(default=4000, bounds=(200, 200_000),
+    budget = param.Integer(default=4000, bounds=(500, 50_000),
                            doc="Energy evaluations per sampler and seed.")
     n_seeds = param.Integer(default=3, bounds=(1, 10), doc="Seeds per sampler.")
     status = param.Selector(default="idle", objects=["idle", "running", "finished", "error"])

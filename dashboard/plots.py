@@ -99,8 +99,8 @@ def _grid_lines(surface: kl.NurbsSurface, us: np.ndarray, vs: np.ndarray,
 def patch_frame(original: kl.NurbsSurface, current: kl.NurbsSurface) -> dict[str, Any]:
     """Wireframes of a patch: fine grid, knot iso-lines (segment borders), control net."""
     def fine(s: kl.NurbsSurface) -> list[np.ndarray]:
-        us = np.linspace(*s.domain[0], 13)
-        vs = np.linspace(*s.domain[1], 13)
+        us = np.linspace(*s.domain[0], 9)
+        vs = np.linspace(*s.domain[1], 9)
         a, b = _grid_lines(s, us, vs)
         return a + b
 
@@ -208,8 +208,10 @@ def weights_plot(data: dict[str, Any] | None = None) -> hv.Overlay:
     w = None if not data else data.get("weights")
     w = np.zeros(0) if w is None else np.asarray(w, dtype=float)
     i = np.arange(len(w), dtype=float)
+    # weights span decades (a NURBS pulls hard at a peak): a log axis, dashed at w = 1
     return hv.Overlay([
-        hv.Spikes((i, w), "control point", "weight").opts(color=ACCENT, line_width=4),
-        hv.Scatter((i, w), "control point", "weight").opts(color=INK, size=7),
+        hv.Curve((i, w), "control point", "weight").opts(color=ACCENT, line_width=2,
+                                                          logy=True),
+        hv.Scatter((i, w), "control point", "weight").opts(color=INK, size=8, logy=True),
         hv.HLine(1.0).opts(color=GREY, line_dash="dashed"),
     ])

@@ -26,13 +26,21 @@ def _wait_change(read, old: str, timeout: float, poll: float = 0.1) -> str:
     return read()
 
 
-# counts, inside the page, how often the readout's text changes in 2 s (sampled every 20 ms)
-COUNT_UPDATES = """el => new Promise(resolve => {
-    const root = el.getRootNode();
-    const read = () => { const e = root.querySelector('.iteration-value');
-                         return e ? e.textContent : ''; };
+# counts, inside the page, how often the readout's text changes in 2 s (sampled every 40 ms,
+# so at most 25 per second are seen). Each update re-renders the readout pane (a new element),
+# so every sample searches the page again, through the shadow roots.
+COUNT_UPDATES = """() => new Promise(resolve => {
+    const deep = node => {
+        const hit = node.querySelector('.iteration-value');
+        if (hit) return hit;
+        for (const child of node.querySelectorAll('*')) {
+            if (child.shadowRoot) { const h = deep(child.shadowRoot); if (h) return h; }
+        }
+        return null;
+    };
+    const read = () => { const e = deep(document); return e ? e.textContent : ''; };
     let last = read(), n = 0;
-    const id = setInterval(() => { const v = read(); if (v !== last) { n += 1; last = v; } }, 20);
+    const id = setInterval(() => { const v = read(); if (v !== last) { n += 1; last = v; } }, 40);
     setTimeout(() => { clearInterval(id); resolve(n); }, 2000);
 })"""
 
@@ -114,7 +122,7 @@ def test_run_changes_energy_stop_freezes(app_page):
     first_change = time.perf_counter() - t
     assert after != before, "the energy readout did not change within 5 s of Run"
     # update rate: changes of the readout seen by the page itself in 2 s
-    rate = p.page.locator(".iteration-value").first.evaluate(COUNT_UPDATES) / 2.0
+    rate = p.page.evaluate(COUNT_UPDATES) / 2.0
     p.shot("fairing_running")
     t_stop = time.perf_counter()
     _click(p.page, "■ Stop")
