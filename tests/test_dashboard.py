@@ -266,7 +266,7 @@ def test_runner_stops_between_states():
 
 
 def test_compare_model_runs():
-    m = CompareModel(budget=400, n_seeds=1)
+    m = CompareModel(budget=500, n_seeds=1)
     m.start()
     assert m.wait(timeout=60)
     assert m.status == "finished", m.message
