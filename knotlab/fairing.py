@@ -86,9 +86,7 @@ def _sampler(sampler: Any, move: str, sweeps: int, step: float | None, blocks: A
             from .ensemble import EnsembleSampler
 
             return EnsembleSampler()
-        raise ValueError(f"unknown sampler {sampler!r}; valid samplers: {', '.join(SAMPLERS)} "
-                         "or an object with a .states(problem, schedule, rng, every, k) method")
-    if callable(getattr(sampler, "states", None)):
+    elif callable(getattr(sampler, "states", None)):
         return sampler
     raise ValueError(f"unknown sampler {sampler!r}; valid samplers: {', '.join(SAMPLERS)} "
                      "or an object with a .states(problem, schedule, rng, every, k) method")
@@ -214,9 +212,7 @@ def fair(
     rng, problem, smp, schedule = _setup(shape, metric, sampler, cooling, t0, k, t_min, bound,
                                          rng, every, move, sweeps, step, blocks, options)
     e0 = problem.energy(problem.x0)
-    rows: list[State] = []
-    for st in smp.states(problem, schedule, rng, every, k):
-        rows.append(st)
+    rows: list[State] = list(smp.states(problem, schedule, rng, every, k))
     if not rows:
         raise ValueError("the sampler yielded no states")
     last = rows[-1]
