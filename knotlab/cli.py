@@ -350,7 +350,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
                "n_evaluations": res.n_evaluations, "aic": res.aic, "bic": res.bic,
                "seconds": seconds}
         if res.criterion is not None:
-            out["criterion"] = {k: v for k, v in res.criterion.items()}
+            out["criterion"] = dict(res.criterion)
         print_json(out)
     else:
         kind = "B-spline" if args.bspline else "NURBS"
