@@ -25,6 +25,7 @@ from dashboard.compare_view import CompareView
 from dashboard.fairing_view import FairingView
 from dashboard.fit_view import FitView
 from dashboard.models import dump_state, report_state
+from dashboard.sweep_view import SweepView
 
 __all__ = ["KnotlabApp", "create_app"]
 
@@ -82,9 +83,11 @@ class KnotlabApp(pn.viewable.Viewer):
         self.fairing = FairingView()
         self.fit = FitView()
         self.compare = CompareView()
-        self._views = [self.fairing, self.fit, self.compare]
+        self.sweep = SweepView()
+        self._views = [self.fairing, self.fit, self.compare, self.sweep]
         self.tabs = pn.Tabs(("Fairing", self.fairing), ("Free-knot fit", self.fit),
-                            ("Compare samplers", self.compare), dynamic=True,
+                            ("Compare samplers", self.compare), ("Sweep explorer", self.sweep),
+                            dynamic=True,
                             sizing_mode="stretch_width", css_classes=["main-tabs"])
         self.sidebar = pn.Column(self.fairing.controls, sizing_mode="stretch_width")
         self.tabs.param.watch(self._tab_changed, "active")
@@ -125,7 +128,10 @@ class KnotlabApp(pn.viewable.Viewer):
 
     # -- report ---------------------------------------------------------------------------
     def report_state(self) -> dict[str, Any]:
-        return report_state(self.fairing.model, self.fit.model, self.compare.model)
+        state = report_state(self.fairing.model, self.fit.model, self.compare.model)
+        if self.sweep.model.table is not None:
+            state["sweep"] = self.sweep.model.table
+        return state
 
     def _report(self) -> str:
         """Write the report of the current state; returns the file's path."""

@@ -311,3 +311,19 @@ def test_report_of_the_state_is_self_contained(tmp_path):
     text = open(path, encoding="utf-8").read()
     assert "Dashboard" in text and "fairing.cooling" in text
     assert "src=\"static/" not in text and "href=\"static/" not in text
+
+
+def test_sweep_model_runs_a_grid_and_pivots():
+    from dashboard.sweep_view import SweepModel
+
+    m = SweepModel(seeds=1)
+    with pytest.raises(ValueError, match="two different"):
+        m.x = m.y = "k"
+        m.grid()
+    m.x, m.y = "cooling", "bound"
+    m.axes["cooling"], m.axes["bound"] = [0.98, 0.99], [0.25, 0.5]  # a quick 2x2 grid
+    m.start()
+    assert m.wait(120)
+    assert m.status == "finished", m.message
+    piv = m.pivot()
+    assert piv.shape == (2, 2) and np.isfinite(piv.to_numpy()).all()

@@ -183,6 +183,16 @@ def test_patch_and_fit_and_compare_render(app_page):
     _stop(p.page)
     assert p.text(".rss-value") != "–"
     p.shot("fit_running")
+    # an uploaded CSV is validated with a message in the page
+    p.page.get_by_role("combobox").first.select_option(label="upload")
+    p.page.locator("input[type=file]").first.set_input_files(files=[{
+        "name": "bad.csv", "mimeType": "text/csv", "buffer": b"t,y\n0,1\n1,oops\n"}])
+    p.page.get_by_text("Could not use the file").first.wait_for(timeout=10000)
+    assert "bad.csv" in p.page.get_by_text("Could not use the file").first.inner_text()
+    rows = "\n".join(f"{i / 49:.4f},{(i / 49) ** 2:.5f}" for i in range(50))
+    p.page.locator("input[type=file]").first.set_input_files(files=[{
+        "name": "good.csv", "mimeType": "text/csv", "buffer": f"t,y\n{rows}\n".encode()}])
+    p.page.get_by_text("50 data points").first.wait_for(timeout=10000)
     _tab(p.page, "Compare samplers").click()
     _click(p.page, "▶ Compare")
     p.page.get_by_text("evaluations to within").first.wait_for(timeout=60000)
