@@ -33,6 +33,20 @@ def _warm(delay: float) -> int:
     return os.getpid()
 
 
+def _spin(n: int) -> int:
+    """Pure CPU work (the peer: what two processes get from this machine at best)."""
+    acc = 0
+    for i in range(n):
+        acc = (acc + i * i) % 1_000_003
+    return acc
+
+
+def _spin_rate(ex: ProcessPoolExecutor, tasks: int = 40, n: int = 600_000) -> float:
+    t = time.perf_counter()
+    list(ex.map(_spin, [n] * tasks))
+    return tasks / (time.perf_counter() - t)
+
+
 def _pool(n: int) -> ProcessPoolExecutor:
     ex = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"))
     pids = {f.result() for f in wait([ex.submit(_warm, 0.5) for _ in range(2 * n)]).done}
@@ -56,12 +70,13 @@ def main() -> None:
     print(f"  in-process      : {t_local:7.2f} s  {n_runs / t_local:6.2f} runs/s "
           f"(mean run {local['seconds'].mean() * 1e3:.0f} ms)")
 
-    rates = {}
+    rates, spins = {}, {}
     for n in (1, 2):
         with _pool(n) as ex:
             t = time.perf_counter()
             df = sweep(GRID, seeds=args.seeds, executor=ex)
             secs = time.perf_counter() - t
+            spins[n] = _spin_rate(ex)
         bad = int((df["error"] != "").sum())
         rates[n] = n_runs / secs
         print(f"  {n} worker{'s' if n > 1 else ' '} (warm) : {secs:7.2f} s  {rates[n]:6.2f} runs/s"
@@ -76,6 +91,8 @@ def main() -> None:
     print(f"  2 workers (cold, pool start included): {t_cold:7.2f} s  "
           f"{n_runs / t_cold:6.2f} runs/s")
     print(f"throughput ratio 2 workers / 1 worker: {rates[2] / rates[1]:.2f}x (goal >= 1.7x)")
+    print(f"peer, same pools, pure-CPU spin tasks: {spins[2] / spins[1]:.2f}x "
+          "(what 2 processes get from this machine right now)")
     load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
     print(f"load average now: {load} (other processes on a {os.cpu_count()}-core machine take "
           "cores from the 2-worker pool; a run's mean time above shows it)")
