@@ -169,9 +169,12 @@ def _xy(pair: Any) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(pair[0], dtype=float), np.asarray(pair[1], dtype=float)
 
 
-def _vlines(data: dict[str, Any] | None) -> list[float]:
+def _vlines(data: dict[str, Any] | None, on_t_axis: bool = False) -> list[float]:
+    """The knots as vertical lines: on a plot against t (or when x is t, scalar data)."""
     knots = None if not data else data.get("knots")
-    return [] if knots is None or not data.get("scalar", True) else [float(k) for k in knots]
+    if knots is None or not (on_t_axis or data.get("scalar", True)):
+        return []
+    return [float(k) for k in knots]
 
 
 # A DynamicMap overlay must keep the layers of its first frame: every callback below returns
@@ -198,9 +201,11 @@ def fit_plot(data: dict[str, Any] | None = None) -> hv.Overlay:
 def residual_plot(data: dict[str, Any] | None = None) -> hv.Overlay:
     data = data or {}
     return hv.Overlay([
-        hv.Spikes(_xy(data.get("residuals")), "t", "residual").opts(color=ACCENT, line_width=2),
+        hv.Spikes(_xy(data.get("residuals")), "t",
+                  "residual" if data.get("scalar", True) else "|residual|").opts(
+            color=ACCENT, line_width=2),
         hv.HLine(0).opts(color=INK, line_width=1),
-        hv.VLines(_vlines(data)).opts(color=INK, alpha=0.35),
+        hv.VLines(_vlines(data, on_t_axis=True)).opts(color=INK, alpha=0.35),
     ])
 
 

@@ -34,7 +34,7 @@ class SweepModel(param.Parameterized):
 
     problem = param.Selector(default="Curve: wave", objects=["Curve: wave"])
     x = param.Selector(default="cooling", objects=list(AXES))
-    y = param.Selector(default="k", objects=list(AXES))
+    y = param.Selector(default="bound", objects=list(AXES))
     seeds = param.Integer(default=2, bounds=(1, 5))
     value = param.Selector(default="energy", objects=VALUES)
     status = param.Selector(default="idle", objects=["idle", "running", "finished", "error"])
@@ -189,10 +189,18 @@ class SweepView(pn.viewable.Viewer):
                 for xv in piv.columns:
                     rows.append((str(xv), str(yv), float(piv.loc[yv, xv])))
         hm = hv.HeatMap(rows, [m.x, m.y], m.value)
-        labels = hv.Labels([(a, b, f"{v:.4g}") for a, b, v in rows if np.isfinite(v)],
-                           [m.x, m.y], "text")
+        vals = np.array([v for _, _, v in rows if np.isfinite(v)])
+        lo, hi = (vals.min(), vals.max()) if vals.size else (0.0, 1.0)
+
+        def labels(dark: bool) -> hv.Labels:
+            # viridis_r: low values light (black text), high values dark (white text)
+            pick = [(a, b, f"{v:.4g}") for a, b, v in rows if np.isfinite(v)
+                    and ((v - lo) / ((hi - lo) or 1.0) > 0.55) == dark]
+            return hv.Labels(pick, [m.x, m.y], "text").opts(
+                text_color="white" if dark else "black", text_font_size="13pt")
+
         return (hm.opts(cmap="viridis_r", colorbar=True, tools=["hover"])
-                * labels.opts(text_color="white", text_font_size="13pt")).opts(
+                * labels(False) * labels(True)).opts(
             responsive=True, min_height=460, title=f"Mean {m.value} over the seeds",
             **PLOT_OPTS)
 
