@@ -72,15 +72,6 @@ def _atan2p(y, x):
 
 
 @njit(cache=True, nogil=True)
-def _angle(ax, ay, az, bx, by, bz):
-    """Angle between two vectors in degrees (0 if either is zero: atan2(0, 0) = 0)."""
-    cx = ay * bz - az * by
-    cy = az * bx - ax * bz
-    cz = ax * by - ay * bx
-    return _atan2p(math.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + az * bz) * _DEG
-
-
-@njit(cache=True, nogil=True)
 def _curve_point(knots, p, cpw, dim, u, out, i, nb, work, acc):
     """The curve point at ``u`` into ``out[i, :3]`` (padded with zeros)."""
     s = find_span(knots, p, u)
@@ -106,6 +97,12 @@ def _chord_angle(px, py, pz, dx, dy, dz, planar):
     cy = pz * dx - px * dz
     cz = px * dy - py * dx
     return _atan2p(math.sqrt(cx * cx + cy * cy + cz * cz), px * dx + py * dy + pz * dz)
+
+
+@njit(cache=True, nogil=True)
+def _angle(ax, ay, az, bx, by, bz):
+    """Angle between two 3-D vectors in degrees (0 if either is zero: atan2(0, 0) = 0)."""
+    return _chord_angle(ax, ay, az, bx, by, bz, False) * _DEG
 
 
 @njit(cache=True, nogil=True)
@@ -437,6 +434,9 @@ def _surface_gauss(code, ku, pu, kv, pv, cpw, dim, gx, gw):
     di = (0, 1, 0, 2, 1, 0)
     dj = (0, 0, 1, 0, 1, 2)
     nq = 6 if nd == 2 else 3
+    s0 = np.zeros(3)  # entries >= dim stay 0
+    s_u = np.zeros(3)
+    s_v = np.zeros(3)
     total = 0.0
     for a in range(xu.shape[0]):
         ru = su[a] - pu
@@ -453,9 +453,6 @@ def _surface_gauss(code, ku, pu, kv, pv, cpw, dim, gx, gw):
                             h[q, c] += f * cpw[ru + i, rv + j, c]
                         h[q, 3] += f * cpw[ru + i, rv + j, dim]
             w = h[0, 3]
-            s0 = np.zeros(3)
-            s_u = np.zeros(3)
-            s_v = np.zeros(3)
             for c in range(dim):
                 s0[c] = h[0, c] / w
                 s_u[c] = (h[1, c] - h[1, 3] * s0[c]) / w
