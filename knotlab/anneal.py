@@ -358,6 +358,8 @@ def _python_chunk(problem, P, x, e, best_x, best_e, temps, kb, draws, sweeps, mo
             else:
                 en = call_user(problem.metric, problem.shape_at(xn))
             n_eval += 1
+            if math.isnan(en):  # as anneal_chunk (a user metric's NaN raised in call_user)
+                raise ValueError("the energy returned NaN during annealing")
             de = en - e
             if de <= 0.0 or d[acc_col] < math.exp(-de / kt):
                 x[:] = xn
