@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from .anneal import GeometricCooling, Metropolis, State, auto_temperature
+from .anneal import GeometricCooling, Metropolis, State, _check_k, _number, auto_temperature
 from .nurbs import NurbsCurve, NurbsSurface
 from .problem import FairingProblem
 
@@ -96,13 +96,11 @@ def _setup(shape, metric, sampler, cooling, t0, k, t_min, bound, rng, every, mov
            blocks, options):
     rng = np.random.default_rng(rng)
     problem = FairingProblem(shape, metric, bound=bound, **options)
-    for name, val in (("cooling", cooling), ("k", k)):
-        if isinstance(val, bool) or not isinstance(val, int | float | np.integer | np.floating):
-            raise TypeError(f"{name} must be a number, got {val!r}")
+    _number("cooling", cooling)
+    _number("k", k)
     if not 0.0 < cooling < 1.0:
         raise ValueError(f"cooling must lie in (0, 1), got {cooling!r}")
-    if not np.isfinite(k) or k <= 0:
-        raise ValueError(f"k must be finite and > 0, got {k!r}")
+    _check_k(k)
     if isinstance(every, bool) or not isinstance(every, int | np.integer) or every < 1:
         raise ValueError(f"every must be an integer >= 1, got {every!r}")
     smp = _sampler(sampler, move, sweeps, step, blocks)
