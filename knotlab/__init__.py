@@ -5,7 +5,7 @@ from .energy import energy
 from .fairing import FairingResult, fair, fair_states
 from .fit import FitResult, FitState, fit, fit_states, fixed_knot_fit
 from .nurbs import NurbsCurve, NurbsSurface, default_knots, design_matrix, validate_knots
-from .sweep import sweep, sweep_pivot  # eager: the module loads no pandas until a sweep runs
+from .sweep import sweep, sweep_iter, sweep_pivot  # eager: no pandas until a sweep runs
 
 __version__ = "0.1.0"
 
@@ -45,6 +45,7 @@ __all__ = [
     "fixed_knot_fit",
     "shapes",
     "sweep",
+    "sweep_iter",
     "sweep_pivot",
     "validate_knots",
 ]

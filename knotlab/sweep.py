@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["RESULT_COLUMNS", "read_results", "run_one", "sweep", "sweep_pivot"]
+__all__ = ["RESULT_COLUMNS", "read_results", "run_one", "sweep", "sweep_iter", "sweep_pivot"]
 
 #: Columns of the result part of a row, per task (the parameters and ``seed`` come first).
 RESULT_COLUMNS: dict[str, tuple[str, ...]] = {
@@ -56,6 +56,7 @@ RESULT_COLUMNS: dict[str, tuple[str, ...]] = {
 _REAL = {"cooling", "k", "bound", "t_min", "alpha", "eps", "noise", "step"}
 _INT = {"n_knots", "degree", "sweeps", "every", "n_walkers", "n", "max_iterations"}
 _NOT_PERSISTED = "_not_persisted"
+_LOST = "worker lost:"
 # ``workers=None`` starts a pool once the remaining runs would take longer than this in-process
 # (starting spawn workers that import knotlab costs a few seconds)
 _POOL_WORTH = 5.0
@@ -454,7 +455,7 @@ def _result_or_row(fut, job: _Job) -> dict[str, Any]:
     except Exception as exc:  # the worker died (BrokenProcessPool, KilledWorker, ...)
         row = dict(job.params)
         msg = f"{type(exc).__name__}: {exc}".splitlines()[0]
-        row.update(seed=job.seed, error=f"worker lost: {msg}")
+        row.update(seed=job.seed, error=f"{_LOST} {msg}")
         row[_NOT_PERSISTED] = True  # not the run's fault: a rerun tries it again
         return row
 
@@ -563,6 +564,65 @@ def sweep(
     """
     import pandas as pd
 
+    plan = _plan(grid, task, seeds, out, workers, scheduler, client, executor, retry_failed)
+    new = list(_stream(plan, task, workers, scheduler, client, executor, progress))
+    names, columns = plan.names, plan.columns
+    order = {_key(j.params, names, j.seed): i for i, j in enumerate(plan.jobs)}
+    if plan.out is not None:  # the file's values (as a rerun would see them), in grid order
+        df = read_results(plan.out)
+        lost = [r for r in new if str(r.get("error", "")).startswith(_LOST)]
+        if lost:
+            df = pd.concat([df, pd.DataFrame(lost, columns=columns)], ignore_index=True)
+        keys = [_key(r, names, r["seed"]) for r in df.to_dict("records")]
+        pos = np.array([order.get(k, -1) for k in keys])
+        keep = np.flatnonzero(pos >= 0)
+        return df.iloc[keep[np.argsort(pos[keep], kind="stable")]].reset_index(drop=True)
+    rows = [*plan.done, *new]
+    rows.sort(key=lambda r: order[_key(r, names, r["seed"])])
+    return pd.DataFrame(rows, columns=columns)
+
+
+def sweep_iter(
+    grid: Mapping[str, Any],
+    *,
+    task: str | Callable = "fair",
+    seeds: int | Sequence[int] = 1,
+    out: str | os.PathLike | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    client: Any = None,
+    executor: Executor | None = None,
+    progress: bool = False,
+    retry_failed: bool = False,
+) -> Iterator[dict[str, Any]]:
+    """The runs of :func:`sweep` as a generator: one row (a dict) per run, as it finishes.
+
+    Same arguments as :func:`sweep`, checked when called. Rows already in ``out`` are not
+    yielded (and not run); each new row is written to ``out`` before it is yielded. Stopping
+    early (``close()`` or dropping the generator) cancels the runs not started yet. This is
+    what a live view (the dashboard's sweep explorer) consumes.
+
+    Yields
+    ------
+    dict
+        The parameters, ``seed`` and :data:`RESULT_COLUMNS` of the task; a run whose worker
+        died has ``error`` starting with ``"worker lost:"`` and is not written.
+    """
+    plan = _plan(grid, task, seeds, out, workers, scheduler, client, executor, retry_failed)
+    return _stream(plan, task, workers, scheduler, client, executor, progress)
+
+
+@dataclass
+class _Plan:
+    names: list[str]
+    columns: list[str]
+    jobs: list[_Job]
+    pending: list[_Job]
+    done: list[dict[str, Any]]  # rows found in ``out`` for this grid
+    out: Path | None
+
+
+def _plan(grid, task, seeds, out, workers, scheduler, client, executor, retry_failed) -> _Plan:
     if not (callable(task) or task in RESULT_COLUMNS):
         raise ValueError(f"task must be 'fair', 'fit' or a callable, got {task!r}")
     names, configs = _grid(grid)
@@ -582,9 +642,7 @@ def sweep(
     columns = [*names, "seed", *result_cols]
     jobs = [_Job(c, s) for c in configs for s in seed_list]
     wanted = {_key(j.params, names, j.seed) for j in jobs}
-
     done: dict[tuple[str, ...], dict[str, Any]] = {}
-    writer = None
     if out is not None:
         out = Path(out)
         if out.exists() and out.stat().st_size > 0:
@@ -596,14 +654,17 @@ def sweep(
                 if retry_failed and r.get("error"):
                     continue
                 done[_key(r, names, r["seed"])] = r
-        writer = _Writer(out, columns)
     pending = [j for j in jobs if _key(j.params, names, j.seed) not in done]
+    return _Plan(names, columns, jobs, pending, [r for k, r in done.items() if k in wanted], out)
 
-    rows = [r for k, r in done.items() if k in wanted]
-    bar = _Progress(len(jobs), len(jobs) - len(pending), progress)
+
+def _stream(plan: _Plan, task, workers, scheduler, client, executor,
+            progress) -> Iterator[dict[str, Any]]:
+    pending = plan.pending
+    writer = _Writer(plan.out, plan.columns) if plan.out is not None else None
+    bar = _Progress(len(plan.jobs), len(plan.jobs) - len(pending), progress)
     own_client = None
     pools: list[ProcessPoolExecutor] = []
-    lost: list[dict[str, Any]] = []  # rows of runs whose worker died: returned, not written
     try:
         if not pending:
             stream: Iterator[dict[str, Any]] = iter(())
@@ -616,21 +677,23 @@ def sweep(
             stream = _run_dask(task, pending, own_client)
         elif executor is not None:
             stream = _run_executor(task, pending, executor)
+        elif workers is None:
+            stream = _run_auto(task, pending, pools)
+        elif workers == 0:
+            stream = _run_local(task, pending)
         else:
-            if workers is None:
-                stream = _run_auto(task, pending, pools)
-            elif workers == 0:
-                stream = _run_local(task, pending)
-            else:
-                pools.append(_pool(workers))
-                stream = _run_executor(task, pending, pools[0])
-        for row in stream:
-            if writer is not None and not row.pop(_NOT_PERSISTED, False):
-                writer.write(row)
-            elif writer is not None:
-                lost.append(row)
-            rows.append(row)
-            bar.update(row)
+            pools.append(_pool(workers))
+            stream = _run_executor(task, pending, pools[0])
+        try:
+            for row in stream:
+                if not row.pop(_NOT_PERSISTED, False) and writer is not None:
+                    writer.write(row)
+                bar.update(row)
+                yield row
+        finally:
+            close = getattr(stream, "close", None)
+            if close is not None:
+                close()  # cancel what has not started (executor and Dask futures)
     finally:
         bar.close()
         if writer is not None:
@@ -639,18 +702,6 @@ def sweep(
             pool.shutdown(wait=True, cancel_futures=True)
         if own_client is not None:
             own_client.close()
-
-    order = {_key(j.params, names, j.seed): i for i, j in enumerate(jobs)}
-    if out is not None:  # the file's values (as a rerun would see them), in grid order
-        df = read_results(out)
-        if lost:
-            df = pd.concat([df, pd.DataFrame(lost, columns=columns)], ignore_index=True)
-        keys = [_key(r, names, r["seed"]) for r in df.to_dict("records")]
-        pos = np.array([order.get(k, -1) for k in keys])
-        keep = np.flatnonzero(pos >= 0)
-        return df.iloc[keep[np.argsort(pos[keep], kind="stable")]].reset_index(drop=True)
-    rows.sort(key=lambda r: order[_key(r, names, r["seed"])])
-    return pd.DataFrame(rows, columns=columns)
 
 
 # --------------------------------------------------------------------------------------------

@@ -13,7 +13,7 @@ import pytest
 
 import knotlab as kl
 from knotlab import cli
-from knotlab.sweep import RESULT_COLUMNS, read_results, sweep, sweep_pivot
+from knotlab.sweep import RESULT_COLUMNS, read_results, sweep, sweep_iter, sweep_pivot
 
 from _sweep_tasks import (  # isort: skip
     CALLS,
@@ -33,7 +33,7 @@ def _clear():
 
 
 def test_exported():
-    assert kl.sweep is sweep and kl.sweep_pivot is sweep_pivot
+    assert kl.sweep is sweep and kl.sweep_pivot is sweep_pivot and kl.sweep_iter is sweep_iter
 
 
 def test_one_row_per_configuration_and_seed():
@@ -155,6 +155,35 @@ def test_lost_worker_rows_are_not_persisted(tmp_path):
     CALLS.clear()
     again = sweep({"a": [1.0, 2.0, 3.0], "b": "x"}, task=standin, seeds=2, out=out, workers=0)
     assert len(CALLS) == len(lost) and (again["error"] == "").all()
+
+
+def test_sweep_iter_streams_rows_and_stops_early(tmp_path):
+    out = tmp_path / "r.csv"
+    with pytest.raises(ValueError, match="cooling"):
+        sweep_iter({"cooling": "fast"}, task=standin)  # checked at the call, not at next()
+    rows = sweep_iter({"a": [1.0, 2.0, 3.0], "b": "x"}, task=standin, seeds=2, out=out,
+                      workers=0)
+    first = next(rows)
+    assert first["a"] == 1.0 and first["seed"] == 0 and first["error"] == ""
+    assert len(read_results(out)) == 1  # written before it was yielded
+    second = next(rows)
+    rows.close()  # a stop is just not asking for more
+    assert len(CALLS) == 2 and second["seed"] == 1
+    assert len(read_results(out)) == 2
+    # the rest runs on the next call; the two finished rows are not run again
+    CALLS.clear()
+    rest = list(sweep_iter({"a": [1.0, 2.0, 3.0], "b": "x"}, task=standin, seeds=2, out=out,
+                           workers=0))
+    assert len(rest) == len(CALLS) == 4 and len(read_results(out)) == 6
+
+
+def test_sweep_iter_close_cancels_pool_runs(tmp_path):
+    out = tmp_path / "r.csv"
+    rows = sweep_iter({"a": [float(i) for i in range(12)], "delay": 0.2}, task=standin_pid,
+                      seeds=1, out=out, workers=2)
+    got = [next(rows), next(rows)]
+    rows.close()
+    assert len(got) == 2 and len(read_results(out)) == 2
 
 
 def test_failed_rows_are_kept_unless_retried(tmp_path):
