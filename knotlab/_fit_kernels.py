@@ -503,6 +503,29 @@ def lm(x0, jupp, degree, u, y_data, z_data, rational, lam0, wtol, alpha, eps, h,
 # --------------------------------------------------------------------------------------------
 # NURBS polish on the true residual, variables (P, s = log w)
 # --------------------------------------------------------------------------------------------
+@njit(cache=True, nogil=True, inline="always")
+def _rational_point(nb, w, pts, s0, nw, x):
+    """The NURBS point ``x`` ``(dim,)`` from the basis ``nb`` ``(degree + 1,)`` of the span whose
+    first control point is ``s0``; ``nw`` gets the rational basis ``nb * w / W``.
+
+    Returns the weight sum ``W``; if it is not positive, ``nw`` and ``x`` are incomplete.
+    """
+    big_w = 0.0
+    for a in range(nb.shape[0]):
+        nw[a] = nb[a] * w[s0 + a]
+        big_w += nw[a]
+    if not big_w > 0:
+        return big_w
+    for a in range(nb.shape[0]):
+        nw[a] /= big_w
+    for c in range(x.shape[0]):
+        acc = 0.0
+        for a in range(nb.shape[0]):
+            acc += nw[a] * pts[s0 + a, c]
+        x[c] = acc
+    return big_w
+
+
 @njit(cache=True, nogil=True)
 def polish_normal(spans, vals, degree, pts, logw, y_data, want_jac):
     """Cost ``sum |X_i - M_i|^2`` and, if ``want_jac``, ``(JtJ, Jtr)`` w.r.t. ``(P, log w)``.
@@ -525,19 +548,8 @@ def polish_normal(spans, vals, degree, pts, logw, y_data, want_jac):
     ressum = 0.0
     for i in range(m):
         s0 = spans[i] - p
-        big_w = 0.0
-        for a in range(p + 1):
-            nw[a] = vals[i, a] * w[s0 + a]
-            big_w += nw[a]
-        if not big_w > 0:
+        if not _rational_point(vals[i], w, pts, s0, nw, x) > 0:
             return np.inf, jtj, jtr, 0.0
-        for a in range(p + 1):
-            nw[a] /= big_w
-        for c in range(dim):
-            acc = 0.0
-            for a in range(p + 1):
-                acc += nw[a] * pts[s0 + a, c]
-            x[c] = acc
         for c in range(dim):
             r = x[c] - y_data[i, c]
             cost += r * r
@@ -605,19 +617,8 @@ def joint_normal(knots, degree, u, free, h, pts, logw, y_data):
         s = find_span(knots, p, u[i])
         basis_funs(knots, p, s, u[i], nb, work)
         s0 = s - p
-        big_w = 0.0
-        for a in range(p + 1):
-            nw[a] = nb[a] * w[s0 + a]
-            big_w += nw[a]
-        if not big_w > 0:
+        if not _rational_point(nb, w, pts, s0, nw, x) > 0:
             return np.inf, jtj, jtr, colsum, ressum
-        for a in range(p + 1):
-            nw[a] /= big_w
-        for c in range(dim):
-            acc = 0.0
-            for a in range(p + 1):
-                acc += nw[a] * pts[s0 + a, c]
-            x[c] = acc
         # entries of this point's Jacobian rows (one row per coordinate)
         e = 0
         for a in range(p + 1):
