@@ -140,7 +140,7 @@ def _every(sampler: Any, ndim: int, ticks: int, n_points: int) -> int:
 
 
 def _run(sampler, problem, schedule, seed, every, k, budget):
-    """Consume states up to ``budget`` evaluations; -> (states, seconds, exhausted)."""
+    """Consume states up to ``budget`` evaluations; -> (states, seconds)."""
     rng = np.random.default_rng(seed)
     states = []
     start = time.perf_counter()
