@@ -15,7 +15,8 @@ worker process died is returned with ``error="worker lost: ..."`` but not writte
 rerun tries it again). With ``out=``
 every row is appended to a CSV file as soon as it finishes (one ``write`` per row, flushed), so
 an interrupted sweep keeps what it finished and a rerun skips the configurations already in the
-file (the key is the parameters plus the seed).
+file (the key is the parameters plus the seed). :func:`sweep_iter` is the same sweep as a
+generator of rows as they finish (for live views); :func:`sweep` runs it to the end.
 
 Examples
 --------

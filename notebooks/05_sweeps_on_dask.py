@@ -91,6 +91,21 @@ print(len(more), "rows in the table;", len(read_results(out)), "in the file;",
       "new runs:", len(more) - len(df))
 
 # %% [markdown]
+# ## Rows as they finish
+#
+# `kl.sweep_iter` is the same sweep as a generator: each row arrives as its run finishes
+# (already written to `out`), so a live view can update, and stopping early is just not
+# asking for more.
+
+# %%
+best = float("inf")
+for row in kl.sweep_iter({"shape": "wave", "cooling": 0.99, "t0": [0.5, 2.0, 8.0]}, seeds=2,
+                         client=client):
+    best = min(best, row["energy"])
+    print(f"t0={row['t0']:<4} seed={row['seed']}  energy {row['energy']:.2f}  "
+          f"best so far {best:.2f}")
+
+# %% [markdown]
 # ## A failed run is a row
 #
 # A bad parameter value for one configuration does not end the sweep; its row carries the
