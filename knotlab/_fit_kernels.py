@@ -504,25 +504,24 @@ def lm(x0, jupp, degree, u, y_data, z_data, rational, lam0, wtol, alpha, eps, h,
 # NURBS polish on the true residual, variables (P, s = log w)
 # --------------------------------------------------------------------------------------------
 @njit(cache=True, nogil=True, inline="always")
-def _rational_point(nb, w, pts, s0, nw, x):
-    """The NURBS point ``x`` ``(dim,)`` from the basis ``nb`` ``(degree + 1,)`` of the span whose
-    first control point is ``s0``; ``nw`` gets the rational basis ``nb * w / W``.
+def _rational_point(nb, row, p, w, pts, s0, nw, x):
+    """The NURBS point ``x`` ``(dim,)`` from the basis ``nb[row]`` ``(p + 1,)`` of the span whose
+    first control point is ``s0``; ``nw`` gets the rational basis ``nb[row] * w / W``.
 
     Returns the weight sum ``W``; if it is not positive, ``nw`` and ``x`` are incomplete.
     """
     big_w = 0.0
-    for a in range(nb.shape[0]):
-        nw[a] = nb[a] * w[s0 + a]
+    for a in range(p + 1):
+        nw[a] = nb[row, a] * w[s0 + a]
         big_w += nw[a]
-    if not big_w > 0:
-        return big_w
-    for a in range(nb.shape[0]):
-        nw[a] /= big_w
-    for c in range(x.shape[0]):
-        acc = 0.0
-        for a in range(nb.shape[0]):
-            acc += nw[a] * pts[s0 + a, c]
-        x[c] = acc
+    if big_w > 0:
+        for a in range(p + 1):
+            nw[a] /= big_w
+        for c in range(x.shape[0]):
+            acc = 0.0
+            for a in range(p + 1):
+                acc += nw[a] * pts[s0 + a, c]
+            x[c] = acc
     return big_w
 
 
@@ -548,7 +547,7 @@ def polish_normal(spans, vals, degree, pts, logw, y_data, want_jac):
     ressum = 0.0
     for i in range(m):
         s0 = spans[i] - p
-        if not _rational_point(vals[i], w, pts, s0, nw, x) > 0:
+        if not _rational_point(vals, i, p, w, pts, s0, nw, x) > 0:
             return np.inf, jtj, jtr, 0.0
         for c in range(dim):
             r = x[c] - y_data[i, c]
@@ -605,7 +604,8 @@ def joint_normal(knots, degree, u, free, h, pts, logw, y_data):
         lo[k] = np.searchsorted(u, kts[k, j - p - 1], side="left")
         hi[k] = np.searchsorted(u, kts[k, j + p + 1], side="right")
     work = np.empty((2, p + 1))
-    nb = np.empty(p + 1)
+    nb2 = np.empty((1, p + 1))
+    nb = nb2[0]
     nw = np.empty(p + 1)
     x = np.empty(dim)
     xk = np.empty(dim)
@@ -617,7 +617,7 @@ def joint_normal(knots, degree, u, free, h, pts, logw, y_data):
         s = find_span(knots, p, u[i])
         basis_funs(knots, p, s, u[i], nb, work)
         s0 = s - p
-        if not _rational_point(nb, w, pts, s0, nw, x) > 0:
+        if not _rational_point(nb2, 0, p, w, pts, s0, nw, x) > 0:
             return np.inf, jtj, jtr, colsum, ressum
         # entries of this point's Jacobian rows (one row per coordinate)
         e = 0
