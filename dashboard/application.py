@@ -1,13 +1,16 @@
-"""knotlab dashboard: ``panel serve dashboard/app.py`` (or ``make run``).
+"""The knotlab dashboard's page, :class:`KnotlabApp` (served by ``dashboard/app.py``).
 
-Every browser session runs this script and gets its own :class:`KnotlabApp`: its own models,
-worker threads, streams and periodic callback. Nothing mutable lives at module level; the only
+Every browser session runs ``app.py`` and gets its own :class:`KnotlabApp`: its own models,
+worker threads, plots and periodic callback. (This is a regular module, not the served
+script: Bokeh clears a script's globals when its session ends, so the session-end callback
+would lose them.) Nothing mutable lives at module level; the only
 process-wide thing is a one-off warm-up thread (it loads knotlab's compiled kernels from the
 numba cache so the first Run starts at once), guarded through ``pn.state.cache``.
 """
 
 from __future__ import annotations
 
+import logging
 import os
 import sys
 import tempfile
@@ -18,19 +21,23 @@ from typing import Any, ClassVar
 import panel as pn
 import param
 
-if __package__ in (None, ""):  # run as a script by `panel serve dashboard/app.py`
-    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-from dashboard.compare_view import CompareView
-from dashboard.fairing_view import FairingView
-from dashboard.fit_view import FitView
-from dashboard.models import dump_state, report_state
-from dashboard.sweep_view import SweepView
+from .compare_view import CompareView
+from .fairing_view import FairingView
+from .fit_view import FitView
+from .models import dump_state, report_state
+from .sweep_view import SweepView
 
 __all__ = ["KnotlabApp", "create_app"]
 
 TICK_MS = 80  # >= 12 plot updates per second while a run streams
 TICK_LOG = os.environ.get("KNOTLAB_TICK_LOG", "")
+LOG = logging.getLogger("knotlab.dashboard")
+if not LOG.handlers:  # the server log (stderr), like Bokeh's own lines
+    _handler = logging.StreamHandler()
+    _handler.setFormatter(logging.Formatter("%(asctime)s %(message)s"))
+    LOG.addHandler(_handler)
+    LOG.setLevel(logging.INFO)
+    LOG.propagate = False
 
 ABOUT = """
 **knotlab** moves the knots of a NURBS so that the curve becomes fairer
@@ -41,24 +48,33 @@ Press **Run**, watch the energy fall; **Stop** pauses, **Run** resumes, **Reset*
 """
 
 
+def preload() -> None:
+    """Run tiny fairing, patch and fit problems: loads knotlab's compiled kernels (numba cache).
+
+    ``panel serve --setup dashboard/warmup.py`` calls this before the server listens.
+    """
+    from knotlab import shapes
+    from knotlab.data import w_form
+    from knotlab.fairing import fair
+    from knotlab.fit import fit
+
+    fair(shapes.curve("wave"), cooling=0.9, rng=0, every=5)
+    fair(shapes.surface("gauss"), cooling=0.8, rng=0, every=5)
+    t, y = w_form(n=30, rng=0)
+    fit(t, y, n_knots=2, rng=0, n_starts=1)
+
+
 def warm_up() -> None:
-    """Load the compiled kernels (numba cache) once per server process, in the background."""
+    """:func:`preload` once per server process, in the background (if --setup did not)."""
     if pn.state.cache.setdefault("knotlab-warm-up", threading.Event()).is_set():
         return
-    flag = pn.state.cache["knotlab-warm-up"]
-    flag.set()
+    pn.state.cache["knotlab-warm-up"].set()
 
     def run() -> None:
         try:
-            from knotlab import fairing, shapes
-
-            fairing.fair(shapes.curve("wave"), cooling=0.9, rng=0, every=5)
-            from knotlab import data, fit
-
-            t, y = data.w_form(n=30, rng=0)
-            fit.fit(t, y, n_knots=2, rng=0)
+            preload()
         except Exception:  # warm-up is best effort; real errors show in the page
-            pass
+            LOG.exception("knotlab warm-up failed")
 
     threading.Thread(target=run, name="knotlab-warm-up", daemon=True).start()
 
@@ -121,7 +137,10 @@ class KnotlabApp(pn.viewable.Viewer):
             self._callback = None
 
     def _destroyed(self, session_context: Any) -> None:
+        running = [v.model for v in (self.fairing, self.fit) if v.model.running]
         self.close()
+        LOG.info("knotlab session %s closed; stopped %d running run(s)",
+                 getattr(session_context, "id", "?"), len(running))
 
     def _tab_changed(self, event: Any) -> None:
         self.sidebar.objects = [self._views[event.new].controls]
@@ -196,6 +215,3 @@ def create_app() -> KnotlabApp:
     return KnotlabApp().start()
 
 
-if pn.state.served:
-    pn.extension(notifications=False)
-    create_app().servable()

@@ -275,7 +275,7 @@ def test_compare_model_runs():
 
 # -- the views, built without a server -------------------------------------------------------
 def test_app_builds_and_ticks_without_a_server():
-    from dashboard.app import KnotlabApp
+    from dashboard.application import KnotlabApp
 
     app = KnotlabApp()
     app.__panel__()
@@ -300,7 +300,7 @@ def test_app_builds_and_ticks_without_a_server():
 
 
 def test_report_of_the_state_is_self_contained(tmp_path):
-    from dashboard.app import write_report
+    from dashboard.application import write_report
     from dashboard.models import report_state
 
     fm = _fast()

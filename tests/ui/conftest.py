@@ -29,6 +29,12 @@ CHROMIUM_ARGS = [
 ]
 
 
+# as in the Makefile's `run`: imports and kernels loaded before listening; a closed tab's
+# session (and its run) ends within about a second
+SERVE_FLAGS = ["--setup", "dashboard/warmup.py", "--check-unused-sessions", "1000",
+               "--unused-session-lifetime", "1000"]
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -47,23 +53,24 @@ def server():
     port = _free_port()
     cmd = [sys.executable, "-m", "panel", "serve", "dashboard/app.py", "--address", "127.0.0.1",
            "--port", str(port), f"--allow-websocket-origin=127.0.0.1:{port}",
-           f"--allow-websocket-origin=localhost:{port}", "--warm"]
+           f"--allow-websocket-origin=localhost:{port}", *SERVE_FLAGS]
     SCREENSHOTS.mkdir(exist_ok=True)
     log = open(SCREENSHOTS / "server.log", "w")  # closed below (screenshots/ is gitignored)
     start = time.perf_counter()
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT,
                             env=dict(os.environ, PYTHONUNBUFFERED="1"))
     try:
-        deadline = time.time() + 90
+        deadline = time.time() + 180  # a cold numba cache compiles in --setup
         while not _listening(port):
             if proc.poll() is not None:
                 pytest.fail(f"panel serve exited with {proc.returncode}; "
                             "see tests/ui/screenshots/server.log")
             if time.time() > deadline:
-                pytest.fail("panel serve did not listen within 90 s")
+                pytest.fail("panel serve did not listen within 180 s")
             time.sleep(0.1)
         yield {"url": f"http://127.0.0.1:{port}/app", "start": start,
-               "listening": time.perf_counter() - start}
+               "listening": time.perf_counter() - start,
+               "log": SCREENSHOTS / "server.log"}
     finally:
         proc.terminate()
         try:
@@ -101,6 +108,7 @@ class Page:
         self.page.on("pageerror", lambda exc: self.errors.append(f"pageerror: {exc}"))
         self.page.on("requestfailed", lambda r: self.errors.append(f"request failed: {r.url}"))
         self.url = url
+        self.closed = False
 
     def _console(self, msg) -> None:
         if msg.type == "error":
@@ -120,7 +128,9 @@ class Page:
         self.page.screenshot(path=str(SCREENSHOTS / f"{name}.png"))
 
     def close(self) -> None:
-        self.context.close()
+        if not self.closed:
+            self.context.close()
+            self.closed = True
 
 
 @pytest.fixture

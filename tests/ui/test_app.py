@@ -228,3 +228,19 @@ def test_report_download_opens_offline(app_page, tmp_path: Path, browser):
     ctx.close()
     assert errors == []
     assert p.errors == []
+
+
+def test_closing_the_tab_stops_its_run(app_page, server):
+    p = app_page()
+    p.open()
+    _slow_cooling(p.page)
+    _click(p.page, "▶ Run")
+    _wait_change(lambda: p.text(".iteration-value"), "0", timeout=5.0)
+    p.close()
+    deadline = time.time() + 20
+    line = ""
+    while time.time() < deadline and not line:
+        text = server["log"].read_text(errors="replace")
+        line = next((ln for ln in text.splitlines() if "stopped 1 running run" in ln), "")
+        time.sleep(0.25)
+    assert line, "the closed session's run was not stopped within 20 s"
