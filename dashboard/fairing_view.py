@@ -157,9 +157,11 @@ class FairingView(pn.viewable.Viewer):
             show_message(self.message, str(exc))
             return
         name = m.problem.split(": ", 1)[-1]
+        space = not m.is_patch and m.shape.dim == 3
         title = (f"{name} patch, oblique view: black lines at the knots" if m.is_patch
-                 else f"{name}: grey the original, black the current curve")
-        self.shape_plot.show(frame, m.is_patch, title)
+                 else f"{name}{' (oblique view)' if space else ''}: grey the original, "
+                      "black the current curve")
+        self.shape_plot.show(frame, m.is_patch, title, space=space)
 
     # -- events ---------------------------------------------------------------------------
     def tick(self) -> bool:

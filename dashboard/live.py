@@ -14,7 +14,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from bokeh.models import ColumnDataSource, Legend, LegendItem, Range1d, Span
+from bokeh.models import ColumnDataSource, Label, Legend, LegendItem, Range1d, Span
 from bokeh.plotting import figure
 
 from . import plots
@@ -108,7 +108,7 @@ class ShapePlot:
         fig.add_layout(self.legend, "below")
         self.figure = _style(fig)
 
-    def show(self, frame: dict[str, Any], patch: bool, title: str) -> None:
+    def show(self, frame: dict[str, Any], patch: bool, title: str, space: bool = False) -> None:
         """A new problem: all glyphs, the ranges and the title."""
         data = glyph_data(frame, patch)
         for key, src in self.sources.items():
@@ -132,8 +132,9 @@ class ShapePlot:
         self.r_orig.glyph.line_alpha = 0.45 if patch else 1.0
         self.r_net.glyph.line_alpha = 0.3 if patch else 0.6
         self.r_cp.glyph.size = 9 if patch else 17
-        self.figure.xaxis.axis_label = "" if patch else "x"
-        self.figure.yaxis.axis_label = "" if patch else "y"
+        flat = not (patch or space)  # a projected 3-D view has no x, y axes to name
+        self.figure.xaxis.axis_label = "x" if flat else ""
+        self.figure.yaxis.axis_label = "y" if flat else ""
 
     def update(self, frame: dict[str, Any], patch: bool, history: bool = False) -> None:
         """A new state: only the glyphs that move (the faded history when ``history``)."""
@@ -166,6 +167,12 @@ class TracePlots:
         a.add_layout(Span(location=0.8, dimension="width", line_color=plots.GREY,
                           line_dash="dashed"))
         self.energy, self.temperature, self.acceptance = (_style(f) for f in (e, t, a))
+        self.hints = []
+        for f in (e, t, a):  # an empty plot has no axes yet: say what will come
+            hint = Label(x=10, y=10, x_units="screen", y_units="screen",
+                         text="press ▶ Run", text_color=plots.GREY, text_font_size="15px")
+            f.add_layout(hint)
+            self.hints.append(hint)
 
     def set_label(self, label: str) -> None:
         self.energy.title.text = f"{label} against iteration"
@@ -173,6 +180,11 @@ class TracePlots:
 
     def clear(self) -> None:
         self.source.data = {k: np.zeros(0) for k in self.KEYS}
+        for hint in self.hints:
+            hint.visible = True
 
     def stream(self, chunk: dict[str, np.ndarray]) -> None:
+        if self.hints[0].visible:
+            for hint in self.hints:
+                hint.visible = False
         self.source.stream({k: chunk[k] for k in self.KEYS})
