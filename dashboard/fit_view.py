@@ -88,7 +88,7 @@ class FitView(pn.viewable.Viewer):
                   hv.opts.Curve(framewise=True)]
         self.fit_plot = hv.DynamicMap(plots.fit_plot, streams=[self.pipe]).opts(
             hv.opts.Overlay(min_height=420, title="Data, initial and current fit",
-                            legend_position="top_right", **opts), *follow)
+                            legend_position="top_left", **opts), *follow)
         self.rss_plot = hv.DynamicMap(self._rss_plot, streams=[self.buffer])
         self.residual_plot = hv.DynamicMap(plots.residual_plot, streams=[self.pipe]).opts(
             hv.opts.Overlay(height=220, title="Residuals (vertical lines: knots)", **opts),
