@@ -546,33 +546,10 @@ class CompareModel(param.Parameterized):
         return buf
 
 
-def _curve(cp: np.ndarray, w: np.ndarray, t: np.ndarray, degree: int) -> kl.NurbsCurve:
-    return kl.NurbsCurve(cp, weights=w, knots=t, degree=degree)
-
-
-def _surface(cp: np.ndarray, w: np.ndarray, tu: np.ndarray, tv: np.ndarray, du: int,
-             dv: int) -> kl.NurbsSurface:
-    return kl.NurbsSurface(cp, weights=w, knots_u=tu, knots_v=tv, degree_u=du, degree_v=dv)
-
-
-class _StatePickler(pickle.Pickler):
-    """Pickles curves and patches through their public constructors (they are immutable)."""
-
-    def reducer_override(self, obj: Any) -> Any:
-        if isinstance(obj, kl.NurbsCurve):
-            return _curve, (np.array(obj.control_points), np.array(obj.weights),
-                            np.array(obj.knots), obj.degree)
-        if isinstance(obj, kl.NurbsSurface):
-            return _surface, (np.array(obj.control_points), np.array(obj.weights),
-                              np.array(obj.knots_u), np.array(obj.knots_v), obj.degree_u,
-                              obj.degree_v)
-        return NotImplemented
-
-
 def dump_state(state: dict[str, Any], path: str) -> None:
     """Write a :func:`report_state` mapping to ``path`` (pickle; read with pickle.load)."""
     with open(path, "wb") as fh:
-        _StatePickler(fh, protocol=pickle.HIGHEST_PROTOCOL).dump(state)
+        pickle.dump(state, fh, protocol=pickle.HIGHEST_PROTOCOL)
 
 
 def report_state(fairing: FairingModel, fit: FitModel, compare: CompareModel) -> dict[str, Any]:

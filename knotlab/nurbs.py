@@ -426,6 +426,11 @@ class NurbsCurve:
         w = q[:, -1]
         return NurbsCurve._trusted(q[:, :-1] / w[:, None], w, t, p)
 
+    def __reduce__(self):
+        # immutable: rebuild through the trusted constructor (pickle, Dask, process pools)
+        return (NurbsCurve._trusted, (np.array(self.control_points), np.array(self.weights),
+                                      np.array(self.knots), self.degree))
+
     # ----- conversions ----------------------------------------------------------------------
     def to_scipy(self):
         """``scipy.interpolate.BSpline`` of this (non-rational) curve.
@@ -544,6 +549,11 @@ class NurbsSurface:
         s._set(np.asarray(p, float), np.asarray(w, float), np.asarray(tu, float),
                np.asarray(tv, float), du, dv)
         return s
+
+    def __reduce__(self):
+        return (NurbsSurface._trusted, (np.array(self.control_points), np.array(self.weights),
+                                        np.array(self.knots_u), np.array(self.knots_v),
+                                        self.degree_u, self.degree_v))
 
     def __setattr__(self, name: str, value: Any) -> None:
         raise AttributeError(f"NurbsSurface is immutable; use with_knots() ({name})")

@@ -333,6 +333,23 @@ def test_evaluation_outside_domain_raises():
     np.testing.assert_array_equal(c.evaluate([3.0 + tiny, -tiny]), c.evaluate([3.0, 0.0]))
 
 
+def test_pickle_round_trip():
+    """Curves and patches travel to process pools and Dask workers unchanged."""
+    import pickle
+
+    rng = np.random.default_rng(3)
+    c = NurbsCurve(rng.normal(size=(7, 3)), rng.uniform(0.5, 2, 7), degree=3)
+    c2 = pickle.loads(pickle.dumps(c))
+    assert c2 == c and c2.domain == c.domain
+    u = np.linspace(*c.domain, 11)
+    np.testing.assert_array_equal(c2.evaluate(u), c.evaluate(u))
+    s = NurbsSurface(rng.normal(size=(5, 4, 3)), rng.uniform(0.5, 2, (5, 4)), degree_v=2)
+    s2 = pickle.loads(pickle.dumps(s))
+    np.testing.assert_array_equal(s2.evaluate([0, 1.5], [0, 2]), s.evaluate([0, 1.5], [0, 2]))
+    with pytest.raises(AttributeError, match="immutable"):
+        c2.degree = 2
+
+
 def test_immutable():
     p = np.arange(12.0).reshape(6, 2)
     w = np.ones(6)
