@@ -558,15 +558,28 @@ figure{margin:1em 0}figcaption{font-size:.85em;color:#555;max-width:900px}
 
 
 def _bokeh_assets(models: Sequence[Any]) -> str:
-    from bokeh.resources import INLINE
+    """BokehJS and its CSS as inline ``<script>``/``<style>`` text, and nothing by reference.
 
+    Always ``Resources(mode="inline")``, whatever ``BOKEH_RESOURCES``/``bokeh.settings`` or
+    Panel set. Bokeh adds to any bundle the ``__javascript__``/``__css__`` URLs of EVERY model
+    class registered in the process (not only those in ``models``); once Panel is imported
+    (and its Tabulator, ESM models loaded, as in ``panel serve``) these are links relative to
+    Panel's server (``static/extensions/panel/...``) that a saved file cannot load. The report
+    uses Bokeh's own models only, so those references are dropped: only inline code is kept.
+    """
+    from bokeh.core.templates import CSS_RESOURCES, JS_RESOURCES
+    from bokeh.resources import Resources
+
+    inline = Resources(mode="inline")
     try:
         from bokeh.embed.bundle import bundle_for_objs_and_resources
 
-        bundle = bundle_for_objs_and_resources(list(models), INLINE)
-        return bundle.scripts() + bundle._render_css()
+        bundle = bundle_for_objs_and_resources(list(models), inline)
+        js_raw, css_raw = bundle.js_raw, bundle.css_raw
     except Exception:  # API moved: ship the whole inline bundle instead
-        return INLINE.render()
+        js_raw, css_raw = inline.js_raw, inline.css_raw
+    return (JS_RESOURCES.render(js_raw=js_raw, js_files=[])
+            + CSS_RESOURCES.render(css_raw=css_raw, css_files=[]))
 
 
 def _render(doc: _Doc, title: str, subtitle: str) -> str:

@@ -186,3 +186,25 @@ def test_failed_section_is_shown_and_strict_raises(tmp_path, capsys):
     assert (tmp_path / "r3.html").is_file()
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "section" in err[0]
+
+
+def test_report_stays_offline_in_a_process_that_imported_panel(tmp_path, monkeypatch):
+    # `panel serve` imports Panel's models (Tabulator, ESM, ...) whose __javascript__/__css__
+    # are links relative to Panel's server; Bokeh puts EVERY registered model's links into a
+    # bundle. Reproduce that state (and a hostile BOKEH_RESOURCES) in this process.
+    import panel as pn
+    import panel.models.tabulator  # registers a model with external CSS and JS
+    from bokeh.resources import INLINE
+    from panel.io.resources import set_resource_mode
+
+    monkeypatch.setenv("BOKEH_RESOURCES", "server")
+    pn.extension()
+    wave = kl.shapes.curve("wave")
+    state = {"title": "Dashboard", "fairing": kl.fair(wave, cooling=0.5, rng=0), "shape": wave}
+    with set_resource_mode("server"):
+        assert any("static/" in str(f) for f in INLINE.css_files + INLINE.js_files)  # reproduced
+        text = build_report(tmp_path / "r.html", state=state, sections=()).read_text("utf-8")
+    assert _LOADS.findall(text) == []
+    assert "static/extensions" not in text
+    assert "Bokeh.safely" in text and "bokeh.min.js" in text  # BokehJS itself is inline
+    assert len(re.findall(r'data-root-id="', text)) >= 1
