@@ -79,6 +79,11 @@ class FairingResult:
 
 
 def _sampler(sampler: Any, move: str, sweeps: int, step: float | None, blocks: Any) -> Any:
+    metropolis = isinstance(sampler, str) and sampler == "metropolis"
+    if not metropolis and not (isinstance(sweeps, int | np.integer) and sweeps == 1):
+        raise ValueError(f"sweeps={sweeps!r} applies to sampler='metropolis' only (Metropolis "
+                         f"steps per temperature), got sampler={sampler!r}; an ensemble's "
+                         "budget is its walkers times its iterations")
     if isinstance(sampler, str):
         if sampler == "metropolis":
             return Metropolis(move=move, sweeps=sweeps, step=step, blocks=blocks)
@@ -192,7 +197,9 @@ def fair(
     every : int, optional
         Iterations per trace entry (and per compiled chunk), default 100.
     move, sweeps, step, blocks
-        :class:`~knotlab.anneal.Metropolis` options (``sampler="metropolis"`` only).
+        :class:`~knotlab.anneal.Metropolis` options (``sampler="metropolis"`` only;
+        ``move``/``step`` also shape ``t0="auto"``). ``sweeps`` other than 1 with another
+        sampler is a ValueError.
     **options
         Metric options (``dt``, ``tessellation``, ``point``, ...).
 
@@ -203,7 +210,8 @@ def fair(
     Raises
     ------
     ValueError
-        Unknown metric or sampler (listing the valid names), cooling outside (0, 1),
+        Unknown metric or sampler (listing the valid names), ``sweeps != 1`` with a sampler
+        other than ``"metropolis"``, cooling outside (0, 1),
         ``t0 <= 0``, ``t_min >= t0``, ``bound <= 0``, a NaN energy.
     """
     start = time.perf_counter()

@@ -249,6 +249,20 @@ def test_too_few_walkers_for_problem():
         list(EnsembleSampler().states(Quadratic(1), GeometricCooling(1.0, 0.9, 0.1), every=0))
 
 
+def test_sweeps_is_for_metropolis_only():
+    wave = kl.shapes.curve("wave")
+    for sampler in ("emcee", EnsembleSampler()):
+        with pytest.raises(ValueError, match=r"sweeps=3 applies to sampler='metropolis' only"):
+            kl.fair(wave, sampler=sampler, sweeps=3, cooling=0.5, rng=0)
+        with pytest.raises(ValueError, match="sweeps=3"):
+            kl.fair_states(wave, sampler=sampler, sweeps=3, cooling=0.5, rng=0)
+    # the default (1) is fine with emcee, and sweeps still means something for Metropolis
+    assert kl.fair(wave, sampler="emcee", cooling=0.5, rng=0, every=5).n_iterations > 0
+    one = kl.fair(wave, cooling=0.5, rng=0, sweeps=1)
+    three = kl.fair(wave, cooling=0.5, rng=0, sweeps=3)
+    assert three.n_evaluations > one.n_evaluations
+
+
 @pytest.mark.parametrize("name", ["gauss", "wave"])
 def test_fair_with_emcee(name):
     shape = kl.shapes.curve(name)
