@@ -10,9 +10,11 @@ numba cache so the first Run starts at once), guarded through ``pn.state.cache``
 
 from __future__ import annotations
 
+import asyncio
+import io
 import logging
 import os
-import sys
+import shutil
 import tempfile
 import threading
 import time
@@ -24,7 +26,7 @@ import param
 from .compare_view import CompareView
 from .fairing_view import FairingView
 from .fit_view import FitView
-from .models import dump_state, report_state
+from .models import report_state
 from .sweep_view import SweepView
 
 __all__ = ["KnotlabApp", "create_app"]
@@ -152,9 +154,23 @@ class KnotlabApp(pn.viewable.Viewer):
             state["sweep"] = self.sweep.model.table
         return state
 
-    def _report(self) -> str:
-        """Write the report of the current state; returns the file's path."""
-        return write_report(self.report_state())
+    async def _report(self) -> io.BytesIO:
+        """The report of the current state (the FileDownload callback).
+
+        The state is read here, on the session's thread; the report is built in a worker
+        thread, so the page (and a running run's plots) stays live meanwhile.
+        """
+        state = self.report_state()
+        t = time.perf_counter()
+        path = await asyncio.to_thread(write_report, state)
+        try:
+            with open(path, "rb") as fh:
+                data = io.BytesIO(fh.read())
+        finally:
+            shutil.rmtree(os.path.dirname(path), ignore_errors=True)
+        LOG.info("knotlab report built in %.2f s (%d kB)", time.perf_counter() - t,
+                 len(data.getbuffer()) // 1024)
+        return data
 
     def __panel__(self) -> pn.template.FastListTemplate:
         return pn.template.FastListTemplate(
@@ -171,41 +187,18 @@ class KnotlabApp(pn.viewable.Viewer):
         )
 
 
-_REPORT_SCRIPT = """
-import pickle, sys
-import dashboard.models  # noqa: F401 (rebuilds the curves of the state)
-from knotlab.report import build_report
-with open(sys.argv[2], "rb") as fh:
-    state = pickle.load(fh)
-build_report(sys.argv[1], quick=True, state=state, sections=())
-"""
-
-
-def write_report(state: dict[str, Any], timeout: float = 120.0) -> str:
-    """``knotlab.report.build_report`` of the dashboard ``state`` in a fresh process.
+def write_report(state: dict[str, Any]) -> str:
+    """``knotlab.report.build_report`` of the dashboard ``state``; returns the file's path.
 
     Only the dashboard's own state goes in (the paper's experiments take too long for a
-    click; ``knotlab report`` writes the full report). A fresh process because a Python that
-    has imported Panel makes Bokeh bundle Panel's extension files, by relative URLs, into any
-    standalone page -- the report would not open offline.
-
-    Raises
-    ------
-    RuntimeError
-        When the report could not be written (the message has the last error line).
+    click; ``knotlab report`` writes the full report). In this process: ``build_report``
+    inlines BokehJS and drops the links to Panel's static files that Bokeh would otherwise
+    bundle, so the file opens offline. The file is written to a new temporary directory.
     """
-    import subprocess
+    from knotlab.report import build_report
 
-    tmp = tempfile.mkdtemp(prefix="knotlab-report-")
-    out = os.path.join(tmp, "knotlab-report.html")
-    state_file = os.path.join(tmp, "state.pickle")
-    dump_state(state, state_file)
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    proc = subprocess.run([sys.executable, "-c", _REPORT_SCRIPT, out, state_file],
-                          capture_output=True, text=True, timeout=timeout, cwd=root)
-    if proc.returncode != 0:
-        lines = (proc.stderr or proc.stdout).strip().splitlines()
-        raise RuntimeError(f"the report failed: {lines[-1] if lines else proc.returncode}")
+    out = os.path.join(tempfile.mkdtemp(prefix="knotlab-report-"), "knotlab-report.html")
+    build_report(out, quick=True, state=state, sections=())
     return out
 
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 import io
 import json
 import os
-import pickle
 import tempfile
 import threading
 import time
@@ -32,7 +31,6 @@ __all__ = [
     "CompareModel",
     "FairingModel",
     "FitModel",
-    "dump_state",
     "parse_shape_upload",
     "report_state",
 ]
@@ -544,12 +542,6 @@ class CompareModel(param.Parameterized):
             self.table.to_csv(buf, index=False)
         buf.seek(0)
         return buf
-
-
-def dump_state(state: dict[str, Any], path: str) -> None:
-    """Write a :func:`report_state` mapping to ``path`` (pickle; read with pickle.load)."""
-    with open(path, "wb") as fh:
-        pickle.dump(state, fh, protocol=pickle.HIGHEST_PROTOCOL)
 
 
 def report_state(fairing: FairingModel, fit: FitModel, compare: CompareModel) -> dict[str, Any]:
