@@ -77,6 +77,9 @@ class FairingView(pn.viewable.Viewer):
             m.param.sweeps, name="Sweeps per temperature", sizing_mode="stretch_width")
         self.w_move = pn.widgets.RadioButtonGroup.from_param(
             m.param.move, name="Move", sizing_mode="stretch_width")
+        # sweeps and the move kind are Metropolis settings: an ensemble has neither
+        m.param.watch(self._sampler_settings, "sampler")
+        self._sampler_settings()
         self.w_seed = pn.widgets.IntInput.from_param(m.param.seed, name="Seed", width=120)
         self.w_speed = pn.widgets.Select(
             label="Animation speed", options=SPEEDS, value=m.delay, width=170)
@@ -228,6 +231,11 @@ class FairingView(pn.viewable.Viewer):
             show_message(self.message, "Upload a shape: JSON {\"control_points\": [[x, y], …], "
                          "\"weights\": […], \"degree\": 3} or CSV with columns x, y[, z][, w].",
                          "info")
+
+    def _sampler_settings(self, *events: Any) -> None:
+        metropolis = self.model.sampler == "metropolis"
+        self.w_sweeps.disabled = not metropolis
+        self.w_move.disabled = not metropolis
 
     def _t0_auto_changed(self, event: Any) -> None:
         self.w_t0.visible = self.t0_hint.visible = not event.new

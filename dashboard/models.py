@@ -266,8 +266,14 @@ class FairingModel(Runner):
             self.shape, metric=self.metric, sampler=self.sampler,
             cooling=float(self.cooling), t0=t0, k=float(self.k),
             t_min=t0 * float(self.t_min_ratio), bound=float(self.bound), rng=rng,
-            every=int(self.every), move=self.move, sweeps=int(self.sweeps),
+            every=int(self.every), **self._metropolis_settings(),
         )
+
+    def _metropolis_settings(self) -> dict[str, Any]:
+        """``move`` and ``sweeps`` go to Metropolis only (the view disables them for emcee)."""
+        if self.sampler != "metropolis":
+            return {}
+        return {"move": self.move, "sweeps": int(self.sweeps)}
 
     def _record(self, state: Any) -> dict[str, float]:
         return {k: float(getattr(state, k)) for k in self.TRACE_KEYS}

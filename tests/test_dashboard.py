@@ -170,6 +170,17 @@ def test_emcee_sampler_runs():
     assert len(got) == 2 and got[-1].n_evaluations > 0
 
 
+def test_emcee_ignores_metropolis_settings_and_view_disables_them():
+    from dashboard.fairing_view import FairingView
+
+    view = FairingView(model=_fast(sweeps=3, move="all"))
+    assert not view.w_sweeps.disabled and not view.w_move.disabled
+    view.model.sampler = "emcee"
+    assert view.w_sweeps.disabled and view.w_move.disabled
+    got = view.model.step(2)  # sweeps=3 would be a ValueError for emcee in kl.fair
+    assert len(got) == 2 and view.model.status != "error"
+
+
 def test_readout_has_paper_fields():
     m = _fast()
     r = m.readout()
