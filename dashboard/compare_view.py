@@ -12,7 +12,7 @@ import param
 
 from . import plots
 from .models import CompareModel
-from .views import PLOT_OPTS, message_pane, show_message, status_badge
+from .views import PLOT_OPTS, ModelView, message_pane, show_message, status_badge
 
 __all__ = ["CompareView"]
 
@@ -25,12 +25,10 @@ tr:nth-child(even) td { background: #f4f6f9; }
 """
 
 
-class CompareView(pn.viewable.Viewer):
+class CompareView(ModelView):
     model = param.ClassSelector(class_=CompareModel)
 
     def __init__(self, **params: Any) -> None:
-        if "model" not in params:
-            params["model"] = CompareModel()
         super().__init__(**params)
         m = self.model
         self.w_problem = pn.widgets.Select.from_param(m.param.problem, name="Curve or patch",

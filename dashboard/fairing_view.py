@@ -14,6 +14,7 @@ from .live import ShapePlot, TracePlots
 from .models import METRIC_LABELS, OWN_SHAPE, FairingModel
 from .views import (
     READOUT_CSS,
+    ModelView,
     buttons,
     cooling_slider,
     hint,
@@ -33,14 +34,12 @@ HISTORY_EVERY = 5  # ticks between two faded snapshots
 SPEEDS = {"slow": 0.03, "lecture": 0.01, "fast": 0.002, "full speed": 0.0}
 
 
-class FairingView(pn.viewable.Viewer):
+class FairingView(ModelView):
     """Everything the Fairing tab shows; ``tick()`` pushes new states to the plots."""
 
     model = param.ClassSelector(class_=FairingModel)
 
     def __init__(self, **params: Any) -> None:
-        if "model" not in params:
-            params["model"] = FairingModel()
         super().__init__(**params)
         m = self.model
         self._ticks = 0

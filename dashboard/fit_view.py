@@ -16,6 +16,7 @@ from .models import FitModel
 from .views import (
     PLOT_OPTS,
     READOUT_CSS,
+    ModelView,
     buttons,
     hint,
     log_slider,
@@ -31,12 +32,10 @@ __all__ = ["FitView"]
 PLOT_EVERY = 0.3  # seconds between two updates of the fit plots while running
 
 
-class FitView(pn.viewable.Viewer):
+class FitView(ModelView):
     model = param.ClassSelector(class_=FitModel)
 
     def __init__(self, **params: Any) -> None:
-        if "model" not in params:
-            params["model"] = FitModel()
         super().__init__(**params)
         m = self.model
 

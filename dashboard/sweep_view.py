@@ -17,7 +17,7 @@ import panel as pn
 import param
 
 from .models import MAX_UPLOAD_BYTES, _shape_labels
-from .views import PLOT_OPTS, message_pane, show_message, status_badge
+from .views import PLOT_OPTS, ModelView, message_pane, show_message, status_badge
 
 __all__ = ["SweepModel", "SweepView"]
 
@@ -129,12 +129,10 @@ class SweepModel(param.Parameterized):
         return sweep_pivot(self.table, self.x, self.y, self.value)
 
 
-class SweepView(pn.viewable.Viewer):
+class SweepView(ModelView):
     model = param.ClassSelector(class_=SweepModel)
 
     def __init__(self, **params: Any) -> None:
-        if "model" not in params:
-            params["model"] = SweepModel()
         super().__init__(**params)
         m = self.model
         self.w_problem = pn.widgets.Select.from_param(m.param.problem, name="Curve",

@@ -12,6 +12,7 @@ import param
 from bokeh.models import CustomJSTickFormatter
 
 __all__ = [
+    "ModelView",
     "buttons",
     "cooling_slider",
     "labelled_select",
@@ -31,6 +32,19 @@ POW10_JS = """
     return (v >= 1e4 || v < 1e-3) ? v.toExponential(1) : v.toPrecision(3);
 """
 # (a Bokeh model belongs to one document: every widget gets its own formatter)
+
+
+class ModelView(pn.viewable.Viewer):
+    """A tab's view over one model object (its ``model`` parameter, a ClassSelector).
+
+    Each view gets a fresh model of that class unless one is passed, so two browser sessions
+    never share a model.
+    """
+
+    def __init__(self, **params: Any) -> None:
+        if "model" not in params:
+            params["model"] = type(self).param["model"].class_()
+        super().__init__(**params)
 
 
 def _link(widget: pn.widgets.Widget, model: param.Parameterized, name: str,
