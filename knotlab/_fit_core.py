@@ -293,23 +293,8 @@ def polish(data: Data, kn: np.ndarray, degree: int, y0: np.ndarray, spans: np.nd
     s = np.log(w)
     v = np.concatenate([(c[:, :-1] / w[:, None]).ravel(), s - s.mean()])
 
-    def at(v, want):
-        return FK.polish_normal(spans, vals, degree, v[: n * dim].reshape(n, dim),
-                                np.ascontiguousarray(v[n * dim:]), data.y, want)
-
-    cost, hmat, grad, _ = at(v, True)
-    mu, nu = 1e-6, 2.0
-    for _ in range(max_iter):
-        vn, out, mu, nu, _ = _damped_step(v, cost, hmat, grad, mu, nu, n * dim,
-                                          lambda w: at(w, False))
-        if vn is None:
-            break
-        cn = out[0]
-        done = cost - cn <= 1e-14 * cost or cn <= 1e-30
-        v = vn
-        cost, hmat, grad, _ = at(v, True)
-        if done:
-            break
+    v, cost = FK.polish_lm(spans, vals, degree, np.ascontiguousarray(v), n, data.y, LOG_WMAX,
+                           max_iter)
     pts = v[: n * dim].reshape(n, dim)
     w = np.exp(v[n * dim:])
     w = w / np.exp(np.mean(np.log(w)))

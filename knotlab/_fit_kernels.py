@@ -895,3 +895,69 @@ def jacobian_bspline(knots, degree, u, y_data, free, h, spans, vals, y, res):
             jtj[k, ll] = acc
             jtj[ll, k] = acc
     return jtj, jtr, colsum, n_solves
+
+
+@njit(cache=True, nogil=True)
+def polish_lm(spans, vals, degree, v0, n, y_data, log_wmax, max_iter):
+    """Levenberg-Marquardt on ``(P, log w)`` for the true NURBS residual (compiled loop).
+
+    ``v0`` ``(n*(dim+1),)``: control points (row-major) then log-weights. Marquardt scaling;
+    the damping ``mu`` grows by ``nu`` (doubling ``nu``) until a step lowers the cost or
+    ``nu >= 2**30``; a trial point's log-weights are centred and clipped to ``+-log_wmax``.
+    Stops when the relative decrease is below ``1e-14``, the cost below ``1e-30``, no step is
+    accepted, or after ``max_iter`` steps. Returns ``(v, cost)``; the cost never increases.
+    """
+    dim = y_data.shape[1]
+    w0 = n * dim
+    nv = v0.shape[0]
+    v = v0.copy()
+    cost, hmat, grad, _ = polish_normal(spans, vals, degree, v[:w0].reshape(n, dim),
+                                        np.ascontiguousarray(v[w0:]), y_data, True)
+    mu = 1e-6
+    nu = 2.0
+    vn = np.empty(nv)
+    for _ in range(max_iter):
+        dmax = 0.0
+        for r in range(nv):
+            dmax = max(dmax, hmat[r, r])
+        floor = 1e-12 * max(dmax, 1e-300)
+        accepted = False
+        cn = np.inf
+        while nu < 2.0**30:
+            a = hmat.copy()
+            for r in range(nv):
+                a[r, r] += mu * max(hmat[r, r], floor)
+            ok = True
+            step = np.zeros(nv)
+            try:
+                step = np.linalg.solve(a, -grad)
+            except Exception:  # numba: a generic error on a singular a
+                ok = False
+            if ok:
+                for r in range(nv):
+                    vn[r] = v[r] + step[r]
+                mean = 0.0
+                for r in range(w0, nv):
+                    mean += vn[r]
+                mean /= nv - w0
+                for r in range(w0, nv):
+                    vn[r] = min(max(vn[r] - mean, -log_wmax), log_wmax)
+                if np.all(np.isfinite(vn)):
+                    cn = polish_normal(spans, vals, degree, vn[:w0].reshape(n, dim),
+                                       np.ascontiguousarray(vn[w0:]), y_data, False)[0]
+                    if np.isfinite(cn) and cn < cost:
+                        mu = max(mu / 3.0, 1e-12)
+                        nu = 2.0
+                        accepted = True
+                        break
+            mu *= nu
+            nu *= 2.0
+        if not accepted:
+            break
+        done = cost - cn <= 1e-14 * cost or cn <= 1e-30
+        v[:] = vn
+        cost, hmat, grad, _ = polish_normal(spans, vals, degree, v[:w0].reshape(n, dim),
+                                            np.ascontiguousarray(v[w0:]), y_data, True)
+        if done:
+            break
+    return v, cost

@@ -16,9 +16,15 @@ knots*), completed:
   knots: step ``1e-7`` of the domain; each column re-solves the band system updated only on the
   support window of the moved knot; ``J^T J`` is accumulated without storing ``J`` (for a
   B-spline through ``J = N Delta + E``, touching only the window entries). The Jacobian agrees
-  with central differences to ~1e-4 (tested). For a NURBS the search uses Elsässer's solution;
-  from the best knots, LM then refines knots, control points and weights together on the true
-  residual, so data sampled from a NURBS with as many knots are reproduced to rounding error.
+  with central differences to ~1e-4 (tested). For a NURBS the search uses Elsässer's solution,
+  whose ranking of knot vectors can differ from the true residual's (titanium: the knots it
+  prefers polish to rss 0.0017, FITPACK's evenly spread knots to 0.0012); so the final choice
+  is made on the true residual: the best four ends of the search, the start knots (``knots0``
+  or equidistant) and any seed are each fitted with their knots fixed (Elsässer, then the
+  polish), the best two of these get eight steps of LM on knots, control points and weights
+  together, and the better continues to convergence; the fit is the best of all these. A fit
+  is therefore never worse than :func:`fixed_knot_fit` on its start knots (tested), and data
+  sampled from a NURBS with as many knots are reproduced to rounding error.
 * **Global search** (``strategy="multistart"``, the default): LM in Jupp's log-gap variables
   (knots always ordered) from the equidistant knots and from random starts (Dirichlet gaps),
   each with a loose tolerance, then the best three to convergence; above 10 000 points the
@@ -26,7 +32,9 @@ knots*), completed:
   in the points). ``strategy="equidistant"`` is the paper's method (LM on the knots themselves
   from equidistant knots, the order kept by the penalty alone).
 * ``n_knots="auto"`` picks the number of interior knots by BIC (or GCV) and returns the curve of
-  the criterion.
+  the criterion. From the second count on, the first start is the previous count's fit with one
+  knot inserted (mid-span where the residual is largest; for a NURBS its coefficients, the same
+  curve, are a candidate too), so the rss never increases with the count.
 
 Units: ``alpha`` and ``eps`` act on the parameter domain mapped to ``[0, 1]`` (the paper's
 Remark 1) and on the points shifted to zero mean and scaled to unit RMS.
@@ -51,6 +59,9 @@ STRATEGIES = ("multistart", "equidistant")
 _FTOL_SCOUT = 1e-4  # relative cost decrease that ends a scouting start
 _N_REFINE = 3  # best scouting starts refined to convergence
 _MAX_ITER_SCOUT = 60
+_N_CANDIDATES = 4  # best ends of the search compared on the true residual (NURBS)
+_N_JOINT = 2  # best candidates refined jointly (knots, control points, weights) ...
+_JOINT_SCOUT, _JOINT_ITER = 8, 50  # ... for a few steps each, then the best to convergence
 _FTOL = 1e-6  # relative cost decrease that ends a converging run
 _MAX_ITER = 100
 _SUBSAMPLE = 10000  # above this many points the multi-start search runs on a thinned copy
@@ -278,29 +289,32 @@ def _random_start(rng: np.random.Generator, k: int, eps: float) -> np.ndarray:
 
 def _search(data: C.Data, n_knots: int, degree: int, rational: bool, alpha: float, eps: float,
             rng: np.random.Generator, strategy: str, n_starts: int, max_evaluations: int,
-            knots0: np.ndarray | None) -> Iterator[tuple]:
+            knots0: np.ndarray | None, seeds: tuple = ()) -> Iterator[tuple]:
     """Yields ``(start, theta, rss, n_solves, best_rss, coef)`` per LM iterate (normalised).
 
     ``coef`` is ``None`` during the search over the knots (the coefficients follow from the
-    knots), and the homogeneous coefficients in the final joint refinement of a NURBS, whose
-    iterates carry ``start = n_starts``.
+    knots), and the homogeneous coefficients in the final choice of a NURBS, whose records
+    carry ``start = n_starts`` and whose last record is the best (true residual). ``seeds``:
+    ``(theta, coef)`` pairs, knots with homogeneous NURBS coefficients on them, that are
+    candidates of the final choice. The start knots (``knots0`` or equidistant) are always
+    fitted on all the data, so the best record is never worse than them.
     """
     if n_knots == 0:
         y, rss = _fixed(data, np.empty(0), degree, rational)
         yield 0, np.empty(0), rss, 1, rss, (y if rational else None)
         return
     equi = np.arange(1, n_knots + 1) / (n_knots + 1)
-    first = equi if knots0 is None else knots0
+    first = start_knots = equi if knots0 is None else knots0
     mode = "raw" if strategy == "equidistant" else "jupp"
     starts = 1 if strategy == "equidistant" else n_starts
     offset = 0
-    if strategy == "multistart" and knots0 is None and data.m > _SUBSAMPLE:
+    if strategy == "multistart" and data.m > _SUBSAMPLE:
         # coarse to fine: the global search on an evenly thinned copy of the data, then LM on
         # all the data from its best knots (cost linear in m with a small constant)
         sub = data.subsample(_SUBSAMPLE)
         best_sub, best_rss = equi, np.inf
         for rec in _search(sub, n_knots, degree, rational, alpha, eps, rng, strategy,
-                           n_starts, max_evaluations, None):
+                           n_starts, max_evaluations, knots0):
             offset = rec[3]
             if rec[5] is not None or rec[2] < best_rss:
                 best_sub, best_rss = rec[1], (-np.inf if rec[5] is not None else rec[2])
@@ -342,17 +356,89 @@ def _search(data: C.Data, n_knots: int, degree: int, rational: bool, alpha: floa
                 yield s, prob.knots_of(xs[i]), float(rss[i]), int(solves[i]), best, None
             if xs.shape[0]:
                 ends.append((float(costs[-1]), s, xs[-1]))
-    if not rational or not ends:
+    # the final choice, on the true residual of the full data: the best few ends of the
+    # search, the start knots (``knots0`` or equidistant) and the caller's seeds
+    cands = _distinct([prob.knots_of(x) for _, _, x in sorted(ends, key=lambda e: e[0])],
+                      _N_CANDIDATES)
+    extra = [*seeds, (start_knots, None)]
+    if not rational:
+        # the search's rss is already the true one; only what it did not visit on all points
+        done = [] if offset else [start_knots]
+        for th, _ in extra:
+            if not any(_same(th, c) for c in [*cands, *done]):
+                done.append(th)
+                try:
+                    y, rss = _fixed(data, th, degree, False)
+                except ValueError:  # singular on these knots
+                    continue
+                best = min(best, rss)
+                yield starts, th, rss, prob.n_solves, best, None
         return
+    pool = []
+    for th, hint in [*((c, None) for c in cands), *extra]:
+        if hint is None and any(_same(th, q[0]) for q in pool):
+            continue
+        try:
+            y, rss = _fixed(data, th, degree, True)
+        except ValueError:  # singular on these knots
+            continue
+        if hint is not None:  # coefficients on these knots (a knot inserted), polished
+            kn = data.full_knots(th, degree)
+            spans = np.empty(data.m, dtype=np.int64)
+            vals = np.empty((data.m, degree + 1))
+            C.FK.basis_rows(kn, degree, data.u, spans, vals)
+            yh, rh = C.polish(data, kn, degree, hint, spans, vals)
+            if rh < rss:
+                y, rss = yh, rh
+        pool.append((th, y, rss))
+    pool.sort(key=lambda e: e[2])
     # a NURBS: the search used Elsässer's solution; finish on the true residual, knots,
-    # control points and weights together, from the best knots and their polished fit
-    _, s, xb = min(ends, key=lambda e: e[0])
-    theta = prob.knots_of(xb)
-    y0, _ = _fixed(data, theta, degree, True)
+    # control points and weights together: a few steps from each of the best candidates,
+    # then the best of those to convergence; the fit is the best record of all
     n0 = prob.n_solves
-    for th, y, rss, ne in C.joint_refine(data, theta, y0, degree, alpha, eps):
-        best = min(best, rss)
-        yield starts, th, rss, n0 + ne, best, y
+    top, last, scouts = None, None, []
+    for i, (th, y, rss) in enumerate(pool):
+        if i >= _N_JOINT:
+            steps = [(th, y, rss, 0)]
+        else:
+            steps = C.joint_refine(data, th, y, degree, alpha, eps,
+                                   max_iter=_JOINT_SCOUT if len(pool) > 1 else _JOINT_ITER)
+        for th_, y_, rss_, ne in steps:
+            best = min(best, rss_)
+            last = (starts, th_, rss_, n0 + ne, best, y_)
+            yield last
+            if top is None or rss_ < top[2]:
+                top = last
+        if i < _N_JOINT and last is not None:
+            scouts.append(last)
+        n0 = last[3] if last is not None else n0
+    if len(pool) > 1 and scouts:
+        _, th, _, _, _, y = min(scouts, key=lambda r: r[2])
+        for j, (th_, y_, rss_, ne) in enumerate(C.joint_refine(
+                data, th, y, degree, alpha, eps, max_iter=_JOINT_ITER - _JOINT_SCOUT)):
+            if j == 0:
+                continue  # the scout's last record
+            best = min(best, rss_)
+            last = (starts, th_, rss_, n0 + ne, best, y_)
+            yield last
+            if rss_ < top[2]:
+                top = last
+    if top is not None and top is not last:
+        yield (*top[:3], last[3], best, top[5])
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    return a.shape == b.shape and bool(np.all(np.abs(a - b) <= 1e-6))
+
+
+def _distinct(thetas: list[np.ndarray], limit: int) -> list[np.ndarray]:
+    out: list[np.ndarray] = []
+    for th in thetas:
+        if len(out) >= limit:
+            break
+        if not any(_same(th, o) for o in out):
+            out.append(th)
+    return out
 
 
 _WORK = 2e5  # default budget of the multi-start search, in units of m * n_knots * q^2 * 25
@@ -414,9 +500,10 @@ def fit_states(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
     """The free-knot search as a generator of :class:`FitState` (one per LM iterate).
 
     Same arguments as :func:`fit`. For ``n_knots="auto"`` the count is chosen first (see
-    :func:`fit`), then its search is streamed. For a NURBS the stream ends with the joint
-    refinement of knots, control points and weights (``start == n_starts``), whose last state
-    is :func:`fit`'s curve. Above 10 000 points the search on the thinned copy is not streamed,
+    :func:`fit`), then its search is streamed. For a NURBS the stream ends with the final
+    choice on the true residual (``start == n_starts``: the candidates' fixed-knot fits and
+    their joint refinement of knots, control points and weights), whose last state is
+    :func:`fit`'s curve. Above 10 000 points the search on the thinned copy is not streamed,
     only the LM steps on all the points.
     """
     degree, rational, alpha, eps, gen = _options(degree, rational, alpha, eps, strategy,
@@ -482,7 +569,8 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
     max_evaluations : int, optional
         Budget of linear solves (each Jacobian column is one); default unlimited.
     knots0 : array_like, shape (n_knots,), optional
-        First start instead of the equidistant knots.
+        First start instead of the equidistant knots. The fit is never worse than
+        :func:`fixed_knot_fit` on the first start.
     criterion : {"bic", "aic", "gcv"}
         For ``n_knots="auto"``.
     max_knots : int, optional
@@ -511,17 +599,24 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
         return _fit_auto(t, p, data, degree, rational, alpha, eps, gen, strategy, n_starts,
                          max_evaluations, criterion, max_knots, t0)
     _check_count(data, n_knots, degree)
+    th0 = _interior0(knots0, data, n_knots)
+    return _fit_n(t, data, n_knots, degree, rational, alpha, eps, gen, strategy, n_starts,
+                  max_evaluations, th0, (), t0)
+
+
+def _fit_n(t, data, n_knots, degree, rational, alpha, eps, gen, strategy, n_starts,
+           max_evaluations, th0, seeds, t0) -> FitResult:
+    """:func:`fit` for one count of knots (checked arguments; ``seeds`` see :func:`_search`)."""
     q = data.dim + (1 if rational else 0)
     ns = _default_starts(min(data.m, _SUBSAMPLE), n_knots, q) if n_starts is None else int(n_starts)
     budget = int(max_evaluations) if max_evaluations is not None else 10**9
-    th0 = _interior0(knots0, data, n_knots)
     rows: list[tuple] = []
     best_theta, best_rss, final = None, np.inf, None
     for rec in _search(data, n_knots, degree, rational, alpha, eps, gen, strategy, ns, budget,
-                       th0):
+                       th0, seeds):
         rows.append(rec)
         if rec[5] is not None:
-            final = rec  # the joint refinement of a NURBS: its last iterate is the fit
+            final = rec  # the final choice of a NURBS: its last record is the fit
         elif rec[2] < best_rss:
             best_rss, best_theta = rec[2], rec[1]
     if final is not None:
@@ -545,6 +640,31 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
                      time.perf_counter() - t0)
 
 
+def _insert_seed(data: C.Data, res: FitResult, eps: float, rational: bool
+                 ) -> tuple[np.ndarray, np.ndarray | None]:
+    """The knots of ``res`` plus one, and (NURBS) its curve's coefficients on them.
+
+    The new knot goes to the middle of the knot span (domain ends included) with the largest
+    residual sum of squares among spans wider than ``4 eps``; inserting a knot (Boehm) leaves
+    the curve unchanged, so the fit on the seed can only be as good or better.
+    """
+    theta = (res.knots - data.a) / data.width
+    edges = np.concatenate([[0.0], theta, [1.0]])
+    r2 = np.sum((res.curve.evaluate(data.t) - data.p) ** 2, axis=1)
+    span = np.clip(np.searchsorted(edges, data.u, side="right") - 1, 0, edges.size - 2)
+    ss = np.bincount(span, weights=r2, minlength=edges.size - 1)
+    ss[np.diff(edges) <= 4 * eps] = -1.0
+    j = int(np.argmax(ss))
+    new = 0.5 * (edges[j] + edges[j + 1])
+    th = np.sort(np.append(theta, new))
+    if not rational:
+        return th, None
+    c = res.curve.insert_knot(new * data.width + data.a)
+    w = c.weights
+    pts = (c.control_points - data.center) / data.scale
+    return th, np.hstack([pts * w[:, None], w[:, None]]).ravel()
+
+
 def _fit_auto(t, p, data, degree, rational, alpha, eps, gen, strategy, n_starts,
               max_evaluations, criterion, max_knots, t0) -> FitResult:
     distinct = np.unique(data.u).shape[0]
@@ -561,8 +681,12 @@ def _fit_auto(t, p, data, degree, rational, alpha, eps, gen, strategy, n_starts,
         # each count gets a third of the default starts
         m_eff = min(data.m, _SUBSAMPLE)
         ns = n_starts if n_starts is not None else max(1, _default_starts(m_eff, k, q) // 3)
-        r = fit(t, p, n_knots=k, degree=degree, rational=rational, alpha=alpha, eps=eps,
-                rng=gen, strategy=strategy, n_starts=ns, max_evaluations=max_evaluations)
+        # from the second count on, the previous fit with one knot inserted is the first
+        # start and a candidate, so the rss cannot increase with the count
+        seed = _insert_seed(data, results[-1], eps, rational) if results else None
+        r = _fit_n(t, data, k, degree, rational, alpha, eps, gen, strategy, ns,
+                   max_evaluations, None if seed is None else seed[0],
+                   () if seed is None or seed[1] is None else (seed,), time.perf_counter())
         aic, bic, gcv = _information(data, r.rss, k, degree, rational)
         value = {"bic": bic, "aic": aic, "gcv": gcv}[criterion]
         counts.append(k)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from scipy.interpolate import make_lsq_spline
+from scipy.interpolate import generate_knots, make_lsq_spline
 
 import knotlab as kl
 from knotlab import _fit_core as C
@@ -115,6 +115,50 @@ def test_titanium_equidistant_is_the_paper_method_and_worse():
     assert np.sum((equi.evaluate(x)[:, 0] - y) ** 2) == pytest.approx(1.526, abs=5e-4)
     assert 0.00773 < r.rss < 1.526
     assert r.trace["start"].max() == 0
+
+
+def _fitpack_knots(x, y, n_knots):
+    for t in generate_knots(x, y, k=3, s=1e-12 * np.sum(y**2)):
+        if len(t) - 8 == n_knots:
+            return t[4:-4]
+    raise AssertionError(f"FITPACK gave no knot vector with {n_knots} interior knots")
+
+
+def _rss(curve, t, p):
+    return float(np.sum((curve.evaluate(t) - np.reshape(p, (len(t), -1))) ** 2))
+
+
+@pytest.mark.parametrize("rational", [True, False])
+@pytest.mark.parametrize("case", ["titanium", "w_form"])
+def test_free_knots_never_worse_than_fixed_knots_on_the_start(case, rational):
+    if case == "titanium":
+        t, p = kl.data.titanium()
+        k0 = _fitpack_knots(t, p, 5)  # 835 .. 955: 0.00121 as a fixed-knot NURBS
+    else:
+        t, p = kl.data.w_form(rng=1)
+        k0 = np.quantile(t, [0.15, 0.35, 0.6, 0.85])
+    n = k0.size
+    equi = np.linspace(t.min(), t.max(), n + 2)[1:-1]
+    for knots0, start in ((k0, k0), (None, equi)):
+        r = kl.fit(t, p, n_knots=n, rational=rational, rng=0, knots0=knots0)
+        ref = _rss(kl.fixed_knot_fit(t, p, start, rational=rational), t, p)
+        assert r.rss <= ref * (1 + 1e-12), (knots0 is None, r.rss, ref)
+        assert r.rss == pytest.approx(_rss(r.curve, t, p), rel=1e-9)
+    if rational and case == "titanium":
+        assert r.rss < 0.0018  # the default call (equidistant start, 8 starts)
+        states = list(kl.fit_states(t, p, n_knots=n, rng=0, knots0=k0))
+        assert states[-1].rss == pytest.approx(
+            kl.fit(t, p, n_knots=n, rng=0, knots0=k0).rss, rel=1e-12)
+
+
+@pytest.mark.parametrize("rational", [False, True])
+def test_n_knots_auto_rss_non_increasing_in_the_count(rational):
+    x, y = kl.data.titanium()
+    r = kl.fit(x, y, n_knots="auto", rational=rational, rng=0, n_starts=2, max_knots=6)
+    rss = r.criterion["rss"]
+    assert list(r.criterion["n_knots"]) == list(range(len(rss))) and len(rss) >= 5
+    assert np.all(rss[1:] <= rss[:-1] * (1 + 1e-12)), rss
+    assert r.rss == pytest.approx(_rss(r.curve, x, y), rel=1e-9)
 
 
 def test_recovers_known_knots_from_noisy_bspline_data():
