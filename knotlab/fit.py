@@ -22,7 +22,8 @@ knots*), completed:
   is made on the true residual: the best four ends of the search, the start knots (``knots0``
   or equidistant) and any seed are each fitted with their knots fixed (Elsässer, then the
   polish), the best two of these get eight steps of LM on knots, control points and weights
-  together, and the better continues to convergence; the fit is the best of all these. A fit
+  together, and the better continues to convergence (above 10 000 points only the best is
+  refined); the fit is the best of all these. A fit
   is therefore never worse than :func:`fixed_knot_fit` on its start knots (tested), and data
   sampled from a NURBS with as many knots are reproduced to rounding error.
 * **Global search** (``strategy="multistart"``, the default): LM in Jupp's log-gap variables
@@ -397,22 +398,23 @@ def _search(data: C.Data, n_knots: int, degree: int, rational: bool, alpha: floa
     # then the best of those to convergence; the fit is the best record of all
     n0 = prob.n_solves
     top, last, scouts = None, None, []
+    n_joint = 1 if offset else min(_N_JOINT, len(pool))  # large data: only the best
     for i, (th, y, rss) in enumerate(pool):
-        if i >= _N_JOINT:
+        if i >= n_joint:
             steps = [(th, y, rss, 0)]
         else:
             steps = C.joint_refine(data, th, y, degree, alpha, eps,
-                                   max_iter=_JOINT_SCOUT if len(pool) > 1 else _JOINT_ITER)
+                                   max_iter=_JOINT_SCOUT if n_joint > 1 else _JOINT_ITER)
         for th_, y_, rss_, ne in steps:
             best = min(best, rss_)
             last = (starts, th_, rss_, n0 + ne, best, y_)
             yield last
             if top is None or rss_ < top[2]:
                 top = last
-        if i < _N_JOINT and last is not None:
+        if i < n_joint and last is not None:
             scouts.append(last)
         n0 = last[3] if last is not None else n0
-    if len(pool) > 1 and scouts:
+    if n_joint > 1 and scouts:
         _, th, _, _, _, y = min(scouts, key=lambda r: r[2])
         for j, (th_, y_, rss_, ne) in enumerate(C.joint_refine(
                 data, th, y, degree, alpha, eps, max_iter=_JOINT_ITER - _JOINT_SCOUT)):
