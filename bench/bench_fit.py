@@ -91,10 +91,10 @@ def main(quick=False):
 
     print("## Titanium (de Boor), 49 points, cubic, 5 free interior knots\n")
     rows = []
-    res, sec = timed(lambda: kl.fit(x, y, n_knots=5, rational=False))
+    res, sec = timed(lambda: kl.fit(x, y, n_knots=5, rational=False, rng=0))
     rows.append(("knotlab `fit(x, y, n_knots=5, rational=False)` (default multi-start)",
                  res.rss, sec, res.n_evaluations))
-    res_n, sec_n = timed(lambda: kl.fit(x, y, n_knots=5))
+    res_n, sec_n = timed(lambda: kl.fit(x, y, n_knots=5, rng=0))
     rows.append(("knotlab NURBS `fit(x, y, n_knots=5)`", res_n.rss, sec_n, res_n.n_evaluations))
     res_e, sec_e = timed(lambda: kl.fit(x, y, n_knots=5, rational=False,
                                         strategy="equidistant"))
