@@ -301,7 +301,3 @@ def format_table(rows: list[dict[str, Any]]) -> str:
                          f"{ch:>7.1f}%{r['iterations']:>12d}{r['seconds']:>9.2f}")
         lines.append("")
     return "\n".join(lines)
-
-
-if __name__ == "__main__":  # pragma: no cover
-    print(format_table(results_table()))
