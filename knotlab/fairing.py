@@ -1,6 +1,6 @@
 """Fairing by knot-vector annealing: :func:`fair` and its generator :func:`fair_states`.
 
-``python -m knotlab.fairing`` prints the results table of the paper's Tables 1 and 2 (see
+``knotlab fair --table`` prints the results table in the form of the paper's Tables 1 and 2 (see
 :func:`results_table`).
 """
 
