@@ -16,7 +16,7 @@ import numpy as np
 
 from .anneal import GeometricCooling, Metropolis, State, _check_k, _number, auto_temperature
 from .nurbs import NurbsCurve, NurbsSurface
-from .problem import FairingProblem
+from .problem import FairingProblem, check_bound
 
 __all__ = ["SAMPLERS", "FairingResult", "fair", "fair_states", "results_table"]
 
@@ -97,15 +97,25 @@ def _sampler(sampler: Any, move: str, sweeps: int, step: float | None, blocks: A
                      "or an object with a .states(problem, schedule, rng, every, k) method")
 
 
-def _setup(shape, metric, sampler, cooling, t0, k, t_min, bound, rng, every, move, sweeps, step,
-           blocks, options):
-    rng = np.random.default_rng(rng)
-    problem = FairingProblem(shape, metric, bound=bound, **options)
+def check_settings(*, cooling: Any = 0.999, t0: Any = "auto", k: Any = 1.0, t_min: Any = None,
+                   bound: Any = 0.5, every: Any = 100, sampler: Any = "metropolis",
+                   move: Any = "single", sweeps: Any = 1, step: Any = None,
+                   blocks: Any = None) -> Any:
+    """Check the settings of :func:`fair` that need no shape; return the sampler object.
+
+    :func:`fair` calls it first; a sweep calls it for every configuration before it runs any.
+
+    Raises
+    ------
+    TypeError, ValueError
+        Naming the setting and its bad value.
+    """
     _number("cooling", cooling)
     _number("k", k)
     if not 0.0 < cooling < 1.0:
         raise ValueError(f"cooling must lie in (0, 1), got {cooling!r}")
     _check_k(k)
+    check_bound(bound)
     if isinstance(every, bool) or not isinstance(every, int | np.integer) or every < 1:
         raise ValueError(f"every must be an integer >= 1, got {every!r}")
     smp = _sampler(sampler, move, sweeps, step, blocks)
@@ -115,6 +125,18 @@ def _setup(shape, metric, sampler, cooling, t0, k, t_min, bound, rng, every, mov
         if t_min is not None and (not isinstance(t_min, int | float | np.integer | np.floating)
                                   or t_min <= 0):
             raise ValueError(f"t_min must be a number > 0, got {t_min!r}")
+    else:
+        GeometricCooling(t0, cooling, t_min)
+    return smp
+
+
+def _setup(shape, metric, sampler, cooling, t0, k, t_min, bound, rng, every, move, sweeps, step,
+           blocks, options):
+    rng = np.random.default_rng(rng)
+    smp = check_settings(cooling=cooling, t0=t0, k=k, t_min=t_min, bound=bound, every=every,
+                         sampler=sampler, move=move, sweeps=sweeps, step=step, blocks=blocks)
+    problem = FairingProblem(shape, metric, bound=bound, **options)
+    if isinstance(t0, str):
         t0v = auto_temperature(problem, rng, 0.8, k, move=move, step=step)
         if t_min is not None and t_min >= t0v:
             raise ValueError(

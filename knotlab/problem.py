@@ -37,6 +37,15 @@ def private_copy(P: tuple) -> tuple:
     return (*P[:7], P[7].copy(), P[8].copy(), *P[9:])
 
 
+def check_bound(bound: Any) -> float:
+    """``bound`` as a float; a ``TypeError``/``ValueError`` unless it is a finite number > 0."""
+    if isinstance(bound, bool) or not isinstance(bound, int | float | np.integer | np.floating):
+        raise TypeError(f"bound must be a number, got {bound!r}")
+    if not np.isfinite(bound) or bound <= 0:
+        raise ValueError(f"bound must be finite and > 0, got {bound!r}")
+    return float(bound)
+
+
 class FairingProblem:
     """Energy of a curve or patch as a function of its free knots.
 
@@ -71,12 +80,7 @@ class FairingProblem:
                  bound: float = 0.5, **metric_options: Any) -> None:
         self.shape = _check_shape(shape)
         self.metric = check_metric(metric, shape)
-        if isinstance(bound, bool) or not isinstance(bound, int | float | np.integer
-                                                     | np.floating):
-            raise TypeError(f"bound must be a number, got {bound!r}")
-        if not np.isfinite(bound) or bound <= 0:
-            raise ValueError(f"bound must be finite and > 0, got {bound!r}")
-        self.bound = float(bound)
+        self.bound = check_bound(bound)
         self.metric_options = dict(metric_options)
         x0 = free_knots(shape)
         if x0.shape[0] == 0:

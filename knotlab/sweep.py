@@ -28,6 +28,7 @@ Examples
 from __future__ import annotations
 
 import csv
+import inspect
 import io
 import itertools
 import json
@@ -233,6 +234,26 @@ def _check_names(task: Any, grid: Mapping[str, Any]) -> None:
                 raise ValueError(f"grid[{name!r}] has an unknown value {v!r}; known: "
                                  f"{', '.join(known)}" + (" or a CSV path" if name == "data"
                                                          else ""))
+
+
+def _check_settings(task: Any, configs: list[dict[str, Any]]) -> None:
+    """Values that no run could take (cooling 2, t0 -1, ...), refused before anything runs."""
+    if task != "fair":
+        return
+    from .fairing import check_settings
+
+    settings = set(inspect.signature(check_settings).parameters)
+    seen: set[str] = set()
+    for cfg in configs:
+        given = {k: v for k, v in cfg.items() if k in settings}
+        key = repr(sorted(given.items()))
+        if key in seen:
+            continue
+        seen.add(key)
+        try:
+            check_settings(**given)
+        except (TypeError, ValueError) as exc:
+            raise type(exc)(f"grid: {exc} (in the configuration {given})") from None
 
 
 def _grid(grid: Mapping[str, Any]) -> tuple[list[str], list[dict[str, Any]]]:
@@ -628,6 +649,7 @@ def _plan(grid, task, seeds, out, workers, scheduler, client, executor, retry_fa
         raise ValueError(f"task must be 'fair', 'fit' or a callable, got {task!r}")
     names, configs = _grid(grid)
     _check_names(task, grid)
+    _check_settings(task, configs)
     seed_list = _seeds(seeds)
     given = [n for n, v in (("scheduler", scheduler), ("client", client),
                             ("executor", executor)) if v is not None]

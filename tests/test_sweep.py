@@ -216,6 +216,21 @@ def test_unknown_names_fail_before_running(grid, task, match):
 
 
 @pytest.mark.parametrize(
+    ("grid", "match"),
+    [({"shape": "wave", "cooling": [0.99, 2.0]}, r"cooling must lie in \(0, 1\), got 2.0"),
+     ({"shape": "wave", "bound": [0.5, 0.0]}, "bound must be finite and > 0"),
+     ({"shape": "wave", "t0": [1.0], "t_min": [5.0]}, "t_min"),
+     ({"shape": "wave", "sampler": "emcee", "sweeps": [1, 3]}, "sweeps=3 applies")],
+)
+def test_impossible_settings_fail_before_any_run(grid, match, tmp_path):
+    """A value no run could take is the caller's error, not a column of failed rows."""
+    out = tmp_path / "r.csv"
+    with pytest.raises(ValueError, match=match):
+        sweep(grid, task="fair", workers=0, out=out)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
     ("kwargs", "match"),
     [
         ({"grid": {"cooling": ["fast"]}}, "cooling"),
