@@ -58,6 +58,7 @@ def test_report_is_one_offline_file(report):
     assert n_roots >= 8
     # the atomic write left no temporary file and replaced the old one
     assert [p.name for p in path.parent.iterdir() if p.name.endswith(".tmp")] == []
+    assert path.stat().st_mode & 0o777 == 0o644  # readable by others, like any saved file
 
 
 def test_report_has_every_table(report):
