@@ -75,14 +75,16 @@ class CompareView(ModelView):
                 y = np.asarray(tr["best_energy"], dtype=float)
                 first = seed == _first_seed(traces, sampler)
                 curves.append(hv.Curve((x, y), "energy evaluations", "best energy",
-                                       label=sampler if first else "").opts(
-                    color=SAMPLER_COLOURS.get(sampler, plots.INK), line_width=2.5,
-                    alpha=0.85))
+                                       label=f"{sampler}: each seed" if first else "").opts(
+                    color=SAMPLER_COLOURS.get(sampler, plots.INK), line_width=1,
+                    alpha=0.45))
+            curves += plots.quantile_elements(traces, SAMPLER_COLOURS)
         if not curves:
             curves = [hv.Curve([], "energy evaluations", "best energy")]
         return hv.Overlay(curves).opts(
             responsive=True, min_height=430, show_grid=True, legend_position="top_right",
-            title="Best energy against energy evaluations (one line per seed)", **PLOT_OPTS)
+            title="Best energy against evaluations: median, quartiles (band), each seed (thin)",
+            **PLOT_OPTS)
 
     def tick(self) -> bool:
         m = self.model

@@ -27,6 +27,7 @@ __all__ = [
     "fit_plot",
     "patch_frame",
     "project",
+    "quantile_elements",
     "residual_plot",
     "weights_plot",
 ]
@@ -220,3 +221,27 @@ def weights_plot(data: dict[str, Any] | None = None) -> hv.Overlay:
         hv.Scatter((i, w), "control point", "weight").opts(color=INK, size=8, logy=True),
         hv.HLine(1.0).opts(color=GREY, line_dash="dashed"),
     ])
+
+
+def quantile_elements(traces: Any, colours: dict[str, str]) -> list[hv.Element]:
+    """Median (line) and quartile band of best energy against evaluations, one per sampler.
+
+    ``traces`` is ``df.attrs["traces"]`` of :func:`knotlab.compare.compare_samplers`; the
+    quantiles come from :func:`knotlab.compare.trace_quantiles`.
+    """
+    from knotlab.compare import trace_quantiles
+
+    out: list[hv.Element] = []
+    q = trace_quantiles(traces, n_grid=120)
+    for name, g in q.groupby("sampler", sort=False):
+        colour = colours.get(str(name), INK)
+        x = g["n_evaluations"].to_numpy(float)
+        out.append(hv.Area((x, g["q25"].to_numpy(float), g["q75"].to_numpy(float)),
+                           "energy evaluations", ["best energy", "q75"],
+                           label=f"{name}: quartiles").opts(color=colour, alpha=0.2,
+                                                             line_alpha=0))
+        out.append(hv.Curve((x, g["median"].to_numpy(float)), "energy evaluations",
+                            "best energy", label=f"{name}: median").opts(color=colour,
+                                                                        line_width=3.5))
+    return out
+

@@ -284,6 +284,21 @@ def test_compare_model_runs():
     assert set(m.table["sampler"]) == {"metropolis", "emcee"}
 
 
+def test_compare_view_draws_median_and_quartiles_per_sampler():
+    import holoviews as hv
+
+    from dashboard.compare_view import CompareView
+
+    view = CompareView(model=CompareModel(budget=500, n_seeds=2))
+    view.model.start()
+    assert view.model.wait(timeout=60)
+    bands = [e for e in view._traces_plot() if isinstance(e, hv.Area)]
+    assert sorted(b.label for b in bands) == ["emcee: quartiles", "metropolis: quartiles"]
+    lo, hi = bands[0].dimension_values(1), bands[0].dimension_values(2)
+    ok = np.isfinite(lo) & np.isfinite(hi)  # NaN before a run's first state
+    assert ok.sum() > 10 and (lo[ok] <= hi[ok]).all()
+
+
 # -- the views, built without a server -------------------------------------------------------
 def test_app_builds_and_ticks_without_a_server():
     from dashboard.application import KnotlabApp
