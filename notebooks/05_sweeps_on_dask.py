@@ -108,13 +108,20 @@ for row in kl.sweep_iter({"shape": "wave", "cooling": 0.99, "t0": [0.5, 2.0, 8.0
 # %% [markdown]
 # ## A failed run is a row
 #
-# A bad parameter value for one configuration does not end the sweep; its row carries the
-# error:
+# A value that no run could take (a cooling rate of 2, a negative bound) is refused before
+# anything runs. A run that fails only when it runs does not end the sweep; its row carries the
+# error. Here `t_min=100` fails because `t0="auto"` picks a lower initial temperature for the
+# wave:
 
 # %%
-bad = kl.sweep({"shape": "wave", "cooling": 0.95, "bound": [0.5, -1.0]}, seeds=2,
+try:
+    kl.sweep({"shape": "wave", "cooling": 0.95, "bound": [0.5, -1.0]}, seeds=2, client=client)
+except ValueError as exc:
+    print("refused:", exc)
+
+bad = kl.sweep({"shape": "wave", "cooling": 0.95, "t_min": [1e-3, 100.0]}, seeds=2,
                client=client)
-bad[["bound", "seed", "energy", "error"]]
+bad[["t_min", "seed", "energy", "error"]]
 
 # %% [markdown]
 # ## Sweeping a fit
