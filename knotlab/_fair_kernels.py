@@ -27,7 +27,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._kernels import basis_ders, basis_funs, find_span
+from ._kernels import basis_ders, basis_funs, find_span, surface_points
 
 CURVATURE = 0
 DISTANCE = 1
@@ -265,38 +265,6 @@ def _curve_distance(knots, p, cpw, dim, ug, point, pts, nb, work, acc, n_refine)
 # surfaces
 # --------------------------------------------------------------------------------------------
 @njit(cache=True, nogil=True)
-def _grid_basis(knots, p, g, spans, vals, nb, work):
-    for i in range(g.shape[0]):
-        s = find_span(knots, p, g[i])
-        spans[i] = s
-        basis_funs(knots, p, s, g[i], nb, work)
-        for j in range(p + 1):
-            vals[i, j] = nb[j]
-
-
-@njit(cache=True, nogil=True)
-def _surface_grid(ku, pu, kv, pv, cpw, dim, ug, vg, out, su, bu, sv, bv, nbu, wu, nbv, wv, acc):
-    """Surface points on the grid ``ug x vg`` into ``out`` ``(len(ug), len(vg), 3)``."""
-    _grid_basis(ku, pu, ug, su, bu, nbu, wu)
-    _grid_basis(kv, pv, vg, sv, bv, nbv, wv)
-    for a in range(ug.shape[0]):
-        ru = su[a] - pu
-        for b in range(vg.shape[0]):
-            rv = sv[b] - pv
-            for c in range(dim + 1):
-                acc[c] = 0.0
-            for i in range(pu + 1):
-                ni = bu[a, i]
-                for j in range(pv + 1):
-                    nij = ni * bv[b, j]
-                    for c in range(dim + 1):
-                        acc[c] += nij * cpw[ru + i, rv + j, c]
-            inv = 1.0 / acc[dim]
-            for c in range(3):
-                out[a, b, c] = acc[c] * inv if c < dim else 0.0
-
-
-@njit(cache=True, nogil=True)
 def _surface_point(ku, pu, kv, pv, cpw, dim, u, v, out, nbu, wu, nbv, wv, acc):
     s = find_span(ku, pu, u)
     basis_funs(ku, pu, s, u, nbu, wu)
@@ -492,7 +460,7 @@ def workspace(P):
         grid = np.empty((1, 1, 3))
     else:
         pts = np.empty((1, 3))
-        grid = np.empty((m, mv, 3))
+        grid = np.zeros((m, mv, 3))  # a patch in fewer than 3 coordinates stays 0 beyond dim
     return (
         pts,
         grid,
@@ -502,10 +470,6 @@ def workspace(P):
         np.empty((2, pv + 1)),
         np.empty(4),
         np.empty((3, pu + 1)),
-        np.empty(m, dtype=np.int64),
-        np.empty((m, pu + 1)),
-        np.empty(mv, dtype=np.int64),
-        np.empty((mv, pv + 1)),
     )
 
 
@@ -526,7 +490,7 @@ def energy_of(P, W):
     gx = P[14]
     gw = P[15]
     n_refine = P[16]
-    pts, grid, nbu, wu, nbv, wv, acc, ders, su, bu, sv, bv = W
+    pts, grid, nbu, wu, nbv, wv, acc, ders = W
     if kind == 0:
         cpw = P[9]
         if code == CURVATURE:
@@ -538,8 +502,7 @@ def energy_of(P, W):
         return _curve_gauss(code, ku, pu, cpw, dim, gx, gw, ders)
     cpw3 = P[10]
     if code == CURVATURE or code == DISTANCE:
-        _surface_grid(ku, pu, kv, pv, cpw3, dim, ug, vg, grid, su, bu, sv, bv, nbu, wu, nbv, wv,
-                      acc)
+        surface_points(ku, pu, kv, pv, cpw3, ug, vg, grid[:, :, :dim])  # the one evaluator
         if code == CURVATURE:
             return _facet_turning(grid)
         return _surface_distance(ku, pu, kv, pv, cpw3, dim, ug, vg, point, grid, nbu, wu, nbv,
