@@ -38,4 +38,4 @@ notebooks: $(STAMP)
 	done
 
 report: $(STAMP)
-	$(PY) -m knotlab.cli report --out report.html
+	$(PY) -m knotlab report --out report.html

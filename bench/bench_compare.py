@@ -18,7 +18,7 @@ import time
 import pandas as pd
 
 import knotlab as kl
-from knotlab.compare import DEFAULT_SAMPLERS, summarize
+from knotlab.experiments.compare import DEFAULT_SAMPLERS, summarize
 
 
 def main() -> None:

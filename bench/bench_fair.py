@@ -19,8 +19,8 @@ import numpy as np
 
 import knotlab as kl
 from knotlab import shapes
-from knotlab.anneal import GeometricCooling, Metropolis, auto_temperature
-from knotlab.problem import FairingProblem
+from knotlab.fairing.anneal import GeometricCooling, Metropolis, auto_temperature
+from knotlab.fairing.problem import FairingProblem
 
 
 def seven_point_cubic() -> kl.NurbsCurve:

@@ -69,7 +69,7 @@ def gauss_newton_equidistant(x, y, n_knots):
 
 
 def _sub():
-    from knotlab.fit import _SUBSAMPLE
+    from knotlab.fitting.curve import _SUBSAMPLE
 
     return _SUBSAMPLE
 

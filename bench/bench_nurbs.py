@@ -26,7 +26,7 @@ import scipy
 from scipy.interpolate import BSpline
 
 import knotlab as kl
-from knotlab import _kernels as K
+from knotlab.geometry import _kernels as K
 
 FIRST_CALL = r"""
 import time

@@ -18,13 +18,13 @@ import os
 import time
 from concurrent.futures import ProcessPoolExecutor, wait
 
-from knotlab.sweep import sweep
+from knotlab.experiments.sweep import sweep
 
 GRID = {"shape": ["wave", "helix", "gauss", "circle"], "cooling": [0.999, 0.9995]}
 
 
 def _warm(delay: float) -> int:
-    from knotlab.fairing import fair
+    from knotlab.fairing.fair import fair
     from knotlab.shapes import curve
 
     for name in GRID["shape"]:

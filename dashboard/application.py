@@ -57,8 +57,8 @@ def preload() -> None:
     """
     from knotlab import shapes
     from knotlab.data import w_form
-    from knotlab.fairing import fair
-    from knotlab.fit import fit
+    from knotlab.fairing.fair import fair
+    from knotlab.fitting.curve import fit
 
     fair(shapes.curve("wave"), cooling=0.9, rng=0, every=5)
     fair(shapes.surface("gauss"), cooling=0.8, rng=0, every=5)
@@ -188,14 +188,14 @@ class KnotlabApp(pn.viewable.Viewer):
 
 
 def write_report(state: dict[str, Any]) -> str:
-    """``knotlab.report.build_report`` of the dashboard ``state``; returns the file's path.
+    """``knotlab.report.build.build_report`` of the dashboard ``state``; returns the file's path.
 
     Only the dashboard's own state goes in (the paper's experiments take too long for a
     click; ``knotlab report`` writes the full report). In this process: ``build_report``
     inlines BokehJS and drops the links to Panel's static files that Bokeh would otherwise
     bundle, so the file opens offline. The file is written to a new temporary directory.
     """
-    from knotlab.report import build_report
+    from knotlab.report.build import build_report
 
     out = os.path.join(tempfile.mkdtemp(prefix="knotlab-report-"), "knotlab-report.html")
     build_report(out, quick=True, state=state, sections=())

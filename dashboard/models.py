@@ -201,7 +201,7 @@ class FairingModel(Runner):
     @property
     def fairing_problem(self) -> Any:
         if self._fproblem is None:
-            from knotlab.problem import FairingProblem
+            from knotlab.fairing.problem import FairingProblem
 
             self._fproblem = FairingProblem(self.shape, metric=self.metric, bound=self.bound)
         return self._fproblem
@@ -238,7 +238,7 @@ class FairingModel(Runner):
         With ``rng=None`` a fresh Generator from :attr:`seed` is used, so the value shown
         before Run is the one the run uses.
         """
-        from knotlab.anneal import auto_temperature
+        from knotlab.fairing.anneal import auto_temperature
 
         rng = np.random.default_rng(self.seed) if rng is None else rng
         return float(auto_temperature(self.fairing_problem, rng, 0.8, float(self.k),
@@ -254,7 +254,7 @@ class FairingModel(Runner):
         return self._preview_t0
 
     def _build(self) -> Iterator:
-        from knotlab.fairing import fair_states
+        from knotlab.fairing.fair import fair_states
 
         # Resolving t0="auto" here, on the same Generator and with the same arguments as
         # fair_states would, gives the very run of kl.fair(shape, t0="auto", rng=seed) while
@@ -313,11 +313,11 @@ class FairingModel(Runner):
             "t_min_ratio", "bound", "sweeps", "move", "seed")}
 
     def result(self) -> Any:
-        """The streamed run so far as a :class:`knotlab.fairing.FairingResult` (None if empty).
+        """The streamed run so far as a :class:`knotlab.fairing.fair.FairingResult` (None if empty).
 
         The same fields :func:`knotlab.fair` fills, taken from the states received.
         """
-        from knotlab.fairing import FairingResult
+        from knotlab.fairing.fair import FairingResult
 
         if self.latest is None:
             return None
@@ -418,7 +418,7 @@ class FitModel(Runner):
         self.best = None
 
     def _build(self) -> Iterator:
-        from knotlab.fit import fit_states
+        from knotlab.fitting.curve import fit_states
 
         t, points = self.data
         n_knots: int | str = "auto" if self.auto_knots else int(self.n_knots)
@@ -451,7 +451,7 @@ class FitModel(Runner):
     def result(self) -> Any:
         """The best iterate so far: ``curve``, ``rss``, ``n_evaluations`` (None if empty).
 
-        (Not a full :class:`knotlab.fit.FitResult`: the stream has no final polish and no
+        (Not a full :class:`knotlab.fitting.curve.FitResult`: the stream has no final polish and no
         information criteria; the report reads only these three fields.)
         """
         if self.best is None:
@@ -464,7 +464,7 @@ class FitModel(Runner):
 # comparison
 # ------------------------------------------------------------------------------------------
 class CompareModel(param.Parameterized):
-    """Metropolis against emcee on one problem (knotlab.compare.compare_samplers)."""
+    """Metropolis against emcee on one problem (knotlab.experiments.compare.compare_samplers)."""
 
     problem = param.Selector(default="Curve: wave", objects=["Curve: wave"])
     budget = param.Integer(default=4000, bounds=(500, 50_000),
@@ -505,7 +505,7 @@ class CompareModel(param.Parameterized):
         self._thread.start()
 
     def _work(self, shape: Any, samplers: list, seeds: list, budget: int) -> None:
-        from knotlab.compare import compare_samplers
+        from knotlab.experiments.compare import compare_samplers
 
         t = time.perf_counter()
         try:
@@ -551,7 +551,7 @@ class CompareModel(param.Parameterized):
 
 
 def report_state(fairing: FairingModel, fit: FitModel, compare: CompareModel) -> dict[str, Any]:
-    """The ``state=`` mapping of :func:`knotlab.report.build_report` for the current runs."""
+    """The ``state=`` mapping of :func:`knotlab.report.build.build_report` for the current runs."""
     params: dict[str, Any] = {}
     for prefix, model in (("fairing", fairing), ("fit", fit), ("compare", compare)):
         params.update({f"{prefix}.{k}": v for k, v in model.parameters().items()})

@@ -226,10 +226,11 @@ def weights_plot(data: dict[str, Any] | None = None) -> hv.Overlay:
 def quantile_elements(traces: Any, colours: dict[str, str]) -> list[hv.Element]:
     """Median (line) and quartile band of best energy against evaluations, one per sampler.
 
-    ``traces`` is ``df.attrs["traces"]`` of :func:`knotlab.compare.compare_samplers`; the
-    quantiles come from :func:`knotlab.compare.trace_quantiles`.
+    ``traces`` is ``df.attrs["traces"]`` of
+    :func:`knotlab.experiments.compare.compare_samplers`; the
+    quantiles come from :func:`knotlab.experiments.compare.trace_quantiles`.
     """
-    from knotlab.compare import trace_quantiles
+    from knotlab.experiments.compare import trace_quantiles
 
     out: list[hv.Element] = []
     q = trace_quantiles(traces, n_grid=120)

@@ -1,7 +1,8 @@
 """The Sweep explorer tab: a small grid of fairing runs (or a sweep CSV), as a heat map.
 
-The runs are :func:`knotlab.sweep.sweep` in this process (``workers=0``) on a worker thread;
-the table is :func:`knotlab.sweep.sweep_pivot`.
+The runs are :func:`knotlab.experiments.sweep.sweep` in this process (``workers=0``) on a
+worker thread;
+the table is :func:`knotlab.experiments.sweep.sweep_pivot`.
 """
 
 from __future__ import annotations
@@ -73,7 +74,7 @@ class SweepModel(param.Parameterized):
         self._thread.start()
 
     def _work(self, grid: dict[str, Any], seeds: int) -> None:
-        from knotlab.sweep import sweep
+        from knotlab.experiments.sweep import sweep
 
         try:
             out: Any = sweep(grid, task="fair", seeds=seeds, workers=0)
@@ -84,7 +85,7 @@ class SweepModel(param.Parameterized):
 
     def load_csv(self, data: bytes, filename: str) -> None:
         """A sweep's results CSV (``knotlab sweep --out``); raises ValueError."""
-        from knotlab.sweep import read_results
+        from knotlab.experiments.sweep import read_results
 
         if len(data) > MAX_UPLOAD_BYTES:
             raise ValueError(f"{filename}: larger than the 5 MB limit")
@@ -122,7 +123,7 @@ class SweepModel(param.Parameterized):
         return self.poll()
 
     def pivot(self) -> Any:
-        from knotlab.sweep import sweep_pivot
+        from knotlab.experiments.sweep import sweep_pivot
 
         if self.table is None:
             return None

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .nurbs import NurbsCurve, NurbsSurface
+from .geometry.nurbs import NurbsCurve, NurbsSurface
 
 __all__ = ["CURVES", "SURFACES", "curve", "surface"]
 

@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 import knotlab as kl
-from knotlab.problem import FairingProblem
+from knotlab.fairing.problem import FairingProblem
 
 hv.extension("bokeh")
 

@@ -26,8 +26,8 @@ import numpy as np
 import pandas as pd
 
 from knotlab import data
-from knotlab.fit import fit, fit_states, fixed_knot_fit
-from knotlab.report import fitpack_reference
+from knotlab.fitting.curve import fit, fit_states, fixed_knot_fit
+from knotlab.report.build import fitpack_reference
 
 hv.extension("bokeh")
 

@@ -26,8 +26,8 @@
 import holoviews as hv
 
 import knotlab as kl
-from knotlab.compare import compare_samplers, summarize, trace_quantiles
-from knotlab.ensemble import EnsembleSampler
+from knotlab.experiments.compare import compare_samplers, summarize, trace_quantiles
+from knotlab.fairing.ensemble import EnsembleSampler
 
 hv.extension("bokeh")
 

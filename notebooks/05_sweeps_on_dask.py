@@ -29,7 +29,7 @@ import holoviews as hv
 from distributed import Client, LocalCluster
 
 import knotlab as kl
-from knotlab.sweep import read_results
+from knotlab.experiments.sweep import read_results
 
 hv.extension("bokeh")
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from knotlab.nurbs import NurbsCurve, NurbsSurface, design_matrix
+from knotlab.geometry.nurbs import NurbsCurve, NurbsSurface, design_matrix
 
 DEGREES = [1, 2, 3, 4, 5]
 

@@ -11,9 +11,9 @@ from hypothesis import strategies as st
 
 import knotlab as kl
 from knotlab import shapes
-from knotlab.anneal import GeometricCooling, Metropolis, State, auto_temperature
-from knotlab.fairing import fair, fair_states
-from knotlab.problem import FairingProblem
+from knotlab.fairing.anneal import GeometricCooling, Metropolis, State, auto_temperature
+from knotlab.fairing.fair import fair, fair_states
+from knotlab.fairing.problem import FairingProblem
 
 
 def small_curve() -> kl.NurbsCurve:

@@ -12,7 +12,7 @@ import pytest
 
 import knotlab as kl
 from knotlab import cli, shapes
-from knotlab.fairing import format_table, results_table
+from knotlab.fairing.fair import format_table, results_table
 
 
 def run(capsys, *argv):
@@ -75,7 +75,7 @@ def test_bad_input_exits_2_with_one_line(capsys, argv, needle):
 
 
 def test_the_real_command_exits_2_without_traceback():
-    p = subprocess.run([sys.executable, "-m", "knotlab.cli", "fair", "--shape", "nope"],
+    p = subprocess.run([sys.executable, "-m", "knotlab", "fair", "--shape", "nope"],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and p.stdout == ""
     assert p.stderr.count("\n") == 1 and "Traceback" not in p.stderr

@@ -1,4 +1,5 @@
-"""Tests of :mod:`knotlab.compare`: Metropolis against emcee at an equal evaluation budget."""
+"""Tests of :mod:`knotlab.experiments.compare`: Metropolis against emcee at an equal evaluation
+budget."""
 
 from __future__ import annotations
 
@@ -7,9 +8,9 @@ import pandas as pd
 import pytest
 
 import knotlab as kl
-from knotlab.anneal import Metropolis
-from knotlab.compare import compare_samplers, summarize, trace_quantiles, traces_frame
-from knotlab.ensemble import EnsembleSampler
+from knotlab.experiments.compare import compare_samplers, summarize, trace_quantiles, traces_frame
+from knotlab.fairing.anneal import Metropolis
+from knotlab.fairing.ensemble import EnsembleSampler
 
 BUDGET = 800
 WITHIN = "evaluations_to_within_0.5%_of_best_known"

@@ -9,8 +9,8 @@ import pytest
 
 import knotlab as kl
 from knotlab import shapes
-from knotlab.energy import METRICS, energy
-from knotlab.problem import FairingProblem
+from knotlab.fairing.energy import METRICS, energy
+from knotlab.fairing.problem import FairingProblem
 
 SURFACE_METRICS = ("curvature", "distance", "length", "approx_length", "approx_curvature")
 

@@ -1,4 +1,4 @@
-"""Tests of :mod:`knotlab.ensemble`: the emcee sampler behind the annealing interface."""
+"""Tests of :mod:`knotlab.fairing.ensemble`: the emcee sampler behind the annealing interface."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ import pytest
 from scipy import stats
 
 import knotlab as kl
-from knotlab.anneal import GeometricCooling, State
-from knotlab.ensemble import EnsembleSampler, EnsembleState, integrated_time, make_moves
-from knotlab.problem import FairingProblem
+from knotlab.fairing.anneal import GeometricCooling, State
+from knotlab.fairing.ensemble import EnsembleSampler, EnsembleState, integrated_time, make_moves
+from knotlab.fairing.problem import FairingProblem
 
 
 class Quadratic:
@@ -285,14 +285,14 @@ def test_fair_with_emcee(name):
 @pytest.fixture(scope="module")
 def titanium_fit():
     from knotlab.data import titanium
-    from knotlab.fit import fit
+    from knotlab.fitting.curve import fit
 
     x, y = titanium()
     return x, y, fit(x, y, n_knots=4, rational=False, rng=0)
 
 
 def test_knot_posterior(titanium_fit):
-    from knotlab.ensemble import sample_knot_posterior
+    from knotlab.fitting.posterior import sample_knot_posterior
 
     x, y, res = titanium_fit
     post = sample_knot_posterior(res, x, y, n_steps=250, burn=100, rng=3)
@@ -306,7 +306,7 @@ def test_knot_posterior(titanium_fit):
     # the default noise level is the fit's: sigma^2 = rss / (N - p), p = 8 + 4 parameters
     assert post.sigma == pytest.approx(np.sqrt(res.rss / (len(x) - 12)), rel=1e-12)
     # rss of the samples really is the fixed-knot rss; the fit is (near) the posterior mode
-    from knotlab.fit import fixed_knot_fit
+    from knotlab.fitting.curve import fixed_knot_fit
 
     c = fixed_knot_fit(x, y, post.samples[-1], rational=False)
     assert post.rss[-1] == pytest.approx(np.sum((c.evaluate(x)[:, 0] - y) ** 2), rel=1e-9)
@@ -323,7 +323,7 @@ def test_knot_posterior(titanium_fit):
 
 
 def test_knot_posterior_bad_input(titanium_fit):
-    from knotlab.ensemble import sample_knot_posterior
+    from knotlab.fitting.posterior import sample_knot_posterior
 
     x, y, res = titanium_fit
     with pytest.raises(ValueError, match="burn"):

@@ -9,9 +9,9 @@ from hypothesis import strategies as st
 from scipy.interpolate import generate_knots, make_lsq_spline
 
 import knotlab as kl
-from knotlab import _fit_core as C
-from knotlab import _fit_kernels as FK
-from knotlab.params import parametrize
+from knotlab.fitting import _core as C
+from knotlab.fitting import _kernels as FK
+from knotlab.fitting.params import parametrize
 
 FAST = settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from knotlab import _kernels as K
-from knotlab.nurbs import NurbsCurve, NurbsSurface, design_matrix
+from knotlab.geometry import _kernels as K
+from knotlab.geometry.nurbs import NurbsCurve, NurbsSurface, design_matrix
 
 from _nurbs_cases import (  # isort: skip
     DEGREES,

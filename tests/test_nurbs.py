@@ -10,7 +10,13 @@ from hypothesis import strategies as st
 from scipy.interpolate import BSpline
 
 import knotlab as kl
-from knotlab.nurbs import NurbsCurve, NurbsSurface, default_knots, design_matrix, validate_knots
+from knotlab.geometry.nurbs import (
+    NurbsCurve,
+    NurbsSurface,
+    default_knots,
+    design_matrix,
+    validate_knots,
+)
 
 from _nurbs_cases import (  # isort: skip
     DEGREES,
@@ -603,5 +609,5 @@ def test_random_out_of_domain_parameters_raise(x):
 
 def test_public_namespace():
     for name in ("NurbsCurve", "NurbsSurface", "default_knots", "design_matrix", "validate_knots"):
-        assert hasattr(kl.nurbs, name)
+        assert hasattr(kl.geometry.nurbs, name)
     assert kl.NurbsCurve is NurbsCurve and kl.NurbsSurface is NurbsSurface

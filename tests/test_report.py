@@ -11,10 +11,10 @@ import pytest
 
 import knotlab as kl
 from knotlab import cli, data
-from knotlab.compare import compare_samplers
-from knotlab.fit import fit, fixed_knot_fit
-from knotlab.report import ReportError, build_report, fitpack_reference
-from knotlab.sweep import sweep
+from knotlab.experiments.compare import compare_samplers
+from knotlab.experiments.sweep import sweep
+from knotlab.fitting.curve import fit, fixed_knot_fit
+from knotlab.report.build import ReportError, build_report, fitpack_reference
 
 # a tag that loads something: <script src=...>, <link href=...>, <img src=...>, <iframe src=...>
 _LOADS = re.compile(r"<(script|link|img|iframe|source|embed)\b[^>]*\b(src|href)\s*=\s*"

@@ -13,7 +13,7 @@ import pytest
 
 import knotlab as kl
 from knotlab import cli
-from knotlab.sweep import RESULT_COLUMNS, read_results, sweep, sweep_iter, sweep_pivot
+from knotlab.experiments.sweep import RESULT_COLUMNS, read_results, sweep, sweep_iter, sweep_pivot
 
 from _sweep_tasks import (  # isort: skip
     CALLS,
@@ -24,7 +24,7 @@ from _sweep_tasks import (  # isort: skip
     standin_pid,
 )
 
-sweep_module = sys.modules["knotlab.sweep"]
+sweep_module = sys.modules["knotlab.experiments.sweep"]
 
 
 @pytest.fixture(autouse=True)

@@ -1,10 +1,10 @@
 """Compiled fairing energies and the Metropolis annealing chunk (numba), private.
 
-Everything is built on the one basis evaluator of :mod:`knotlab._kernels` (``find_span``,
+Everything is built on the one basis evaluator of :mod:`knotlab.geometry._kernels` (``find_span``,
 ``basis_funs``, ``basis_ders``); this module only combines basis values with control points
 and measures the result.
 
-A problem is passed around as one tuple ``P`` (see :func:`knotlab.problem.FairingProblem`):
+A problem is passed around as one tuple ``P`` (see :func:`knotlab.fairing.problem.FairingProblem`):
 
 ``(kind, code, pu, pv, dim, closed, nfu, ku, kv, cpw2, cpw3, ug, vg, point, gx, gw, n_refine)``
 
@@ -27,7 +27,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._kernels import basis_ders, basis_funs, find_span, surface_points
+from ..geometry._kernels import basis_ders, basis_funs, find_span, surface_points
 
 CURVATURE = 0
 DISTANCE = 1

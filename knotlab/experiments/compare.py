@@ -8,7 +8,8 @@ median / quartile curves. Plain data only: the dashboard and the report draw the
 How the budget is shared
 ------------------------
 All runs of one comparison use the same initial temperature ``t0`` (by default
-:func:`~knotlab.anneal.auto_temperature` at seed 0, the paper's 80 % rule), the same ``t_min``
+:func:`~knotlab.fairing.anneal.auto_temperature` at seed 0, the paper's 80 % rule), the same
+``t_min``
 and a geometric schedule from ``t0`` to ``t_min``. A run may spend at most ``budget`` energy
 evaluations, as each sampler counts them in ``State.n_evaluations``: Metropolis counts only
 proposals inside the feasible set (infeasible ones are rejected for free), the ensemble counts
@@ -39,9 +40,9 @@ from typing import Any
 
 import numpy as np
 
-from .anneal import GeometricCooling, Metropolis, auto_temperature
-from .ensemble import EnsembleSampler
-from .problem import FairingProblem
+from ..fairing.anneal import GeometricCooling, Metropolis, auto_temperature
+from ..fairing.ensemble import EnsembleSampler
+from ..fairing.problem import FairingProblem
 
 __all__ = [
     "DEFAULT_SAMPLERS",
@@ -121,7 +122,7 @@ def _problem(shape: Any, metric: Any, bound: float, options: dict) -> FairingPro
             raise TypeError(f"metric options given with a FairingProblem: {sorted(options)}")
         return shape
     if isinstance(shape, str):
-        from . import shapes
+        from .. import shapes
 
         shape = shapes.curve(shape) if shape in shapes.CURVES else shapes.surface(shape)
     return FairingProblem(shape, metric, bound=bound, **options)
@@ -183,11 +184,12 @@ def compare_samplers(
     budget : int, optional
         Energy evaluations per run.
     metric, bound, **metric_options
-        The fairing problem (as :class:`~knotlab.problem.FairingProblem`).
+        The fairing problem (as :class:`~knotlab.fairing.problem.FairingProblem`).
     t0 : float or "auto", optional
         Initial temperature shared by all runs; ``"auto"``: ``auto_temperature`` at seed 0.
     t_min : float, optional
-        Final temperature; default ``t0 * 1e-4`` (as :class:`~knotlab.anneal.GeometricCooling`).
+        Final temperature; default ``t0 * 1e-4`` (as
+        :class:`~knotlab.fairing.anneal.GeometricCooling`).
     k : float, optional
         Boltzmann constant.
     best_known : float, optional

@@ -1,4 +1,4 @@
-"""Bokeh figures for :mod:`knotlab.report` (private; bokeh is imported by the caller lazily).
+"""Bokeh figures for :mod:`knotlab.report.build` (private; bokeh is imported by the caller lazily).
 
 Every function takes plain knotlab values and arrays and returns a Bokeh model; nothing here
 computes an optimisation.

@@ -70,7 +70,7 @@ _POOL_WORTH = 5.0
 
 
 def _shape(name: str, kind: str | None, shape_seed: Any):
-    from . import shapes
+    from .. import shapes
 
     if kind not in (None, "curve", "surface"):
         raise ValueError(f"kind must be 'curve' or 'surface', got {kind!r}")
@@ -80,7 +80,7 @@ def _shape(name: str, kind: str | None, shape_seed: Any):
 
 
 def _fit_data(name: str, options: dict, data_seed: Any):
-    from . import data
+    from .. import data
 
     if name == "titanium":
         x, y = data.titanium()
@@ -131,14 +131,14 @@ def _call(task: str | Callable, params: Mapping[str, Any], seed: int) -> Any:
     if callable(task):
         return task(rng=seed, **options)
     if task == "fair":
-        from .fairing import fair
+        from ..fairing.fair import fair
 
         name = options.pop("shape", "wave")
         kind = options.pop("kind", None)
         shape = _shape(name, kind, options.pop("shape_seed", None))
         return fair(shape, rng=seed, **options)
     if task == "fit":
-        from .fit import fit
+        from ..fitting.curve import fit
 
         name = options.pop("data", "titanium")
         params_, points = _fit_data(name, options, options.pop("data_seed", 0))
@@ -216,9 +216,9 @@ def _check_names(task: Any, grid: Mapping[str, Any]) -> None:
         return [v] if isinstance(v, str) or not isinstance(v, Iterable) else list(v)
 
     if task == "fair":
-        from . import shapes
-        from .energy import METRICS
-        from .fairing import SAMPLERS
+        from .. import shapes
+        from ..fairing.energy import METRICS
+        from ..fairing.fair import SAMPLERS
 
         checks = (("shape", (*shapes.CURVES, *shapes.SURFACES)), ("kind", ("curve", "surface")),
                   ("sampler", SAMPLERS), ("metric", METRICS))
@@ -240,7 +240,7 @@ def _check_settings(task: Any, configs: list[dict[str, Any]]) -> None:
     """Values that no run could take (cooling 2, t0 -1, ...), refused before anything runs."""
     if task != "fair":
         return
-    from .fairing import check_settings
+    from ..fairing.fair import check_settings
 
     settings = set(inspect.signature(check_settings).parameters)
     seen: set[str] = set()

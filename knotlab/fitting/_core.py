@@ -1,5 +1,6 @@
-"""The machinery behind :mod:`knotlab.fit`: checked data, the variable-projection problem over
-the knots, Levenberg-Marquardt, and the polish of a NURBS on the true residual.
+"""The machinery behind :mod:`knotlab.fitting.curve`: checked data, the variable-projection
+problem
+over the knots, Levenberg-Marquardt, and the polish of a NURBS on the true residual.
 
 Private. Inside, parameters are mapped to the unit interval (the paper's domain, Remark 1) and
 the points to zero mean and unit RMS; ``alpha`` and ``eps`` act in these units.
@@ -12,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from . import _fit_kernels as FK
-from .nurbs import NurbsCurve
+from ..geometry.nurbs import NurbsCurve
+from . import _kernels as FK
 
 #: weights must exceed this fraction of the largest weight in Elsässer's solve
 WTOL = 1e-3

@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from ..geometry.nurbs import NurbsCurve, NurbsSurface
 from .anneal import GeometricCooling, Metropolis, State, _check_k, _number, auto_temperature
-from .nurbs import NurbsCurve, NurbsSurface
 from .problem import FairingProblem, check_bound
 
 __all__ = ["SAMPLERS", "FairingResult", "fair", "fair_states", "results_table"]
@@ -23,7 +23,7 @@ __all__ = ["SAMPLERS", "FairingResult", "fair", "fair_states", "results_table"]
 SAMPLERS = ("metropolis", "emcee")
 
 #: Optional scalar fields of a sampler's states copied into ``FairingResult.trace`` when present
-#: (:class:`knotlab.ensemble.EnsembleState`).
+#: (:class:`knotlab.fairing.ensemble.EnsembleState`).
 _EXTRA_TRACE = ("autocorr_time", "mean_energy")
 
 
@@ -165,7 +165,7 @@ def fair_states(
     blocks: Any = None,
     **options: Any,
 ) -> Iterator[State]:
-    """The annealing run of :func:`fair` as a generator of :class:`~knotlab.anneal.State`.
+    """The annealing run of :func:`fair` as a generator of :class:`~knotlab.fairing.anneal.State`.
 
     The inputs are checked when this is called (not at the first ``next``). See :func:`fair`
     for the parameters.
@@ -200,15 +200,15 @@ def fair(
     shape : NurbsCurve or NurbsSurface
         Control points and weights stay fixed; the interior knots move.
     metric : str or callable, optional
-        See :mod:`knotlab.energy` (default ``"curvature"``), or ``f(shape) -> float``.
+        See :mod:`knotlab.fairing.energy` (default ``"curvature"``), or ``f(shape) -> float``.
     sampler : {"metropolis", "emcee"} or object, optional
-        ``"emcee"`` uses :class:`knotlab.ensemble.EnsembleSampler`; any object with
+        ``"emcee"`` uses :class:`knotlab.fairing.ensemble.EnsembleSampler`; any object with
         ``.states(problem, schedule, rng, every, k)`` works.
     cooling : float, optional
         Geometric cooling factor in ``(0, 1)``, default 0.999.
     t0 : "auto" or float, optional
         Initial temperature; ``"auto"`` (default) targets 80 % acceptance of uphill moves
-        (:func:`~knotlab.anneal.auto_temperature`).
+        (:func:`~knotlab.fairing.anneal.auto_temperature`).
     k : float, optional
         Boltzmann constant (only ``k * T`` matters), default 1.
     t_min : float, optional
@@ -219,7 +219,7 @@ def fair(
     every : int, optional
         Iterations per trace entry (and per compiled chunk), default 100.
     move, sweeps, step, blocks
-        :class:`~knotlab.anneal.Metropolis` options (``sampler="metropolis"`` only;
+        :class:`~knotlab.fairing.anneal.Metropolis` options (``sampler="metropolis"`` only;
         ``move``/``step`` also shape ``t0="auto"``). ``sweeps`` other than 1 with another
         sampler is a ValueError.
     **options
@@ -289,7 +289,7 @@ def results_table(rng: Any = 0, *, curve_cooling: float = 0.999,
     iteration at which the best was found. Returns one dict per shape: kind, name, original,
     improved, iterations, seconds (after a warm-up run, so no compilation or cache loading).
     """
-    from . import shapes
+    from .. import shapes
 
     fair(shapes.curve("gauss"), cooling=0.5)  # warm-up: load the compiled kernels
     fair(shapes.surface("question-mark"), cooling=0.5)

@@ -10,15 +10,15 @@ network resource) with
    maps);
 2. free-knot fits of the titanium heat data and the W-form, with figures and the comparison
    against the knots FITPACK (``scipy.interpolate.splrep``) places;
-3. Metropolis against the emcee ensemble (:func:`knotlab.compare.compare_samplers`);
-4. given a sweep's results, its heat maps (:func:`knotlab.sweep.sweep_pivot`);
+3. Metropolis against the emcee ensemble (:func:`knotlab.experiments.compare.compare_samplers`);
+4. given a sweep's results, its heat maps (:func:`knotlab.experiments.sweep.sweep_pivot`);
 5. a dashboard's state (``state=``), and everything needed to reproduce the report: the
    settings, seeds and the versions of knotlab, numpy, numba, scipy and friends.
 
 Bokeh (the ``app`` extra) is imported only inside the functions here. A section whose
 computation fails shows its error in the report instead of stopping the others.
 
-``python -m knotlab.report --out report.html [--quick]`` is ``knotlab report``.
+``knotlab report --out report.html [--quick]`` (or ``python -m knotlab report``) runs it.
 """
 
 from __future__ import annotations
@@ -191,8 +191,8 @@ class _Doc:
 
 
 def _fair_all(kind: str, names: Sequence[str], cooling: float, seed: int) -> list[tuple]:
-    from . import shapes
-    from .fairing import fair
+    from .. import shapes
+    from ..fairing.fair import fair
 
     seeds = np.random.SeedSequence(seed).spawn(len(names))
     warm = shapes.curve("gauss") if kind == "curve" else shapes.surface("question-mark")
@@ -208,7 +208,7 @@ def _fair_all(kind: str, names: Sequence[str], cooling: float, seed: int) -> lis
 def _fairing_section(doc: _Doc, s: ReportSettings) -> None:
     from bokeh.layouts import gridplot
 
-    from . import _report_figures as F
+    from . import figures as F
 
     for kind, names, cool, num, fig_num in (
             ("curve", _CURVES, s.curve_cooling, 1, 6),
@@ -281,11 +281,11 @@ def fitpack_reference(x: Any, y: Any, n_knots: int, degree: int = 3) -> dict[str
         ``knots`` (interior, ``(k,)``), ``n_knots`` (``k``; FITPACK may skip a count, then
         the nearest count above), ``s``, ``rss_smoothing`` (FITPACK's smoothing spline),
         ``rss`` (least squares on FITPACK's knots) and ``curve`` (that least-squares
-        B-spline as a :class:`~knotlab.nurbs.NurbsCurve`).
+        B-spline as a :class:`~knotlab.geometry.nurbs.NurbsCurve`).
     """
     from scipy.interpolate import make_lsq_spline, splprep, splrep
 
-    from .nurbs import NurbsCurve
+    from ..geometry.nurbs import NurbsCurve
 
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
@@ -330,9 +330,9 @@ def fitpack_reference(x: Any, y: Any, n_knots: int, degree: int = 3) -> dict[str
 
 
 def _fit_section(doc: _Doc, s: ReportSettings) -> None:
-    from . import _report_figures as F
-    from . import data
-    from .fit import fit, fixed_knot_fit
+    from .. import data
+    from ..fitting.curve import fit, fixed_knot_fit
+    from . import figures as F
 
     seeds = np.random.SeedSequence(s.seed + 3).spawn(4)
     rows = []
@@ -388,8 +388,8 @@ def _knot_text(k: np.ndarray) -> str:
 
 
 def _compare_section(doc: _Doc, s: ReportSettings) -> None:
-    from . import _report_figures as F
-    from .compare import compare_samplers, summarize
+    from ..experiments.compare import compare_samplers, summarize
+    from . import figures as F
 
     seeds = [s.seed + 100 + i for i in range(s.compare_seeds)]
     df = compare_samplers(s.compare_shape, ("metropolis", "emcee"), seeds, s.compare_budget)
@@ -427,8 +427,8 @@ def _sweep_section(doc: _Doc, sweep: Any) -> None:
 
     import pandas as pd
 
-    from . import _report_figures as F
-    from .sweep import read_results, sweep_pivot
+    from ..experiments.sweep import read_results, sweep_pivot
+    from . import figures as F
 
     if isinstance(sweep, str | os.PathLike):
         source = str(sweep)
@@ -462,7 +462,7 @@ def _sweep_section(doc: _Doc, sweep: Any) -> None:
         doc.add(_table(["seed", value], df[["seed", value]].to_numpy().tolist(),
                        "Sweep results", table_id="sweep-table"))
         return
-    from .sweep import _order
+    from ..experiments.sweep import _order
 
     combos = list(itertools.product(*[_order(df[o]) for o in others]))[:12]
     for n, combo in enumerate(combos):
@@ -480,7 +480,7 @@ def _sweep_section(doc: _Doc, sweep: Any) -> None:
 
 
 def _state_section(doc: _Doc, state: Mapping[str, Any]) -> None:
-    from . import _report_figures as F
+    from . import figures as F
 
     if not isinstance(state, Mapping):
         raise TypeError(f"state must be a mapping, got {type(state).__name__}")
@@ -513,7 +513,7 @@ def _state_section(doc: _Doc, state: Mapping[str, Any]) -> None:
                                  "dashboard fit", {"knots": _interior(fitres.curve)}))
     comp = state.get("compare")
     if comp is not None:
-        from .compare import summarize
+        from ..experiments.compare import summarize
 
         summ = summarize(comp)
         cols = [c for c in ("median", "q25", "q75", "min", "reached", "median_seconds", "runs")
@@ -527,7 +527,7 @@ def _state_section(doc: _Doc, state: Mapping[str, Any]) -> None:
 def _versions() -> list[list[str]]:
     from importlib import metadata
 
-    from . import __version__
+    from .. import __version__
 
     rows = [["knotlab", __version__], ["python", sys.version.split()[0]],
             ["platform", platform.platform()]]
@@ -632,12 +632,13 @@ def build_report(path: str | os.PathLike, *, quick: bool = False, sweep: Any = N
         Fast settings (faster cooling, fewer starts and seeds; well under a minute) instead of
         the paper's (cooling 0.999 for curves).
     sweep : str, path-like or pandas.DataFrame, optional
-        A sweep's results (the CSV of :func:`knotlab.sweep.sweep`); adds its heat maps.
+        A sweep's results (the CSV of :func:`knotlab.experiments.sweep.sweep`); adds its heat maps.
     state : mapping, optional
         What a dashboard shows: ``parameters`` (a mapping; any other scalar entries are added
-        to it), ``fairing`` (a :class:`~knotlab.fairing.FairingResult`; ``shape`` the shape it
-        started from), ``fit`` (a :class:`~knotlab.fit.FitResult`) with ``data`` ``(t,
-        points)``, ``compare`` (a :func:`~knotlab.compare.compare_samplers` table), ``sweep``
+        to it), ``fairing`` (a :class:`~knotlab.fairing.fair.FairingResult`; ``shape`` the shape it
+        started from), ``fit`` (a :class:`~knotlab.fitting.curve.FitResult`) with ``data`` ``(t,
+        points)``, ``compare`` (a :func:`~knotlab.experiments.compare.compare_samplers` table),
+        ``sweep``
         (as ``sweep=``), ``title``. Shown first.
     seed : int, optional
         Seed of every random choice (default 0); same seed, same report numbers.
@@ -726,14 +727,3 @@ def build_report(path: str | os.PathLike, *, quick: bool = False, sweep: Any = N
     if strict and doc.errors:
         raise ReportError(path, doc.errors)
     return path
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m knotlab.report`` (same as ``knotlab report``)."""
-    from .cli import main as cli_main
-
-    return cli_main(["report", *(sys.argv[1:] if argv is None else argv)])
-
-
-if __name__ == "__main__":  # pragma: no cover
-    raise SystemExit(main())

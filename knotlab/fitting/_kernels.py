@@ -1,8 +1,9 @@
 """Compiled kernels of the fit (numba): banded assembly, banded Cholesky, residuals, Jacobian.
 
-Private, trusted path (inputs validated by :mod:`knotlab.fit`): parameters ``u`` sorted and
+Private, trusted path (inputs validated by :mod:`knotlab.fitting.curve`): parameters ``u``
+sorted and
 inside the domain, knots non-decreasing, arrays float64 and C-contiguous. Basis values come from
-the one basis evaluator, :func:`knotlab._kernels.basis_funs`.
+the one basis evaluator, :func:`knotlab.geometry._kernels.basis_funs`.
 
 Unknowns
 --------
@@ -25,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ._kernels import basis_funs, find_span
+from ..geometry._kernels import basis_funs, find_span
 
 _RIDGE = 1e-13
 

@@ -50,11 +50,11 @@ from typing import Any
 
 import numpy as np
 
-from . import _fit_core as C
-from .nurbs import NurbsCurve, _check_degree
+from ..geometry.nurbs import NurbsCurve, _check_degree
+from . import _core as C
 from .params import METHODS, parametrize
 
-__all__ = ["FitResult", "FitState", "fit", "fit_states", "fixed_knot_fit"]
+__all__ = ["FitResult", "FitState", "check_settings", "fit", "fit_states", "fixed_knot_fit"]
 
 STRATEGIES = ("multistart", "equidistant")
 _FTOL_SCOUT = 1e-4  # relative cost decrease that ends a scouting start
@@ -269,7 +269,7 @@ def fixed_knot_fit(params: Any, points: Any, knots: Any, degree: int = 3,
             )
     theta = (interior - data.a) / data.width
     kn = data.full_knots(theta, degree)
-    from .nurbs import validate_knots
+    from ..geometry.nurbs import validate_knots
 
     validate_knots(kn * data.width + data.a, kn.size - degree - 1, degree)
     C.check_schoenberg_whitney(data.u, kn, degree)
@@ -480,6 +480,25 @@ def _options(degree, rational, alpha, eps, strategy, n_starts, max_evaluations, 
         raise ValueError(f"max_evaluations must be an integer >= 1 or None, got "
                          f"{max_evaluations!r}")
     return degree, bool(rational), alpha, eps, np.random.default_rng(rng)
+
+
+def check_settings(*, n_knots: Any = "auto", degree: Any = 3, rational: Any = True,
+                   alpha: Any = 1e9, eps: Any = 1e-3, strategy: Any = "multistart",
+                   n_starts: Any = None, max_evaluations: Any = None, criterion: Any = "bic",
+                   max_knots: Any = None) -> None:
+    """Check the settings of :func:`fit` that need no data (the checks :func:`fit` makes first).
+
+    A sweep calls it for every configuration before it runs any.
+
+    Raises
+    ------
+    TypeError, ValueError
+        Naming the setting and its bad value.
+    """
+    _options(degree, rational, alpha, eps, strategy, n_starts, max_evaluations, None)
+    _check_n_knots(n_knots)
+    if criterion not in CRITERIA:
+        raise ValueError(f"criterion must be one of {CRITERIA}, got {criterion!r}")
 
 
 def _interior0(knots0: Any, data: C.Data, n_knots: int) -> np.ndarray | None:

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq
 
-from . import _fair_kernels as FK
+from . import _kernels as FK
 from .energy import call_user
 from .problem import FairingProblem, private_copy
 
@@ -333,7 +333,7 @@ class Metropolis:
 
 def _python_chunk(problem, P, x, e, best_x, best_e, temps, kb, draws, sweeps, move_all, step,
                   members, offsets, it0, block_iterations):
-    """The reference implementation of :func:`knotlab._fair_kernels.anneal_chunk` in Python.
+    """The reference implementation of :func:`knotlab.fairing._kernels.anneal_chunk` in Python.
 
     Same draws, same decisions; the energy is ``problem.metric`` on :meth:`shape_at`.
     """

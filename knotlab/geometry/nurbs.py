@@ -3,7 +3,7 @@
 This is the only geometry code in knotlab. A NURBS is a B-spline in homogeneous coordinates
 ``(w*P, w)``, divided by ``w`` at the end; a surface is the tensor product of two curve bases.
 Everything goes through one basis evaluator (de Boor's triangular scheme in
-:mod:`knotlab._kernels`), exposed here as a sparse design matrix.
+:mod:`knotlab.geometry._kernels`), exposed here as a sparse design matrix.
 
 Evaluation outside the domain
 -----------------------------

@@ -1,7 +1,7 @@
 """Fairness metrics of NURBS curves and patches (section 3 of the fairing paper).
 
 ``energy(shape, metric="curvature", **options)`` measures one curve or surface; the annealer
-evaluates the same compiled code (:mod:`knotlab._fair_kernels`) on every proposal.
+evaluates the same compiled code (:mod:`knotlab.fairing._kernels`) on every proposal.
 
 Metrics
 -------
@@ -50,8 +50,8 @@ from typing import Any
 
 import numpy as np
 
-from . import _fair_kernels as FK
-from .nurbs import NurbsCurve, NurbsSurface
+from ..geometry.nurbs import NurbsCurve, NurbsSurface
+from . import _kernels as FK
 
 __all__ = ["METRICS", "energy"]
 
@@ -112,7 +112,7 @@ def _positive(name: str, value: Any, kind: type = float) -> Any:
 
 
 def compile_problem(shape: NurbsCurve | NurbsSurface, metric: str, options: dict) -> tuple:
-    """The tuple ``P`` the compiled kernels take (see :mod:`knotlab._fair_kernels`).
+    """The tuple ``P`` the compiled kernels take (see :mod:`knotlab.fairing._kernels`).
 
     Raises
     ------

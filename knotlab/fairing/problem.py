@@ -21,9 +21,9 @@ from typing import Any
 
 import numpy as np
 
-from . import _fair_kernels as FK
+from ..geometry.nurbs import NurbsCurve, NurbsSurface
+from . import _kernels as FK
 from .energy import _check_shape, call_user, check_metric, compile_problem, free_knots
-from .nurbs import NurbsCurve, NurbsSurface
 
 __all__ = ["FairingProblem"]
 
@@ -54,7 +54,8 @@ class FairingProblem:
     shape : NurbsCurve or NurbsSurface
         The shape; its interior knots are the starting point ``x0``.
     metric : str or callable, optional
-        A metric of :mod:`knotlab.energy` (default ``"curvature"``) or ``f(shape) -> float``.
+        A metric of :mod:`knotlab.fairing.energy` (default ``"curvature"``) or ``f(shape) ->
+        float``.
     bound : float, optional
         Each knot stays within ``bound`` of ``x0`` (default 0.5, the paper's); ``> 0``.
     **metric_options

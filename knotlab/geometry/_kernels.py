@@ -2,7 +2,7 @@
 
 Private. Everything here is the *trusted* path: inputs are assumed validated (float64,
 C-contiguous, knots non-decreasing, parameters inside the domain). The public, checked entry
-points live in :mod:`knotlab.nurbs`.
+points live in :mod:`knotlab.geometry.nurbs`.
 
 Conventions
 -----------

@@ -1,0 +1,5 @@
+"""``python -m knotlab``: the ``knotlab`` command."""
+
+from .cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,111 @@
+"""``knotlab fit``: a NURBS or B-spline with free knots fitted to CSV data."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+import numpy as np
+
+from ._common import UsageError, print_json
+
+
+def add(sub: Any) -> None:
+    p = sub.add_parser(
+        "fit", help="fit a NURBS or B-spline with free knots to CSV data",
+        description="Least-squares NURBS (default) or B-spline (--bspline) with free knots. "
+                    "DATA.csv: a header row, then rows t,x1[,x2,...]; with --params every "
+                    "column is a coordinate and the parameters are computed.")
+    p.add_argument("data", metavar="DATA.csv", help="CSV file with a header row")
+    p.add_argument("--knots", required=True,
+                   help="number of free interior knots, or 'auto' (BIC)")
+    p.add_argument("--degree", type=int, default=3, help="degree (default 3)")
+    p.add_argument("--bspline", action="store_true", help="B-spline instead of NURBS")
+    p.add_argument("--alpha", type=float, default=1e9, help="penalty weight (default 1e9)")
+    p.add_argument("--eps", type=float, default=1e-3,
+                   help="minimum knot gap as a fraction of the domain (default 1e-3)")
+    p.add_argument("--params", choices=("uniform", "chord", "centripetal"), default=None,
+                   help="compute the parameters of a point cloud (all columns coordinates)")
+    p.add_argument("--strategy", choices=("multistart", "equidistant"), default="multistart",
+                   help="global multi-start (default) or the paper's equidistant start")
+    p.add_argument("--starts", type=int, default=None, help="number of starts (default auto)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--plot", metavar="OUT.html", default=None,
+                   help="write a self-contained bokeh plot of data and fit")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import time
+
+    from ..data import read_csv
+    from ..fitting.curve import fit
+
+    if args.knots == "auto":
+        n_knots: int | str = "auto"
+    else:
+        try:
+            n_knots = int(args.knots)
+        except ValueError:
+            raise UsageError(f"--knots must be an integer or 'auto', got {args.knots!r}") from None
+    t, pts = read_csv(args.data)
+    params: Any = t
+    if args.params is not None:
+        pts = np.column_stack([t, pts])
+        params = args.params
+    t0 = time.perf_counter()
+    res = fit(params, pts, n_knots=n_knots, degree=args.degree, rational=not args.bspline,
+              alpha=args.alpha, eps=args.eps, rng=args.seed, strategy=args.strategy,
+              n_starts=args.starts)
+    seconds = time.perf_counter() - t0
+    c = res.curve
+    if args.plot:
+        _fit_plot(args.plot, res.params, pts, c)
+    if args.json:
+        out = {"rss": res.rss, "knots": c.interior_knots, "weights": c.weights,
+               "control_points": c.control_points, "degree": c.degree,
+               "full_knots": c.knots, "n_knots": res.n_knots,
+               "n_evaluations": res.n_evaluations, "aic": res.aic, "bic": res.bic,
+               "seconds": seconds}
+        if res.criterion is not None:
+            out["criterion"] = dict(res.criterion)
+        print_json(out)
+    else:
+        kind = "B-spline" if args.bspline else "NURBS"
+        sys.stdout.write(
+            f"{kind} degree {c.degree}, {res.n_knots} interior knots, {len(t)} points\n"
+            f"rss        {res.rss:.10g}\n"
+            f"knots      {np.array2string(c.interior_knots, precision=6, separator=', ')}\n"
+            f"evaluations {res.n_evaluations}, seconds {seconds:.3f}\n")
+    return 0
+
+
+def _fit_plot(path: str, params: np.ndarray, pts: np.ndarray, curve: Any) -> None:
+    """Data and fitted curve as one self-contained bokeh HTML file (bokeh imported here)."""
+    try:
+        from bokeh.embed import file_html
+        from bokeh.plotting import figure
+        from bokeh.resources import INLINE
+    except ImportError:
+        raise UsageError("--plot needs bokeh (pip install bokeh)") from None
+    pts = np.asarray(pts, dtype=float).reshape(len(params), -1)
+    lo, hi = curve.domain
+    u = np.linspace(lo, hi, 1000)
+    xy = curve.evaluate(u)
+    fig = figure(title="knotlab fit", width=800, height=450)
+    if pts.shape[1] == 1:
+        fig.scatter(params, pts[:, 0], size=5, legend_label="data")
+        fig.line(u, xy[:, 0], line_width=2, color="firebrick", legend_label="fit")
+        knots = curve.interior_knots
+        fig.scatter(knots, curve.evaluate(knots)[:, 0], marker="triangle", size=9,
+                    color="black", legend_label="knots")
+    else:
+        fig.scatter(pts[:, 0], pts[:, 1], size=5, legend_label="data")
+        fig.line(xy[:, 0], xy[:, 1], line_width=2, color="firebrick", legend_label="fit")
+        kp = curve.evaluate(curve.interior_knots)
+        fig.scatter(kp[:, 0], kp[:, 1], marker="triangle", size=9, color="black",
+                    legend_label="knots")
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write(file_html(fig, INLINE, "knotlab fit"))
