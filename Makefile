@@ -13,7 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
-	$(PY) -m panel serve dashboard/app.py --address 127.0.0.1 --port 5006 --allow-websocket-origin=127.0.0.1:5006 --allow-websocket-origin=localhost:5006 --setup dashboard/warmup.py --check-unused-sessions 1000 --unused-session-lifetime 1000
+	$(PY) -m dashboard.serve --port 5006   # panel serve dashboard/app.py, flags in dashboard/serve.py
 
 test: $(STAMP)
 	$(PY) -m ruff check knotlab dashboard tests bench

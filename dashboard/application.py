@@ -22,6 +22,7 @@ from typing import Any, ClassVar
 
 import panel as pn
 import param
+from bokeh.protocol.exceptions import ProtocolError
 
 from .compare_view import CompareView
 from .fairing_view import FairingView
@@ -114,22 +115,45 @@ class KnotlabApp(pn.viewable.Viewer):
             color="success", sizing_mode="stretch_width", css_classes=["report-download"],
             description="One self-contained HTML file of the current runs (works offline).")
         self._callback: Any = None
+        self._doc: Any = None
+        self._was_connected = False
 
     # -- session --------------------------------------------------------------------------
     def start(self) -> KnotlabApp:
         """Attach the periodic callback and the cleanup to the current session."""
+        self._doc = pn.state.curdoc
         self._callback = pn.state.add_periodic_callback(self.tick, period=TICK_MS)
         pn.state.on_session_destroyed(self._destroyed)
         return self
 
     def tick(self) -> None:
-        """Drain every tab's new states into its plots (the periodic callback)."""
+        """Drain every tab's new states into its plots (the periodic callback).
+
+        Also watches the page: once it has connected and then lost its last websocket (the
+        tab was closed), every running run is paused at once, rather than when Bokeh
+        discards the session (:data:`dashboard.serve.SESSION_LIFETIME_MS` later).
+        """
         t = time.perf_counter()
+        connections = page_connections(self._doc)
+        if connections:
+            self._was_connected = True
+        elif connections == 0 and self._was_connected:
+            self._was_connected = False
+            paused = self.pause_all()
+            LOG.info("knotlab session %s: its page disconnected; paused %d running run(s)",
+                     _session_id(self._doc), paused)
         for view in self._views:
             view.tick()
         if TICK_LOG:  # KNOTLAB_TICK_LOG=file: one line "unix time, seconds" per tick
             with open(TICK_LOG, "a") as fh:
                 fh.write(f"{time.time():.3f} {time.perf_counter() - t:.4f}\n")
+
+    def pause_all(self) -> int:
+        """Stop every running run (they can be resumed); returns how many were running."""
+        running = [v.model for v in (self.fairing, self.fit) if v.model.running]
+        for model in running:
+            model.stop()
+        return len(running)
 
     def close(self) -> None:
         for view in (self.fairing, self.fit):
@@ -185,6 +209,26 @@ class KnotlabApp(pn.viewable.Viewer):
             design=Fast,
             font="system-ui, 'DejaVu Sans', sans-serif",
         )
+
+
+def page_connections(doc: Any) -> int | None:
+    """Open websocket connections of ``doc``'s server session (None outside a server).
+
+    Read through Bokeh's server contexts (``ApplicationContext.get_session``), which Panel
+    gives no hook for.
+    """
+    ctx = getattr(doc, "session_context", None)
+    app_ctx = getattr(getattr(ctx, "server_context", None), "application_context", None)
+    if app_ctx is None:
+        return None
+    try:
+        return int(app_ctx.get_session(ctx.id).connection_count)
+    except ProtocolError:  # not registered yet (the session is being created) or gone
+        return None
+
+
+def _session_id(doc: Any) -> str:
+    return str(getattr(getattr(doc, "session_context", None), "id", "?"))
 
 
 def write_report(state: dict[str, Any]) -> str:

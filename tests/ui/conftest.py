@@ -10,7 +10,6 @@ import os
 import shutil
 import socket
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -29,11 +28,6 @@ CHROMIUM_ARGS = [
 ]
 
 
-# as in the Makefile's `run`: imports and kernels loaded before listening; a closed tab's
-# session (and its run) ends within about a second
-SERVE_FLAGS = ["--setup", "dashboard/warmup.py", "--check-unused-sessions", "1000",
-               "--unused-session-lifetime", "1000"]
-
 
 def _free_port() -> int:
     with socket.socket() as s:
@@ -49,11 +43,12 @@ def _listening(port: int) -> bool:
 
 @pytest.fixture(scope="session")
 def server():
-    """``panel serve dashboard/app.py`` on a free port; yields (url, start time)."""
+    """The dashboard's ``panel serve`` (:func:`dashboard.serve.command`, as ``make run``) on a
+    free port; yields its url, origin, start time and log file."""
+    from dashboard.serve import command
+
     port = _free_port()
-    cmd = [sys.executable, "-m", "panel", "serve", "dashboard/app.py", "--address", "127.0.0.1",
-           "--port", str(port), f"--allow-websocket-origin=127.0.0.1:{port}",
-           f"--allow-websocket-origin=localhost:{port}", *SERVE_FLAGS]
+    cmd = command(port)
     SCREENSHOTS.mkdir(exist_ok=True)
     log = open(SCREENSHOTS / "server.log", "w")  # closed below (screenshots/ is gitignored)
     start = time.perf_counter()
@@ -68,7 +63,8 @@ def server():
             if time.time() > deadline:
                 pytest.fail("panel serve did not listen within 180 s")
             time.sleep(0.1)
-        yield {"url": f"http://127.0.0.1:{port}/app", "start": start,
+        yield {"url": f"http://127.0.0.1:{port}/app", "origin": f"http://127.0.0.1:{port}/",
+               "start": start,
                "listening": time.perf_counter() - start,
                "log": SCREENSHOTS / "server.log"}
     finally:
@@ -97,18 +93,29 @@ def browser():
 
 
 class Page:
-    """A page of the app in its own browser context, with its console errors recorded."""
+    """A page of the app in its own browser context.
 
-    def __init__(self, browser, url: str) -> None:
+    ``errors`` records console errors, page errors, failed requests and every request that
+    leaves the app's own server (a CDN link fails offline even where it loads here).
+    """
+
+    def __init__(self, browser, url: str, origin: str) -> None:
         self.context = browser.new_context(viewport={"width": 1600, "height": 1000},
                                            accept_downloads=True)
         self.page = self.context.new_page()
         self.errors: list[str] = []
+        self.origin = origin
         self.page.on("console", self._console)
         self.page.on("pageerror", lambda exc: self.errors.append(f"pageerror: {exc}"))
         self.page.on("requestfailed", lambda r: self.errors.append(f"request failed: {r.url}"))
+        self.page.on("request", self._request)
         self.url = url
         self.closed = False
+
+    def _request(self, request) -> None:
+        url = request.url
+        if not (url.startswith(self.origin) or url.startswith(("data:", "blob:"))):
+            self.errors.append(f"request outside the app's server: {url}")
 
     def _console(self, msg) -> None:
         if msg.type == "error":
@@ -138,7 +145,7 @@ def app_page(server, browser):
     pages: list[Page] = []
 
     def make() -> Page:
-        p = Page(browser, server["url"])
+        p = Page(browser, server["url"], server["origin"])
         pages.append(p)
         return p
 

@@ -230,6 +230,17 @@ def test_report_download_opens_offline(app_page, tmp_path: Path, browser):
     assert p.errors == []
 
 
+def _log_line(server, text: str, timeout: float) -> str:
+    """The first line of the server log containing ``text`` (waits up to ``timeout`` s)."""
+    deadline = time.time() + timeout
+    while True:
+        log = server["log"].read_text(errors="replace")
+        line = next((ln for ln in log.splitlines() if text in ln), "")
+        if line or time.time() > deadline:
+            return line
+        time.sleep(0.2)
+
+
 def test_closing_the_tab_stops_its_run(app_page, server):
     p = app_page()
     p.open()
@@ -237,10 +248,22 @@ def test_closing_the_tab_stops_its_run(app_page, server):
     _click(p.page, "▶ Run")
     _wait_change(lambda: p.text(".iteration-value"), "0", timeout=5.0)
     p.close()
-    deadline = time.time() + 20
-    line = ""
-    while time.time() < deadline and not line:
-        text = server["log"].read_text(errors="replace")
-        line = next((ln for ln in text.splitlines() if "stopped 1 running run" in ln), "")
-        time.sleep(0.25)
-    assert line, "the closed session's run was not stopped within 20 s"
+    line = _log_line(server, "its page disconnected; paused 1 running run", timeout=10.0)
+    assert line, "the closed page's run was not paused within 10 s"
+
+
+def test_page_with_a_slow_websocket_loads_everything_from_the_server(app_page):
+    """Regression (issue 10): a browser that connects its websocket seconds after the page
+    (a loaded machine) got a second session whose models linked Panel's CDN."""
+    p = app_page()
+
+    def slow(route) -> None:
+        time.sleep(3.0)  # BokehJS arrives 3 s late: the websocket opens after that
+        route.continue_()
+
+    p.page.route(re.compile(r"/static/js/bokeh\.min\.js"), slow)
+    p.open()
+    _tab(p.page, "Free-knot fit").click()  # a lazily rendered tab: its models are new
+    p.page.locator(".rss-value").first.wait_for(timeout=20000)
+    time.sleep(1.0)
+    assert p.errors == []

@@ -1,0 +1,65 @@
+"""``python -m dashboard.serve [--port N]``: the one ``panel serve`` command of the dashboard.
+
+``make run`` and the browser tests both start the server through :func:`command`, so the
+flags below have one home.
+
+Why ``--unused-session-lifetime`` is long: Bokeh creates a session when it renders the page
+(the HTTP request) and discards it when no websocket has connected within that lifetime. A
+browser on a loaded machine can take several seconds between the page and its websocket
+(it first loads BokehJS and Panel's bundle). If the session is gone by then, the websocket
+builds a *new* session, and that one never passes through the page render where Panel points
+its models' stylesheets at this server (``patch_model_css``; the page's ``dist_url``): its
+models keep Panel's CDN URLs (``cdn.holoviz.org/panel/.../loading.css`` ...), which fail
+offline. That was the flaky browser suite (issue 10). A tab that is closed does not wait for
+this lifetime: the app pauses its runs as soon as its page disconnects
+(:meth:`dashboard.application.KnotlabApp.tick`) and ends them when Bokeh discards the session.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+__all__ = ["SESSION_LIFETIME_MS", "WEBSOCKET_MAX_BYTES", "command", "main"]
+
+ROOT = Path(__file__).resolve().parents[1]
+APP = ROOT / "dashboard" / "app.py"
+SETUP = ROOT / "dashboard" / "warmup.py"
+
+#: How long a session may wait for its page's websocket (Bokeh's own default, 15 s).
+SESSION_LIFETIME_MS = 15_000
+#: How often Bokeh looks for sessions to discard.
+CHECK_SESSIONS_MS = 1_000
+#: Largest websocket message the server accepts (Bokeh's default, 20 MB).
+WEBSOCKET_MAX_BYTES = 20 * 1024 * 1024
+
+
+def command(port: int = 5006, address: str = "127.0.0.1") -> list[str]:
+    """The argv of ``panel serve`` for the dashboard on ``address:port``."""
+    return [
+        sys.executable, "-m", "panel", "serve", str(APP),
+        "--address", address, "--port", str(port),
+        f"--allow-websocket-origin={address}:{port}",
+        f"--allow-websocket-origin=localhost:{port}",
+        "--setup", str(SETUP),
+        "--check-unused-sessions", str(CHECK_SESSIONS_MS),
+        "--unused-session-lifetime", str(SESSION_LIFETIME_MS),
+        "--websocket-max-message-size", str(WEBSOCKET_MAX_BYTES),
+    ]
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m dashboard.serve",
+                                     description="Serve the knotlab dashboard.")
+    parser.add_argument("--port", type=int, default=5006)
+    parser.add_argument("--address", default="127.0.0.1")
+    args = parser.parse_args(argv)
+    argv = command(args.port, args.address)
+    os.chdir(ROOT)
+    os.execv(argv[0], argv)
+
+
+if __name__ == "__main__":
+    main()
