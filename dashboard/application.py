@@ -104,6 +104,9 @@ class KnotlabApp(pn.viewable.Viewer):
         self.compare = CompareView()
         self.sweep = SweepView()
         self._views = [self.fairing, self.fit, self.compare, self.sweep]
+        self.models = {"fairing": self.fairing.model, "fit": self.fit.model,
+                       "compare": self.compare.model, "sweep": self.sweep.model}
+        self._stops_logged: dict[str, float] = {}
         self.tabs = pn.Tabs(("Fairing", self.fairing), ("Free-knot fit", self.fit),
                             ("Compare samplers", self.compare), ("Sweep explorer", self.sweep),
                             dynamic=True,
@@ -144,29 +147,47 @@ class KnotlabApp(pn.viewable.Viewer):
                      _session_id(self._doc), paused)
         for view in self._views:
             view.tick()
+        self._log_stops()
         if TICK_LOG:  # KNOTLAB_TICK_LOG=file: one line "unix time, seconds" per tick
             with open(TICK_LOG, "a") as fh:
                 fh.write(f"{time.time():.3f} {time.perf_counter() - t:.4f}\n")
 
+    def _log_stops(self) -> None:
+        """One server-log line per Stop: how long the state in flight took to finish."""
+        for tab, model in self.models.items():
+            latency = model.stop_latency
+            if latency is not None and self._stops_logged.get(tab) != model.stop_requested_at:
+                self._stops_logged[tab] = model.stop_requested_at
+                LOG.info("knotlab %s: the run stopped %.3f s after Stop", tab, latency)
+
     def pause_all(self) -> int:
-        """Stop every running run (they can be resumed); returns how many were running."""
-        running = [v.model for v in (self.fairing, self.fit) if v.model.running]
+        """Stop every running run (a fairing or fit can be resumed); returns how many ran."""
+        running = [m for m in self.models.values() if m.running]
         for model in running:
             model.stop()
         return len(running)
 
     def close(self) -> None:
-        for view in (self.fairing, self.fit):
-            view.model.dispose()
+        """End every run of every tab (their threads exit after the state in flight)."""
+        for model in self.models.values():
+            model.dispose()
         if self._callback is not None:
             self._callback.stop()
             self._callback = None
 
     def _destroyed(self, session_context: Any) -> None:
-        running = [v.model for v in (self.fairing, self.fit) if v.model.running]
+        running = [m for m in self.models.values() if m.running]
         self.close()
-        LOG.info("knotlab session %s closed; stopped %d running run(s)",
-                 getattr(session_context, "id", "?"), len(running))
+        session = getattr(session_context, "id", "?")
+        LOG.info("knotlab session %s closed; stopped %d running run(s)", session, len(running))
+        threading.Thread(target=self._log_threads_ended, args=(session,), daemon=True,
+                         name="knotlab-session-end").start()
+
+    def _log_threads_ended(self, session: str, timeout: float = 60.0) -> None:
+        ended = all(model.join(timeout) for model in self.models.values())
+        LOG.info("knotlab session %s: %s", session,
+                 "every worker thread has exited" if ended
+                 else f"a worker thread is still alive after {timeout:.0f} s")
 
     def _tab_changed(self, event: Any) -> None:
         self.sidebar.objects = [self._views[event.new].controls]

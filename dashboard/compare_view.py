@@ -11,8 +11,16 @@ import panel as pn
 import param
 
 from . import plots
-from .models import CompareModel
-from .views import PLOT_OPTS, ModelView, message_pane, show_message, status_badge
+from .experiments import CompareModel
+from .views import (
+    PLOT_OPTS,
+    ModelView,
+    buttons,
+    message_pane,
+    set_buttons,
+    show_message,
+    status_badge,
+)
 
 __all__ = ["CompareView"]
 
@@ -38,9 +46,8 @@ class CompareView(ModelView):
             sizing_mode="stretch_width")
         self.w_seeds = pn.widgets.IntSlider.from_param(m.param.n_seeds, name="Seeds per sampler",
                                                        sizing_mode="stretch_width")
-        self.b_run = pn.widgets.Button(label="▶ Compare", color="primary", width=140,
-                                       css_classes=["compare-button"])
-        self.b_run.on_click(lambda e: m.start())
+        self.b_run, self.b_stop, self.b_reset = buttons(m.start, m.stop, m.reset,
+                                                        run_label="▶ Compare")
         self.message = message_pane()
         self.status = pn.pane.HTML(status_badge(m.status), margin=(12, 10))
         self.intro = pn.pane.Markdown(
@@ -52,12 +59,15 @@ class CompareView(ModelView):
         self.table = pn.pane.DataFrame(None, index=False, sizing_mode="stretch_width",
                                        css_classes=["compare-table"], stylesheets=[TABLE_CSS])
         m.param.watch(self._status_changed, ["status", "message"])
+        m.param.watch(self._redraw, "resets")
+        self._status_changed()
 
     @property
     def controls(self) -> pn.Column:
         return pn.Column(
             pn.pane.Markdown("### Metropolis against emcee", margin=(0, 10)),
-            self.w_problem, self.w_budget, self.w_seeds, self.b_run,
+            self.w_problem, self.w_budget, self.w_seeds,
+            pn.Row(self.b_run, self.b_stop, self.b_reset),
             sizing_mode="stretch_width",
         )
 
@@ -87,20 +97,22 @@ class CompareView(ModelView):
             **PLOT_OPTS)
 
     def tick(self) -> bool:
-        m = self.model
-        if not m.poll():
+        if not self.model.drain():
             return False
+        self._redraw()
+        return True
+
+    def _redraw(self, *events: Any) -> None:
+        m = self.model
         with pn.io.hold():
             self.plot.object = self._traces_plot()
-            if m.table is not None:
-                self.table.object = _display_table(m.table)
-        return True
+            self.table.object = None if m.table is None else _display_table(m.table)
 
     def _status_changed(self, *events: Any) -> None:
         m = self.model
+        set_buttons(m.status, self.b_run, self.b_stop, run_label="▶ Compare")
         self.status.object = status_badge(m.status)
-        self.b_run.disabled = m.status == "running"
-        show_message(self.message, m.message, "danger")
+        show_message(self.message, m.message, "danger" if m.status == "error" else "warning")
 
 
 def _iter_traces(traces: Any):

@@ -8,12 +8,8 @@ so the tests drive them without a browser or a server.
 
 from __future__ import annotations
 
-import io
-import json
 import os
 import tempfile
-import threading
-import time
 from collections.abc import Iterator
 from types import SimpleNamespace
 from typing import Any
@@ -23,19 +19,17 @@ import param
 
 import knotlab as kl
 
+from .experiments import CompareModel
 from .runner import Runner
+from .uploads import check_size, parse_shape_upload, shape_labels
 
 __all__ = [
     "COOLING_BOUNDS",
-    "MAX_UPLOAD_BYTES",
-    "CompareModel",
     "FairingModel",
     "FitModel",
-    "parse_shape_upload",
     "report_state",
 ]
 
-MAX_UPLOAD_BYTES = 5 * 1024 * 1024
 COOLING_BOUNDS = (0.9, 0.99999)
 
 METRIC_LABELS = {
@@ -48,77 +42,6 @@ METRIC_LABELS = {
 OWN_SHAPE = "Own shape (upload)"
 
 
-def _shape_labels() -> list[str]:
-    from knotlab import shapes
-
-    return [f"Curve: {n}" for n in shapes.CURVES] + [f"Patch: {n}" for n in shapes.SURFACES]
-
-
-def parse_shape_upload(data: bytes, filename: str) -> kl.NurbsCurve | kl.NurbsSurface:
-    """A user's own curve or patch from an uploaded JSON or CSV file.
-
-    JSON: ``{"control_points": [[x, y], ...], "weights": [...], "knots": [...], "degree": 3}``
-    (a nested ``(nu, nv, dim)`` list of control points gives a patch, with ``knots_u``,
-    ``knots_v``, ``degree_u``, ``degree_v``). CSV: a header row, then one control point per row
-    with columns ``x, y[, z][, w]`` (``w`` the weight), degree 3, default knots.
-
-    Raises
-    ------
-    ValueError
-        With a message that names the file and what is wrong.
-    """
-    if len(data) > MAX_UPLOAD_BYTES:
-        raise ValueError(f"{filename}: {len(data) / 1e6:.1f} MB is larger than the 5 MB limit")
-    name = filename.lower()
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"{filename}: not UTF-8 text ({exc.reason} at byte {exc.start})") from exc
-    if name.endswith(".json"):
-        try:
-            spec = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{filename}: invalid JSON at line {exc.lineno}: {exc.msg}") from exc
-        if not isinstance(spec, dict) or "control_points" not in spec:
-            raise ValueError(f"{filename}: expected an object with a 'control_points' list")
-        cp = np.asarray(spec["control_points"], dtype=float)
-        if cp.ndim == 3:
-            return kl.NurbsSurface(
-                cp,
-                weights=spec.get("weights"),
-                knots_u=spec.get("knots_u"),
-                knots_v=spec.get("knots_v"),
-                degree_u=int(spec.get("degree_u", 3)),
-                degree_v=int(spec.get("degree_v", 3)),
-            )
-        return kl.NurbsCurve(
-            cp, weights=spec.get("weights"), knots=spec.get("knots"),
-            degree=int(spec.get("degree", 3)),
-        )
-    if name.endswith(".csv"):
-        lines = [ln for ln in text.splitlines() if ln.strip()]
-        if len(lines) < 2:
-            raise ValueError(f"{filename}: need a header row and at least one data row")
-        header = [h.strip().lower() for h in lines[0].split(",")]
-        rows = []
-        for i, line in enumerate(lines[1:], start=2):
-            cells = line.split(",")
-            if len(cells) != len(header):
-                raise ValueError(
-                    f"{filename}: row {i} has {len(cells)} columns, the header has {len(header)}"
-                )
-            try:
-                rows.append([float(c) for c in cells])
-            except ValueError as exc:
-                raise ValueError(f"{filename}: row {i}: {exc}") from exc
-        table = np.asarray(rows)
-        weights = None
-        if header[-1] in ("w", "weight", "weights"):
-            weights, table = table[:, -1], table[:, :-1]
-        return kl.NurbsCurve(table, weights=weights)
-    raise ValueError(f"{filename}: expected a .json or .csv file")
-
-
 # ------------------------------------------------------------------------------------------
 # fairing
 # ------------------------------------------------------------------------------------------
@@ -127,7 +50,7 @@ class FairingModel(Runner):
 
     TRACE_KEYS = ("iteration", "temperature", "energy", "best_energy", "acceptance",
                   "n_evaluations")
-    _runner_params = (*Runner._runner_params, "t0_used", "own_shape_file")
+    _display_params = (*Runner._display_params, "t0_used", "own_shape_file")
 
     problem = param.Selector(default="Curve: wave", objects=["Curve: wave"],
                              doc="The paper's curves and patches, or your own.")
@@ -156,7 +79,7 @@ class FairingModel(Runner):
                          doc="Seconds between two streamed states (animation pace).")
 
     def __init__(self, **params: Any) -> None:
-        labels = _shape_labels()
+        labels = shape_labels()
         problem = params.pop("problem", labels[0])
         super().__init__(**params)
         self.param.problem.objects = [*labels, OWN_SHAPE]
@@ -341,7 +264,7 @@ class FitModel(Runner):
     """Free-knot NURBS approximation (the second paper), streamed iteration by iteration."""
 
     TRACE_KEYS = ("iteration", "rss", "best_rss", "start", "n_evaluations")
-    _runner_params = (*Runner._runner_params, "upload_name")
+    _display_params = (*Runner._display_params, "upload_name")
 
     dataset = param.Selector(default="titanium",
                              objects=["titanium", "W-form", "synthetic", "upload"],
@@ -370,9 +293,7 @@ class FitModel(Runner):
         """Validate an uploaded CSV with knotlab.data.read_csv; raises ValueError."""
         from knotlab import data as kd
 
-        if len(data) > MAX_UPLOAD_BYTES:
-            raise ValueError(
-                f"{filename}: {len(data) / 1e6:.1f} MB is larger than the 5 MB limit")
+        check_size(data, filename)
         if not filename.lower().endswith(".csv"):
             raise ValueError(f"{filename}: expected a .csv file (header row, first column t)")
         fd, path = tempfile.mkstemp(suffix=".csv")
@@ -458,96 +379,6 @@ class FitModel(Runner):
             return None
         return SimpleNamespace(curve=self.best.curve, rss=float(self.best.rss),
                                n_evaluations=int(self.latest.n_evaluations))
-
-
-# ------------------------------------------------------------------------------------------
-# comparison
-# ------------------------------------------------------------------------------------------
-class CompareModel(param.Parameterized):
-    """Metropolis against emcee on one problem (knotlab.experiments.compare.compare_samplers)."""
-
-    problem = param.Selector(default="Curve: wave", objects=["Curve: wave"])
-    budget = param.Integer(default=4000, bounds=(500, 50_000),
-                           doc="Energy evaluations per sampler and seed.")
-    n_seeds = param.Integer(default=3, bounds=(1, 10), doc="Seeds per sampler.")
-    status = param.Selector(default="idle", objects=["idle", "running", "finished", "error"])
-    message = param.String(default="")
-    done = param.Integer(default=0, doc="Incremented when a comparison finishes.")
-
-    def __init__(self, **params: Any) -> None:
-        labels = _shape_labels()
-        problem = params.pop("problem", labels[0])
-        super().__init__(**params)
-        self.param.problem.objects = labels
-        self.problem = problem
-        self._thread: threading.Thread | None = None
-        self._result: Any = None
-        self.table: Any = None
-        self.traces: Any = None
-        self.seconds: float | None = None
-        self._lock = threading.Lock()
-
-    def shape(self) -> Any:
-        from knotlab import shapes
-
-        kind, name = self.problem.split(": ", 1)
-        return (shapes.curve if kind == "Curve" else shapes.surface)(name)
-
-    def start(self) -> None:
-        if self.status == "running":
-            return
-        self.status = "running"
-        self.message = ""
-        shape = self.shape()
-        args = (shape, ["metropolis", "emcee"], list(range(int(self.n_seeds))), int(self.budget))
-        self._thread = threading.Thread(target=self._work, args=args, daemon=True,
-                                        name="knotlab-compare")
-        self._thread.start()
-
-    def _work(self, shape: Any, samplers: list, seeds: list, budget: int) -> None:
-        from knotlab.experiments.compare import compare_samplers
-
-        t = time.perf_counter()
-        try:
-            out = compare_samplers(shape, samplers, seeds, budget)
-        except Exception as exc:
-            with self._lock:
-                self._result = exc
-            return
-        with self._lock:
-            self._result = (out, time.perf_counter() - t)
-
-    def poll(self) -> bool:
-        """Collect a finished comparison (event loop); True when something changed."""
-        with self._lock:
-            result, self._result = self._result, None
-        if result is None:
-            return False
-        if isinstance(result, Exception):
-            self.message = f"{type(result).__name__}: {result}"
-            self.status = "error"
-            return True
-        out, self.seconds = result
-        self.table = out
-        self.traces = out.attrs.get("traces")
-        self.status = "finished"
-        self.done += 1
-        return True
-
-    def wait(self, timeout: float = 60.0) -> bool:
-        if self._thread is not None:
-            self._thread.join(timeout)
-        return self.poll()
-
-    def parameters(self) -> dict[str, Any]:
-        return {"problem": self.problem, "budget": self.budget, "n_seeds": self.n_seeds}
-
-    def csv(self) -> io.StringIO:
-        buf = io.StringIO()
-        if self.table is not None:
-            self.table.to_csv(buf, index=False)
-        buf.seek(0)
-        return buf
 
 
 def report_state(fairing: FairingModel, fit: FitModel, compare: CompareModel) -> dict[str, Any]:

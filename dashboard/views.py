@@ -118,8 +118,10 @@ def hint(text: str) -> pn.pane.HTML:
                         margin=(-8, 12, 6, 12), sizing_mode="stretch_width")
 
 
-def buttons(run: Callable, stop: Callable, reset: Callable) -> tuple[pn.widgets.Button, ...]:
-    b_run = pn.widgets.Button(label="▶ Run", color="primary", width=95,
+def buttons(run: Callable, stop: Callable, reset: Callable,
+            run_label: str = "▶ Run") -> tuple[pn.widgets.Button, ...]:
+    """Run, Stop and Reset of a tab (every tab has the three, wired to its Runner)."""
+    b_run = pn.widgets.Button(label=run_label, color="primary", width=95,
                               css_classes=["run-button"])
     b_stop = pn.widgets.Button(label="■ Stop", color="warning", width=95, disabled=True,
                                css_classes=["stop-button"])
@@ -131,10 +133,10 @@ def buttons(run: Callable, stop: Callable, reset: Callable) -> tuple[pn.widgets.
     return b_run, b_stop, b_reset
 
 
-def set_buttons(status: str, b_run: Any, b_stop: Any) -> None:
+def set_buttons(status: str, b_run: Any, b_stop: Any, run_label: str = "▶ Run") -> None:
     b_run.disabled = status == "running"
     b_stop.disabled = status != "running"
-    b_run.label = "▶ Resume" if status == "paused" else "▶ Run"
+    b_run.label = "▶ Resume" if status == "paused" else run_label
 
 
 _STATUS_COLOURS = {"idle": "#6b7280", "running": "#15803d", "paused": "#b45309",

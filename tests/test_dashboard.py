@@ -2,20 +2,17 @@
 
 from __future__ import annotations
 
+import threading
 import time
 
 import numpy as np
 import pytest
 
 import knotlab as kl
-from dashboard.models import (
-    OWN_SHAPE,
-    CompareModel,
-    FairingModel,
-    FitModel,
-    parse_shape_upload,
-)
-from dashboard.runner import Runner
+from dashboard.experiments import CompareModel, SweepModel
+from dashboard.models import OWN_SHAPE, FairingModel, FitModel
+from dashboard.runner import Runner, Stopped
+from dashboard.uploads import parse_shape_upload
 
 
 def _fast(**kw):
@@ -92,7 +89,7 @@ def test_thread_run_and_stop():
         time.sleep(0.02)
     assert m.latest.iteration > last
     m.dispose()
-    assert m.wait(timeout=2.0)
+    assert m.join(timeout=2.0), "the worker thread must exit after dispose()"
 
 
 def test_run_to_the_end_in_thread():
@@ -112,7 +109,7 @@ def test_reset_clears_and_ignores_old_worker():
     time.sleep(0.2)
     m.reset()
     assert m.status == "idle" and m.n_states == 0 and m.latest is None
-    assert m.wait(timeout=2.0)
+    assert m.join(timeout=2.0)
     assert m.drain() == []
     assert m.trace["energy"] == []
 
@@ -280,6 +277,7 @@ def test_compare_model_runs():
     m = CompareModel(budget=500, n_seeds=1)
     m.start()
     assert m.wait(timeout=60)
+    m.drain()
     assert m.status == "finished", m.message
     assert set(m.table["sampler"]) == {"metropolis", "emcee"}
 
@@ -292,6 +290,7 @@ def test_compare_view_draws_median_and_quartiles_per_sampler():
     view = CompareView(model=CompareModel(budget=500, n_seeds=2))
     view.model.start()
     assert view.model.wait(timeout=60)
+    assert view.tick()
     bands = [e for e in view._traces_plot() if isinstance(e, hv.Area)]
     assert sorted(b.label for b in bands) == ["emcee: quartiles", "metropolis: quartiles"]
     lo, hi = bands[0].dimension_values(1), bands[0].dimension_values(2)
@@ -340,8 +339,6 @@ def test_report_of_the_state_is_self_contained(tmp_path):
 
 
 def test_sweep_model_runs_a_grid_and_pivots():
-    from dashboard.sweep_view import SweepModel
-
     m = SweepModel(seeds=1)
     with pytest.raises(ValueError, match="two different"):
         m.x = m.y = "k"
@@ -350,6 +347,165 @@ def test_sweep_model_runs_a_grid_and_pivots():
     m.axes["cooling"], m.axes["bound"] = [0.98, 0.99], [0.25, 0.5]  # a quick 2x2 grid
     m.start()
     assert m.wait(120)
+    m.drain()
     assert m.status == "finished", m.message
     piv = m.pivot()
     assert piv.shape == (2, 2) and np.isfinite(piv.to_numpy()).all()
+
+
+# -- one Runner for every tab (issue 10, item 3; issue 11, item 5) ----------------------------
+def _run_until(model, predicate, timeout=30.0):
+    deadline = time.time() + timeout
+    while not predicate() and time.time() < deadline:
+        model.drain()
+        time.sleep(0.01)
+    model.drain()
+    return predicate()
+
+
+def test_step_right_after_stop_continues_the_same_run():
+    """Was: 'generator already executing' (the worker was still inside next())."""
+    m = FairingModel(cooling=0.999, every=10, seed=4)
+    m.start()
+    assert _run_until(m, lambda: m.n_states >= 3)
+    m.stop()
+    got = m.step(2)  # at once: the state in flight counts as the first
+    assert len(got) >= 2 and m.status == "paused"
+    m.start()
+    assert _run_until(m, lambda: m.status == "finished", timeout=60)
+    res = kl.fair(m.shape, cooling=0.999, t0="auto", t_min=m.t0_used * 1e-4, rng=4, every=10)
+    # start, stop, step, resume: exactly the states of one uninterrupted run
+    np.testing.assert_array_equal(np.asarray(m.trace["energy"]), res.trace["energy"])
+    np.testing.assert_array_equal(np.asarray(m.trace["iteration"]), res.trace["iteration"])
+
+
+class _Gated(Runner):
+    """Yields 0 and 1; computing state 1, and the end of the run, waits for ``gate``."""
+
+    TRACE_KEYS = ("i",)
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        self.gate = threading.Semaphore(0)
+        self.entered = threading.Semaphore(0)  # released when a gated step begins
+
+    def _build(self):
+        def gen():
+            yield 0
+            self.entered.release()
+            self.gate.acquire()
+            yield 1
+            self.entered.release()
+            self.gate.acquire()
+        return gen()
+
+    def _record(self, state):
+        return {"i": state}
+
+
+def test_status_is_paused_at_once_and_a_stopped_run_never_finishes_by_itself():
+    m = _Gated()
+    m.start()
+    assert m.entered.acquire(timeout=10)  # state 1 is in flight
+    m.stop()
+    assert m.status == "paused"  # at once, while the state is computed
+    m.gate.release()
+    assert m.wait(10.0)
+    m.drain()
+    assert m.n_states == 2 and m.latest == 1, "the state in flight at Stop is kept"
+    assert m.status == "paused"
+    m.start()
+    assert m.entered.acquire(timeout=10)  # the end of the run is in flight
+    m.stop()
+    m.gate.release()
+    assert m.wait(10.0)
+    m.drain()
+    assert m.status == "paused", "a stopped run must not turn 'finished' on its own"
+    m.start()  # nothing left: Run says so
+    assert m.status == "finished" and m.n_states == 2
+
+
+def test_stop_on_every_tab_and_close_ends_every_thread():
+    from dashboard.application import KnotlabApp
+
+    app = KnotlabApp()
+    app.fairing.model.param.update(cooling=0.99999, every=10)
+    app.fit.model.param.update(dataset="synthetic", n_points=2000, n_knots=20)
+    app.compare.model.param.update(budget=50_000, n_seeds=10)
+    app.sweep.model.param.update(seeds=5)
+    models = app.models
+    for model in models.values():
+        model.start()
+        assert model.status == "running", model.message
+    time.sleep(0.5)
+    assert app.pause_all() == 4
+    for tab, model in models.items():
+        assert model.status == ("stopped" if tab == "compare" else "paused"), tab
+        assert model.wait(30.0), f"{tab}: the state in flight did not end"
+        model.drain()
+        assert model.status == ("stopped" if tab == "compare" else "paused"), tab
+    assert app.compare.model.join(5.0), "a stopped comparison ends its thread"
+    n = {tab: m.n_states for tab, m in models.items()}
+    time.sleep(0.3)
+    for tab, model in models.items():
+        model.drain()
+        assert model.n_states == n[tab], f"{tab}: a state arrived after Stop"
+    for model in (app.fairing.model, app.sweep.model):
+        model.start()  # resumable: the same run goes on
+    assert _run_until(app.sweep.model, lambda: app.sweep.model.n_states > n["sweep"])
+    app.close()
+    for tab, model in models.items():
+        assert model.join(30.0), f"{tab}: a worker thread outlived close()"
+        assert not model.worker_alive
+
+
+def test_compare_stop_is_honoured_within_a_sampler_state():
+    m = CompareModel(budget=50_000, n_seeds=10)  # minutes of work if not stopped
+    m.start()
+    time.sleep(0.5)
+    m.stop()
+    assert m.status == "stopped"
+    assert m.join(10.0), "the comparison kept running after Stop"
+    m.drain()
+    assert m.status == "stopped" and m.table is None
+    m.budget = 500
+    m.n_seeds = 1
+    m.start()  # a stopped comparison starts afresh
+    assert m.wait(60)
+    m.drain()
+    assert m.status == "finished" and len(m.table) == 2
+
+
+def test_interruptible_sampler_is_the_same_sampler():
+    from knotlab.experiments.compare import SAMPLERS, compare_samplers
+
+    from dashboard.experiments import interruptible
+
+    shape = kl.shapes.curve("wave")
+    plain = compare_samplers(shape, ["metropolis", "emcee"], [0], 600)
+    wrapped = compare_samplers(
+        shape, {name: interruptible(SAMPLERS[name](), lambda: False)
+                for name in ("metropolis", "emcee")}, [0], 600)
+    for col in ("best_energy", "n_evaluations", "iterations"):
+        np.testing.assert_array_equal(plain[col].to_numpy(), wrapped[col].to_numpy())
+    with pytest.raises(Stopped):
+        compare_samplers(shape, {"m": interruptible(SAMPLERS["metropolis"](), lambda: True)},
+                         [0], 600)
+
+
+def test_sweep_stops_between_rows_and_resumes_without_loss():
+    from knotlab.experiments.sweep import sweep
+
+    m = SweepModel(seeds=2)
+    m.axes["cooling"], m.axes["bound"] = [0.98, 0.99], [0.25, 0.5]
+    m.start()
+    assert _run_until(m, lambda: m.n_states >= 1)
+    m.stop()
+    assert m.wait(10)
+    m.drain()
+    assert m.status == "paused" and 1 <= m.n_states < 8
+    m.start()
+    assert _run_until(m, lambda: m.status == "finished", timeout=60)
+    full = sweep(m.grid(), task="fair", seeds=2, workers=0)
+    assert len(m.table) == 8
+    np.testing.assert_array_equal(m.table["energy"].to_numpy(), full["energy"].to_numpy())
