@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import html
 from typing import Any
 
 import numpy as np
@@ -25,6 +24,9 @@ from .views import (
     set_buttons,
     show_message,
     status_badge,
+    text,
+    upload_file,
+    upload_widget,
 )
 
 __all__ = ["FairingView"]
@@ -48,8 +50,8 @@ class FairingView(ModelView):
         # -- controls -------------------------------------------------------------------
         self.w_problem = pn.widgets.Select.from_param(
             m.param.problem, name="Curve or patch", sizing_mode="stretch_width")
-        self.w_upload = pn.widgets.FileInput(accept=".json,.csv", sizing_mode="stretch_width",
-                                             visible=False)
+        self.w_upload = upload_widget()
+        self.w_upload.visible = False
         self.w_metric = labelled_select(
             m, "metric", "Energy to minimise",
             {label: key for key, label in METRIC_LABELS.items()})
@@ -197,7 +199,7 @@ class FairingView(ModelView):
                   ("Best", r["best"], "best-value"),
                   ("Original", r["original"], "original-value")]
         line2 = (f"iteration <b class='iteration-value'>{r['iteration']}</b> · "
-                 f"T = {html.escape(r['temperature'])} · acceptance {html.escape(r['acceptance'])}"
+                 f"T = {text(r['temperature'])} · acceptance {text(r['acceptance'])}"
                  f" · {r['evaluations']} energy evaluations")
         self.readout.object = readout_html(fields, line2)
         if m.t0_auto:
@@ -205,8 +207,8 @@ class FairingView(ModelView):
                 t0 = m.t0_used if m.t0_used is not None else m.preview_t0
             except (ValueError, TypeError):
                 t0 = None
-            text = "" if t0 is None else f"auto picked T0 = <b class='t0-value'>{t0:.4g}</b>"
-            self.t0_note.object = f"<span style='color:#1f5fa8'>{text}</span>"
+            note = "" if t0 is None else f"auto picked T0 = <b class='t0-value'>{t0:.4g}</b>"
+            self.t0_note.object = f"<span style='color:#1f5fa8'>{note}</span>"
         else:
             self.t0_note.object = ""
 
@@ -241,10 +243,12 @@ class FairingView(ModelView):
         self._update_text()
 
     def _upload(self, event: Any) -> None:
-        if not event.new:
+        upload = upload_file(event)
+        if upload is None:
             return
+        name, data = upload
         try:
-            self.model.load_own_shape(event.new, self.w_upload.filename or "upload")
+            self.model.load_own_shape(data, name)
         except (ValueError, TypeError) as exc:
             show_message(self.message, f"Could not use the file: {exc}")
             return

@@ -25,6 +25,8 @@ from .views import (
     set_buttons,
     show_message,
     status_badge,
+    upload_file,
+    upload_widget,
 )
 
 __all__ = ["FitView"]
@@ -41,8 +43,8 @@ class FitView(ModelView):
 
         self.w_dataset = pn.widgets.Select.from_param(
             m.param.dataset, name="Data", sizing_mode="stretch_width")
-        self.w_upload = pn.widgets.FileInput(accept=".csv", sizing_mode="stretch_width",
-                                             visible=False)
+        self.w_upload = upload_widget()
+        self.w_upload.visible = False
         self.upload_note = pn.pane.HTML(
             "<small>CSV up to 5 MB: a header row, first column t, then one column per "
             "coordinate.</small>", visible=False, margin=(0, 10))
@@ -161,6 +163,7 @@ class FitView(ModelView):
         try:
             t, _ = m.data
         except (ValueError, TypeError, OSError, ImportError):
+            self.readout.object = ""  # no data yet (upload chosen, no file)
             return
         r = m.readout()
         fields = [("RSS", r["rss"], "rss-value"), ("best", r["best"], "best-value"),
@@ -212,10 +215,12 @@ class FitView(ModelView):
         self.w_noise.visible = self.w_points.visible = synthetic
 
     def _upload(self, event: Any) -> None:
-        if not event.new:
+        upload = upload_file(event)
+        if upload is None:
             return
+        name, data = upload
         try:
-            self.model.load_csv(event.new, self.w_upload.filename or "upload.csv")
+            self.model.load_csv(data, name)
         except (ValueError, TypeError, OSError) as exc:
             show_message(self.message, f"Could not use the file: {exc}")
             return

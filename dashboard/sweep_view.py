@@ -23,6 +23,8 @@ from .views import (
     set_buttons,
     show_message,
     status_badge,
+    upload_file,
+    upload_widget,
 )
 
 __all__ = ["SweepView"]
@@ -44,7 +46,7 @@ class SweepView(ModelView):
                                                        sizing_mode="stretch_width")
         self.w_value = pn.widgets.Select.from_param(m.param.value, name="Colour shows",
                                                     sizing_mode="stretch_width")
-        self.w_upload = pn.widgets.FileInput(accept=".csv", sizing_mode="stretch_width")
+        self.w_upload = upload_widget()
         self.b_run, self.b_stop, self.b_reset = buttons(m.start, m.stop, m.reset,
                                                         run_label="▶ Sweep")
         self.w_upload.param.watch(self._upload, "value")
@@ -125,11 +127,13 @@ class SweepView(ModelView):
         show_message(self.message, m.message, "danger" if m.status == "error" else "warning")
 
     def _upload(self, event: Any) -> None:
-        if not event.new:
+        upload = upload_file(event)
+        if upload is None:
             return
+        name, data = upload
         try:
-            self.model.load_csv(event.new, self.w_upload.filename or "sweep.csv")
-        except (ValueError, OSError) as exc:
+            self.model.load_csv(data, name)
+        except (ValueError, TypeError, OSError) as exc:
             show_message(self.message, f"Could not use the file: {exc}")
             return
         show_message(self.message, "")

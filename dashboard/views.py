@@ -19,7 +19,11 @@ __all__ = [
     "log_slider",
     "message_pane",
     "readout_html",
+    "show_message",
     "status_badge",
+    "text",
+    "upload_file",
+    "upload_widget",
 ]
 
 PLOT_OPTS = {"fontsize": {"title": 15, "labels": 14, "xticks": 12, "yticks": 12, "legend": 12},
@@ -32,6 +36,15 @@ POW10_JS = """
     return (v >= 1e4 || v < 1e-3) ? v.toExponential(1) : v.toPrecision(3);
 """
 # (a Bokeh model belongs to one document: every widget gets its own formatter)
+
+
+def text(value: Any) -> str:
+    """``value`` as HTML that shows it literally: the one escaping helper of the dashboard.
+
+    Every string that reaches an HTML pane and may hold user data (a file name, a cell of an
+    uploaded file, an error message quoting either) goes through here, never raw.
+    """
+    return html.escape(str(value), quote=True).replace("\n", "<br>")
 
 
 class ModelView(pn.viewable.Viewer):
@@ -146,29 +159,64 @@ _STATUS_COLOURS = {"idle": "#6b7280", "running": "#15803d", "paused": "#b45309",
 def status_badge(status: str) -> str:
     colour = _STATUS_COLOURS.get(status, "#6b7280")
     return (f'<span class="run-status" style="background:{colour};color:white;'
-            f'padding:2px 10px;border-radius:10px;font-size:0.9em">{html.escape(status)}</span>')
+            f'padding:2px 10px;border-radius:10px;font-size:0.9em">{text(status)}</span>')
 
 
-def message_pane() -> pn.pane.Alert:
-    return pn.pane.Alert("", alert_type="danger", visible=False, sizing_mode="stretch_width",
-                         css_classes=["message"])
+MESSAGE_CSS = """
+.message { padding: 10px 14px; border-radius: 6px; border: 1px solid; font-size: 14.5px;
+           line-height: 1.4; overflow-wrap: anywhere; }
+.message.danger { background: #fdecea; border-color: #f5c2c0; color: #7f1d1d; }
+.message.warning { background: #fff7e6; border-color: #fcd9a0; color: #78350f; }
+.message.info { background: #eaf2fb; border-color: #b9d3f0; color: #1e3a5f; }
+"""
 
 
-def show_message(pane: pn.pane.Alert, text: str, kind: str = "danger") -> None:
-    pane.object = text
-    pane.alert_type = kind
-    pane.visible = bool(text)
+def message_pane() -> pn.pane.HTML:
+    """Where a tab tells the user what is wrong: plain text (see :func:`show_message`)."""
+    return pn.pane.HTML("", visible=False, sizing_mode="stretch_width", stylesheets=[MESSAGE_CSS],
+                        css_classes=["message-pane"])
+
+
+def show_message(pane: pn.pane.HTML, message: str, kind: str = "danger") -> None:
+    """Show ``message`` as text (escaped: it may quote a file name or a cell of a file)."""
+    pane.object = f'<div class="message {kind}" role="alert">{text(message)}</div>'
+    pane.visible = bool(message)
 
 
 def readout_html(fields: list[tuple[str, str, str]], line2: str = "") -> str:
-    """One line of ``label: value`` items; each value in a span with the given class."""
+    """One line of ``label: value`` items; each value in a span with the given class.
+
+    Labels and values are text (escaped); ``line2`` is HTML made by the caller from text.
+    """
     items = "".join(
-        f'<span class="item"><span class="label">{html.escape(label)}:</span> '
-        f'<span class="{cls}">{html.escape(value)}</span></span>'
+        f'<span class="item"><span class="label">{text(label)}:</span> '
+        f'<span class="{cls}">{text(value)}</span></span>'
         for label, value, cls in fields
     )
     second = f'<div class="line2">{line2}</div>' if line2 else ""
     return f'<div class="readout">{items}</div>{second}'
+
+
+UPLOAD_CHUNK_BYTES = 1024 * 1024  # far below the server's websocket message limit
+
+
+def upload_widget() -> pn.widgets.FileDropper:
+    """The file upload of every tab: one file, refused *in the browser* above the size limit
+    (with FilePond's message), sent in chunks far below the websocket limit, so no file can
+    close the session (:data:`dashboard.serve.WEBSOCKET_MAX_BYTES`)."""
+    from .uploads import MAX_UPLOAD_TEXT
+
+    return pn.widgets.FileDropper(multiple=False, max_file_size=MAX_UPLOAD_TEXT,
+                                  chunk_size=UPLOAD_CHUNK_BYTES, previews=[], layout="compact",
+                                  sizing_mode="stretch_width", css_classes=["upload"])
+
+
+def upload_file(event: Any) -> tuple[str, bytes] | None:
+    """``(file name, bytes)`` of a FileDropper ``value`` event; None when a file was removed."""
+    if not event.new:
+        return None
+    name, data = next(reversed(event.new.items()))
+    return name, data.encode("utf-8") if isinstance(data, str) else bytes(data)
 
 
 READOUT_CSS = """

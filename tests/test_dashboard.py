@@ -477,9 +477,8 @@ def test_compare_stop_is_honoured_within_a_sampler_state():
 
 
 def test_interruptible_sampler_is_the_same_sampler():
-    from knotlab.experiments.compare import SAMPLERS, compare_samplers
-
     from dashboard.experiments import interruptible
+    from knotlab.experiments.compare import SAMPLERS, compare_samplers
 
     shape = kl.shapes.curve("wave")
     plain = compare_samplers(shape, ["metropolis", "emcee"], [0], 600)
@@ -509,3 +508,45 @@ def test_sweep_stops_between_rows_and_resumes_without_loss():
     full = sweep(m.grid(), task="fair", seeds=2, workers=0)
     assert len(m.table) == 8
     np.testing.assert_array_equal(m.table["energy"].to_numpy(), full["energy"].to_numpy())
+
+
+# -- uploads (issue 11, low items: checked on upload, with knotlab's own checks) --------------
+@pytest.mark.parametrize(("data", "name", "error", "match"), [
+    (b'{"control_points": ' + b"[" * 100_000 + b"]" * 100_000 + b"}", "deep.json",
+     ValueError, "nested too deeply"),
+    (b'{"control_points": ' + b"[" * 80 + b"1" + b"]" * 80 + b"}", "deep.json",
+     ValueError, "control_points"),
+    (b"x,y,z,u\n" + b"".join(b"%d,%d,0,1\n" % (i, i % 2) for i in range(6)), "dim4.csv",
+     ValueError, "1 to 3 coordinates"),
+    (b"x,y\n0,0\n1,1\n2,0\n3,1\n", "four.csv", ValueError, "no interior knots"),
+    (b'{"control_points": [[0,0],[1,2],[2,0],[3,2],[4,0]], "degree": 2.7}', "d.json",
+     TypeError, "degree must be an integer, got 2.7"),
+    (b'{"control_points": [[0,0],[1,2],[2,0],[3,2],[4,0]], "degree": true}', "d.json",
+     TypeError, "degree must be an integer, got True"),
+    (b'{"control_points": [[[0,0,0]]], "degree_u": 1.5}', "p.json", TypeError, "degree_u"),
+])
+def test_shape_upload_refused_at_once(data, name, error, match):
+    with pytest.raises(error, match=match) as info:
+        parse_shape_upload(data, name)
+    assert str(info.value).startswith(f"{name}: ")
+
+
+def test_refused_shape_upload_leaves_the_model_as_it_was():
+    m = _fast()
+    with pytest.raises(ValueError, match="no interior knots"):
+        m.load_own_shape(b"x,y\n0,0\n1,1\n2,0\n3,1\n", "four.csv")
+    assert m.problem == "Curve: wave" and m.status == "idle"
+
+
+def test_messages_quoting_user_data_are_escaped():
+    from dashboard.fit_view import FitView
+    from dashboard.views import text
+
+    view = FitView()
+    view.model.dataset = "upload"
+    name = "script<img src=x onerror=alert(1)>.csv"
+    event = type("E", (), {"new": {name: "t,y\n0,1\n1,<b>bold</b><script>alert(2)</script>\n"}})
+    view._upload(event)
+    shown = view.message.object
+    assert "<b>" not in shown and "<img" not in shown and "<script>" not in shown
+    assert text(name) in shown and "&lt;b&gt;bold&lt;/b&gt;" in shown

@@ -267,3 +267,67 @@ def test_page_with_a_slow_websocket_loads_everything_from_the_server(app_page):
     p.page.locator(".rss-value").first.wait_for(timeout=20000)
     time.sleep(1.0)
     assert p.errors == []
+
+
+def _upload(page, name: str, data: bytes, mime: str = "text/csv") -> None:
+    page.locator("input[type=file]").first.set_input_files(
+        files=[{"name": name, "mimeType": mime, "buffer": data}])
+
+
+def test_uploads_are_shown_as_text_never_run(app_page):
+    """Issue 11, item 1: file names and cells of uploaded files used to run as HTML/JS."""
+    p = app_page()
+    page = p.page
+    dialogs: list[str] = []
+    probes: list[str] = []
+    page.on("dialog", lambda d: (dialogs.append(d.message), d.dismiss()))
+    page.on("request", lambda r: probes.append(r.url) if re.search(r"/(x|y)$", r.url) else None)
+    p.open()
+    message = page.locator(".message").first
+    # a fairing shape CSV with markup in a cell
+    page.get_by_role("combobox").first.select_option(label="Own shape (upload)")
+    cell = "<img src=y onerror=alert(7)>"
+    _upload(page, "shape.csv", f"x,y\n0,{cell}\n".encode())
+    page.get_by_text("Could not use the file").first.wait_for(timeout=10000)
+    assert cell in message.inner_text()
+    # the fit tab: markup in a cell, then in the file name
+    _tab(page, "Free-knot fit").click()
+    page.get_by_role("combobox").first.select_option(label="upload")
+    bold = "<b>bold</b><script>alert(2)</script>"
+    _upload(page, "data.csv", f"t,y\n0,1\n1,{bold}\n".encode())
+    page.get_by_text(bold).first.wait_for(timeout=10000)  # literally, tags and all
+    name = "script<img src=x onerror=alert(1)>.csv"
+    _upload(page, name, b"t,y\n0,1\n1,oops\n")
+    page.get_by_text(name).first.wait_for(timeout=10000)
+    message = page.locator(".message").first
+    assert message.locator("b, script, img").count() == 0
+    time.sleep(1.0)  # an onerror handler or a script would have run by now
+    p.shot("upload_markup_as_text")
+    assert dialogs == [], f"a script ran: {dialogs}"
+    assert probes == [], f"markup loaded {probes}"
+    assert p.errors == []
+
+
+def test_oversize_upload_is_refused_in_the_browser_and_the_session_lives(app_page, server):
+    """Issue 11, item 4: 25 MB used to hit the websocket limit and kill the session."""
+    p = app_page()
+    page = p.page
+    p.open()
+    _tab(page, "Free-knot fit").click()
+    page.get_by_role("combobox").first.select_option(label="upload")
+    before = server["log"].read_text(errors="replace").count("WebSocket connection closed")
+    _upload(page, "big.csv", b"0" * (25 * 1024 * 1024))
+    page.get_by_text("File is too large").first.wait_for(timeout=20000)
+    assert page.get_by_text("Maximum file size is 5 MB").first.is_visible()
+    p.shot("upload_too_large")
+    # the session is alive: a valid file is taken, and a run streams
+    rows = "\n".join(f"{i / 39:.4f},{(i / 39) ** 3:.5f}" for i in range(40))
+    _upload(page, "small.csv", f"t,y\n{rows}\n".encode())
+    page.get_by_text("40 data points").first.wait_for(timeout=10000)
+    _click(page, "▶ Run")
+    _wait_change(lambda: p.text(".rss-value"), "–", timeout=15.0)
+    assert p.text(".rss-value") != "–"
+    _stop(page)
+    log = server["log"].read_text(errors="replace")
+    assert log.count("WebSocket connection closed") == before
+    assert p.errors == []
