@@ -168,6 +168,11 @@ class SweepModel(Runner):
         return {"shape": self.problem.split(": ", 1)[1], self.x: self.axes[self.x],
                 self.y: self.axes[self.y]}
 
+    @property
+    def n_runs(self) -> int:
+        """Runs in the grid of the current settings (cells times seeds)."""
+        return len(self.axes[self.x]) * len(self.axes[self.y]) * int(self.seeds)
+
     def _build(self) -> Iterator:
         from knotlab.experiments.sweep import sweep_iter
 

@@ -2,21 +2,19 @@
 
 from __future__ import annotations
 
-import time
 from typing import Any
 
-import holoviews as hv
 import numpy as np
 import panel as pn
 import param
-from holoviews.streams import Buffer, Pipe
 
 from . import plots
+from .live import FitPlots
 from .models import FitModel
 from .views import (
-    PLOT_OPTS,
     READOUT_CSS,
     ModelView,
+    Throttle,
     buttons,
     hint,
     log_slider,
@@ -80,23 +78,8 @@ class FitView(ModelView):
         self._dataset_changed()
 
         self._pending: list = []
-        self._last_plot = 0.0
-        self.buffer = Buffer(plots.empty_trace(m.TRACE_KEYS), length=1_000_000, index=False)
-        self.pipe = Pipe(data=None)
-        opts = dict(PLOT_OPTS, responsive=True, show_grid=True)
-        # axes follow the data (framewise) on every element: the first frame may be empty
-        follow = [hv.opts.Spikes(framewise=True), hv.opts.Scatter(framewise=True),
-                  hv.opts.Curve(framewise=True)]
-        self.fit_plot = hv.DynamicMap(plots.fit_plot, streams=[self.pipe]).opts(
-            hv.opts.Overlay(min_height=420, title="Data, initial and current fit",
-                            legend_position="top_left", **opts), *follow)
-        self.rss_plot = hv.DynamicMap(self._rss_plot, streams=[self.buffer])
-        self.residual_plot = hv.DynamicMap(plots.residual_plot, streams=[self.pipe]).opts(
-            hv.opts.Overlay(height=220, title="Residuals (vertical lines: knots)", **opts),
-            *follow)
-        self.weights_plot = hv.DynamicMap(plots.weights_plot, streams=[self.pipe]).opts(
-            hv.opts.Overlay(height=220, title="Weights (log scale)", logy=True, **opts),
-            *follow)
+        self._throttle = Throttle(PLOT_EVERY)
+        self.plots = FitPlots()
         self.readout = pn.pane.HTML("", sizing_mode="stretch_width", stylesheets=[READOUT_CSS],
                                     min_height=60)
         self.status = pn.pane.HTML("", margin=(12, 10))
@@ -122,27 +105,18 @@ class FitView(ModelView):
         )
 
     def __panel__(self) -> pn.viewable.Viewable:
-        pane = dict(sizing_mode="stretch_width", linked_axes=False)
+        f = self.plots
+        pane = dict(sizing_mode="stretch_width")
         return pn.Column(
             pn.Row(self.status, self.readout, sizing_mode="stretch_width"),
             self.message,
-            pn.Row(pn.pane.HoloViews(self.fit_plot, **pane),
-                   pn.pane.HoloViews(self.rss_plot, **pane, max_width=520),
+            pn.Row(pn.pane.Bokeh(f.fit, **pane), pn.pane.Bokeh(f.rss, **pane, max_width=520),
                    sizing_mode="stretch_width"),
-            pn.Row(pn.pane.HoloViews(self.residual_plot, **pane),
-                   pn.pane.HoloViews(self.weights_plot, **pane, max_width=520),
+            pn.Row(pn.pane.Bokeh(f.residual, **pane),
+                   pn.pane.Bokeh(f.weights, **pane, max_width=520),
                    sizing_mode="stretch_width"),
             sizing_mode="stretch_width",
         )
-
-    def _rss_plot(self, data: dict[str, np.ndarray]) -> hv.Overlay:
-        return (hv.Curve(data, "iteration", "rss", label="iterate").opts(
-                    color=plots.GREY, line_width=1.5)
-                * hv.Curve(data, "iteration", "best_rss", label="best").opts(
-                    color=plots.ACCENT, line_width=3)
-                ).opts(responsive=True, height=420, logy=True, ylabel="rss",
-                       title="RSS against iteration (jumps: a new start)",
-                       show_grid=True, legend_position="top_right", **PLOT_OPTS)
 
     def _send_frame(self) -> None:
         m = self.model
@@ -150,12 +124,13 @@ class FitView(ModelView):
             t, points = m.data
         except (ValueError, TypeError, OSError, ImportError) as exc:
             show_message(self.message, str(exc), "info")
-            self.pipe.send(None)
+            self.plots.show(None)
+            self._update_readout()
             return
         initial = None if m.first is None else m.first.curve
         current = None if m.latest is None else m.latest.curve
         best = None if m.best is None else m.best.curve
-        self.pipe.send(plots.fit_frame(t, points, initial, current, best))
+        self.plots.show(plots.fit_frame(t, points, initial, current, best))
         self._update_readout()
 
     def _update_readout(self) -> None:
@@ -175,24 +150,22 @@ class FitView(ModelView):
                     f"{r['evaluations']} linear solves · {len(t)} data points")
 
     def tick(self) -> bool:
-        """New states: readout at every tick, the four HoloViews plots at most every
-        PLOT_EVERY seconds (one DynamicMap update costs tens of ms)."""
+        """New states: the readout at every tick, the four figures as often as
+        :class:`Throttle` allows (at most every PLOT_EVERY seconds while running)."""
         m = self.model
         new = m.drain()
         if new:
             self._pending.extend(new)
         if not self._pending:
             return False
-        now = time.perf_counter()
-        if m.running and now - self._last_plot < PLOT_EVERY:
+        if m.running and not self._throttle.due():
             self._update_readout()
             return True
         chunk = {k: np.asarray([float(getattr(s, k)) for s in self._pending])
                  for k in m.TRACE_KEYS}
         self._pending = []
-        self._last_plot = now
-        with pn.io.hold():
-            self.buffer.send(chunk)
+        with self._throttle, pn.io.hold():
+            self.plots.stream(chunk)
             self._send_frame()
         return True
 
@@ -205,7 +178,7 @@ class FitView(ModelView):
     def _reset_plots(self, *events: Any) -> None:
         self._pending = []
         with pn.io.hold():
-            self.buffer.clear()
+            self.plots.clear()
             self._send_frame()
 
     def _dataset_changed(self, *events: Any) -> None:

@@ -5,8 +5,10 @@ DynamicMap update costs about 35 ms of Python (element rebuild, option lookup, a
 model recompute), so the five live plots of the tab allowed only ~2 updates per second and
 delayed a Stop click by over a second. Streaming into the figures' ColumnDataSources
 (``source.stream`` for the traces, ``source.data = ...`` for the shape) costs about 1 ms each
-and keeps the page at >= 10 updates per second. The static and slower views (fit, compare)
-use HoloViews.
+and keeps the page at >= 10 updates per second. The Free-knot fit tab's figures
+(:class:`FitPlots`) are drawn the same way: as four DynamicMaps, one update of a 2000-point fit
+took up to 4 s of the event loop on a loaded machine, and Stop waited for it. The views drawn
+once per run (compare, sweep) use HoloViews.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from bokeh.plotting import figure
 
 from . import plots
 
-__all__ = ["ShapePlot", "TracePlots"]
+__all__ = ["FitPlots", "ShapePlot", "TracePlots"]
 
 _FONT = {"axis_label_text_font_size": "15px", "major_label_text_font_size": "13px"}
 
@@ -188,3 +190,106 @@ class TracePlots:
             for hint in self.hints:
                 hint.visible = False
         self.source.stream({k: chunk[k] for k in self.KEYS})
+
+
+def _xy(pair: Any) -> dict[str, np.ndarray]:
+    if pair is None:
+        return {"x": np.zeros(0), "y": np.zeros(0)}
+    return {"x": np.asarray(pair[0], dtype=float), "y": np.asarray(pair[1], dtype=float)}
+
+
+def _knot_lines(knots: Any, lo: float, hi: float) -> dict[str, list]:
+    ks = [] if knots is None else [float(k) for k in knots]
+    return {"xs": [np.array([k, k]) for k in ks], "ys": [np.array([lo, hi]) for _ in ks]}
+
+
+class FitPlots:
+    """The Free-knot fit tab's four figures, updated in place from a ``plots.fit_frame``:
+    data with the initial, current and best fits and the knots; rss against iteration;
+    residuals; weights (see the module docstring for why not DynamicMaps)."""
+
+    KEYS = ("iteration", "rss", "best_rss")
+
+    def __init__(self) -> None:
+        xy = {"x": np.zeros(0), "y": np.zeros(0)}
+        lines = {"xs": [], "ys": []}
+        self.src = {k: ColumnDataSource(data=dict(xy)) for k in (
+            "data", "initial", "current", "best", "knot_images", "weights")}
+        self.src["knots"] = ColumnDataSource(data=dict(lines))
+        self.src["res_knots"] = ColumnDataSource(data=dict(lines))
+        self.src["residuals"] = ColumnDataSource(data={"x": np.zeros(0), "y": np.zeros(0)})
+        self.trace = ColumnDataSource(data={k: np.zeros(0) for k in self.KEYS})
+        common = dict(sizing_mode="stretch_width", toolbar_location="above",
+                      tools="pan,wheel_zoom,box_zoom,reset,save")
+        s = self.src
+        f = figure(height=420, min_width=420, title="Data, initial and current fit",
+                   x_axis_label="t", y_axis_label="value", **common)
+        f.multi_line("xs", "ys", source=s["knots"], line_color=plots.ACCENT, line_alpha=0.35,
+                     line_width=1.5)
+        items = [
+            ("data", f.scatter("x", "y", source=s["data"], size=5, color=plots.GREY,
+                               alpha=0.8)),
+            ("initial fit", f.line("x", "y", source=s["initial"], color=plots.WARM,
+                                   line_dash="dashed", line_width=2)),
+            ("current iterate", f.line("x", "y", source=s["current"], color=plots.INK,
+                                       line_width=1.5, alpha=0.7)),
+            ("best fit so far", f.line("x", "y", source=s["best"], color=plots.ACCENT,
+                                       line_width=3.5)),
+            ("knots", f.scatter("x", "y", source=s["knot_images"], marker="square", size=9,
+                                fill_color="white", line_color=plots.INK, line_width=2)),
+        ]
+        f.add_layout(Legend(items=[LegendItem(label=k, renderers=[r]) for k, r in items],
+                            location="top_left", label_text_font_size="13px"))
+        r = figure(height=420, min_width=300, max_width=520, y_axis_type="log",
+                   title="RSS against iteration (jumps: a new start)", x_axis_label="iteration",
+                   y_axis_label="rss", **common)
+        r.line("iteration", "rss", source=self.trace, color=plots.GREY, line_width=1.5,
+               legend_label="iterate")
+        r.line("iteration", "best_rss", source=self.trace, color=plots.ACCENT, line_width=3,
+               legend_label="best")
+        r.legend.location = "top_right"
+        e = figure(height=220, min_width=420, title="Residuals (vertical lines: knots)",
+                   x_axis_label="t", y_axis_label="residual", **common)
+        e.multi_line("xs", "ys", source=s["res_knots"], line_color=plots.INK, line_alpha=0.35)
+        e.segment(x0="x", y0=0, x1="x", y1="y", source=s["residuals"], color=plots.ACCENT,
+                  line_width=2)
+        e.add_layout(Span(location=0, dimension="width", line_color=plots.INK, line_width=1))
+        w = figure(height=220, min_width=300, max_width=520, y_axis_type="log",
+                   title="Weights (log scale)", x_axis_label="control point",
+                   y_axis_label="weight", **common)
+        w.line("x", "y", source=s["weights"], color=plots.ACCENT, line_width=2)
+        w.scatter("x", "y", source=s["weights"], color=plots.INK, size=8)
+        w.add_layout(Span(location=1.0, dimension="width", line_color=plots.GREY,
+                          line_dash="dashed"))
+        self.fit, self.rss, self.residual, self.weights = (_style(g) for g in (f, r, e, w))
+
+    def show(self, frame: dict[str, Any] | None) -> None:
+        """A frame of ``plots.fit_frame`` (None: no data)."""
+        frame = frame or {"scalar": True}
+        scalar = frame.get("scalar", True)
+        self.fit.xaxis.axis_label, self.fit.yaxis.axis_label = (
+            ("t", "value") if scalar else ("x", "y"))
+        self.residual.yaxis.axis_label = "residual" if scalar else "|residual|"
+        new = _xy(frame.get("data"))
+        old = self.src["data"].data
+        if len(new["x"]) != len(old["x"]) or not (np.array_equal(new["x"], old["x"])
+                                                 and np.array_equal(new["y"], old["y"])):
+            self.src["data"].data = new  # the data change with the data set only
+        for key in ("initial", "current", "best", "knot_images", "residuals"):
+            self.src[key].data = _xy(frame.get(key))
+        data = self.src["data"].data
+        ys = data["y"]
+        lo, hi = (float(ys.min()), float(ys.max())) if len(ys) else (0.0, 1.0)
+        self.src["knots"].data = _knot_lines(frame.get("knots") if scalar else None, lo, hi)
+        r = self.src["residuals"].data["y"]
+        top = float(np.abs(r).max()) if len(r) else 1.0
+        self.src["res_knots"].data = _knot_lines(frame.get("knots"), -top, top)
+        wts = frame.get("weights")
+        wts = np.zeros(0) if wts is None else np.asarray(wts, dtype=float)
+        self.src["weights"].data = {"x": np.arange(len(wts), dtype=float), "y": wts}
+
+    def clear(self) -> None:
+        self.trace.data = {k: np.zeros(0) for k in self.KEYS}
+
+    def stream(self, chunk: dict[str, np.ndarray]) -> None:
+        self.trace.stream({k: chunk[k] for k in self.KEYS})

@@ -1,8 +1,8 @@
 """Drawing: knotlab objects in, arrays and HoloViews elements out (no optimisation numerics).
 
 The frames (``curve_frame``, ``patch_frame``, ``fit_frame``) sample a shape with the knotlab
-API (``evaluate``) into plain arrays; :mod:`dashboard.live` draws the fairing frames with
-Bokeh, and the ``*_plot`` functions here are the fit tab's DynamicMap callbacks. The style
+API (``evaluate``) into plain arrays; :mod:`dashboard.live` draws them with Bokeh;
+``quantile_elements`` are the Compare tab's HoloViews elements. The style
 follows the fairing paper's Figures 4 and 6: control points as big black triangles, the
 images of the knots (segment borders) as small squares, the original curve grey and the
 current one black, earlier states fading.
@@ -22,14 +22,10 @@ hv.extension("bokeh", logo=False)
 __all__ = [
     "curve_frame",
     "curve_xy",
-    "empty_trace",
     "fit_frame",
-    "fit_plot",
     "patch_frame",
     "project",
     "quantile_elements",
-    "residual_plot",
-    "weights_plot",
 ]
 
 INK = "#111111"
@@ -116,10 +112,6 @@ def patch_frame(original: kl.NurbsSurface, current: kl.NurbsSurface) -> dict[str
             "net": net, "control": (cx, cy)}
 
 
-def empty_trace(keys: tuple[str, ...]) -> dict[str, np.ndarray]:
-    return {k: np.zeros(0) for k in keys}
-
-
 # ------------------------------------------------------------------------------------------
 # fit
 # ------------------------------------------------------------------------------------------
@@ -162,65 +154,6 @@ def fit_frame(t: np.ndarray, points: np.ndarray, initial: kl.NurbsCurve | None,
         frame["residuals"] = (t, r[:, 0] if scalar else np.linalg.norm(r, axis=1))
         frame["weights"] = np.asarray(current.weights, dtype=float)
     return frame
-
-
-def _xy(pair: Any) -> tuple[np.ndarray, np.ndarray]:
-    if pair is None:
-        return np.zeros(0), np.zeros(0)
-    return np.asarray(pair[0], dtype=float), np.asarray(pair[1], dtype=float)
-
-
-def _vlines(data: dict[str, Any] | None, on_t_axis: bool = False) -> list[float]:
-    """The knots as vertical lines: on a plot against t (or when x is t, scalar data)."""
-    knots = None if not data else data.get("knots")
-    if knots is None or not (on_t_axis or data.get("scalar", True)):
-        return []
-    return [float(k) for k in knots]
-
-
-# A DynamicMap overlay must keep the layers of its first frame: every callback below returns
-# the same layers, empty ones included.
-def fit_plot(data: dict[str, Any] | None = None) -> hv.Overlay:
-    data = data or {"scalar": True}
-    xlabel, ylabel = ("t", "value") if data["scalar"] else ("x", "y")
-    kd = [xlabel, ylabel]
-    return hv.Overlay([
-        hv.Scatter(_xy(data.get("data")), *kd, label="data").opts(
-            color=GREY, size=5, alpha=0.8),
-        hv.Curve(_xy(data.get("initial")), *kd, label="initial fit").opts(
-            color=WARM, line_dash="dashed", line_width=2),
-        hv.Curve(_xy(data.get("current")), *kd, label="current iterate").opts(
-            color=INK, line_width=1.5, alpha=0.7),
-        hv.Curve(_xy(data.get("best")), *kd, label="best fit so far").opts(
-            color=ACCENT, line_width=3.5),
-        hv.Scatter(_xy(data.get("knot_images")), *kd, label="knots").opts(
-            marker="square", size=9, color="white", line_color=INK, line_width=2),
-        hv.VLines(_vlines(data)).opts(color=ACCENT, alpha=0.35, line_width=1.5),
-    ])
-
-
-def residual_plot(data: dict[str, Any] | None = None) -> hv.Overlay:
-    data = data or {}
-    return hv.Overlay([
-        hv.Spikes(_xy(data.get("residuals")), "t",
-                  "residual" if data.get("scalar", True) else "|residual|").opts(
-            color=ACCENT, line_width=2),
-        hv.HLine(0).opts(color=INK, line_width=1),
-        hv.VLines(_vlines(data, on_t_axis=True)).opts(color=INK, alpha=0.35),
-    ])
-
-
-def weights_plot(data: dict[str, Any] | None = None) -> hv.Overlay:
-    w = None if not data else data.get("weights")
-    w = np.zeros(0) if w is None else np.asarray(w, dtype=float)
-    i = np.arange(len(w), dtype=float)
-    # weights span decades (a NURBS pulls hard at a peak): a log axis, dashed at w = 1
-    return hv.Overlay([
-        hv.Curve((i, w), "control point", "weight").opts(color=ACCENT, line_width=2,
-                                                          logy=True),
-        hv.Scatter((i, w), "control point", "weight").opts(color=INK, size=8, logy=True),
-        hv.HLine(1.0).opts(color=GREY, line_dash="dashed"),
-    ])
 
 
 def quantile_elements(traces: Any, colours: dict[str, str]) -> list[hv.Element]:

@@ -32,7 +32,9 @@ SETUP = ROOT / "dashboard" / "warmup.py"
 SESSION_LIFETIME_MS = 15_000
 #: How often Bokeh looks for sessions to discard.
 CHECK_SESSIONS_MS = 1_000
-#: Largest websocket message the server accepts (Bokeh's default, 20 MB).
+#: Largest websocket message the server accepts (Bokeh's default, 20 MB). Uploads never come
+#: near it: the browser refuses files above :data:`dashboard.uploads.MAX_UPLOAD_BYTES` and
+#: sends the others in chunks of :data:`dashboard.views.UPLOAD_CHUNK_BYTES`.
 WEBSOCKET_MAX_BYTES = 20 * 1024 * 1024
 
 

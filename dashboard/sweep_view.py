@@ -18,11 +18,13 @@ from .experiments import SweepModel
 from .views import (
     PLOT_OPTS,
     ModelView,
+    Throttle,
     buttons,
     message_pane,
     set_buttons,
     show_message,
     status_badge,
+    text,
     upload_file,
     upload_widget,
 )
@@ -52,11 +54,14 @@ class SweepView(ModelView):
         self.w_upload.param.watch(self._upload, "value")
         self.message = message_pane()
         self.status = pn.pane.HTML(status_badge(m.status), margin=(12, 10))
+        self.progress = pn.pane.HTML("", margin=(12, 10), css_classes=["sweep-progress"])
         self.plot = pn.pane.HoloViews(self._heatmap(), sizing_mode="stretch_width",
                                       min_height=460, linked_axes=False)
         self.table = pn.pane.DataFrame(None, sizing_mode="stretch_width")
         m.param.watch(self._status_changed, ["status", "message"])
         m.param.watch(self._redraw, ["value", "x", "y", "resets"])
+        self._pending = False
+        self._throttle = Throttle()
         self._status_changed()
 
     @property
@@ -71,7 +76,7 @@ class SweepView(ModelView):
 
     def __panel__(self) -> pn.viewable.Viewable:
         return pn.Column(
-            pn.Row(self.status, pn.pane.Markdown(
+            pn.Row(self.status, self.progress, pn.pane.Markdown(
                 "Every cell is a fairing run (averaged over the seeds) with the two "
                 "parameters of its row and column; the others at their defaults.",
                 sizing_mode="stretch_width"), sizing_mode="stretch_width"),
@@ -107,6 +112,9 @@ class SweepView(ModelView):
 
     def _redraw(self, *events: Any) -> None:
         m = self.model
+        self.progress.object = (
+            f"<b class='runs-done'>{m.n_states}</b> of {m.n_runs} runs" if m.rows is not None
+            else text(f"from {m.uploaded_name}") if m.uploaded is not None else "")
         self.plot.object = self._heatmap()
         try:
             piv = m.pivot()
@@ -115,9 +123,15 @@ class SweepView(ModelView):
         self.table.object = None if piv is None else piv.round(3)
 
     def tick(self) -> bool:
-        if not self.model.drain():
+        """New rows: the heat map is redrawn at most as often as :class:`Throttle` allows
+        (a HoloViews redraw costs tens of ms or more), and at once when the run is over."""
+        if self.model.drain():
+            self._pending = True
+        if not self._pending or (self.model.running and not self._throttle.due()):
             return False
-        self._redraw()
+        self._pending = False
+        with self._throttle:
+            self._redraw()
         return True
 
     def _status_changed(self, *events: Any) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import html
 import math
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -58,6 +59,30 @@ class ModelView(pn.viewable.Viewer):
         if "model" not in params:
             params["model"] = type(self).param["model"].class_()
         super().__init__(**params)
+
+
+class Throttle:
+    """Spaces out costly redraws so the event loop stays free for clicks (Stop).
+
+    ``due()`` is True when at least ``interval`` seconds, and four times the cost of the last
+    redraw, have passed since it; time the redraw with ``with throttle:``.
+    """
+
+    def __init__(self, interval: float = 0.3) -> None:
+        self.interval = interval
+        self.cost = 0.0
+        self.last = -math.inf
+
+    def due(self) -> bool:
+        return time.perf_counter() - self.last >= max(self.interval, 4.0 * self.cost)
+
+    def __enter__(self) -> Throttle:
+        self._t = time.perf_counter()
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        now = time.perf_counter()
+        self.cost, self.last = now - self._t, now
 
 
 def _link(widget: pn.widgets.Widget, model: param.Parameterized, name: str,

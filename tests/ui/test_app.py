@@ -241,15 +241,118 @@ def _log_line(server, text: str, timeout: float) -> str:
         time.sleep(0.2)
 
 
-def test_closing_the_tab_stops_its_run(app_page, server):
+def _status(page) -> str:
+    return page.locator(".run-status:visible").first.inner_text()
+
+
+def _max_sliders(page, which=None) -> None:
+    """Sliders of the sidebar (all, or the indices ``which``) to their maximum (key End)."""
+    handles = page.locator(".noUi-handle:visible")
+    for i in range(handles.count()) if which is None else which:
+        handles.nth(i).focus()
+        handles.nth(i).press("End")
+
+
+def _stop_and_measure(p, tab: str, frozen, expect: str = "paused") -> float:
+    """Press Stop; the seconds until the page shows ``expect``; the page must then freeze."""
+    t = time.perf_counter()
+    _click(p.page, "■ Stop")
+    shown = _wait_change(lambda: _status(p.page), "running", timeout=5.0, poll=0.02)
+    seconds = time.perf_counter() - t
+    assert shown == expect, f"{tab}: the page shows {shown!r} after Stop, not {expect!r}"
+    time.sleep(0.5)  # the state in flight at the click may still arrive
+    before = frozen()
+    time.sleep(1.5)
+    assert frozen() == before, f"{tab}: the page kept changing after Stop"
+    assert _status(p.page) == expect, f"{tab}: a stopped run changed its status"
+    return seconds
+
+
+def test_stop_works_on_every_tab(app_page, server):
+    """Issue 10, item 3: every tab has Run/Stop, one Runner; printed: Stop as seen in the
+    page (click to badge) and in the server (the state in flight ended)."""
     p = app_page()
     p.open()
-    _slow_cooling(p.page)
-    _click(p.page, "▶ Run")
+    page = p.page
+    seen = {}
+    _slow_cooling(page)
+    t = time.perf_counter()
+    _click(page, "▶ Run")
+    _wait_change(lambda: p.text(".iteration-value"), "0", timeout=10.0, poll=0.02)
+    first = time.perf_counter() - t
+    time.sleep(1.0)
+    seen["fairing"] = _stop_and_measure(p, "fairing", lambda: p.text(".iteration-value"))
+
+    _tab(page, "Free-knot fit").click()
+    page.locator(".rss-value").first.wait_for(timeout=10000)
+    page.get_by_role("combobox").first.select_option(label="synthetic")
+    page.get_by_text(re.compile(r"^Samples \(synthetic data\)")).first.wait_for(timeout=10000)
+    _max_sliders(page, which=(1, 2))  # 2000 samples, 30 knots: a fit of about 20 s
+    page.get_by_text("2000 data points").first.wait_for(timeout=10000)
+    _click(page, "▶ Run")
+    _wait_change(lambda: p.text(".rss-value"), "–", timeout=15.0)
+    time.sleep(1.0)
+    seen["fit"] = _stop_and_measure(p, "fit", lambda: p.text(".rss-value"))
+
+    _tab(page, "Compare samplers").click()
+    page.get_by_role("button", name="▶ Compare").first.wait_for(timeout=10000)
+    _max_sliders(page)  # 50 000 evaluations x 10 seeds: minutes, unless stopped
+    page.get_by_text("50000").first.wait_for(timeout=5000)
+    _click(page, "▶ Compare")
+    _wait_change(lambda: _status(page), "idle", timeout=5.0)
+    time.sleep(1.0)
+    seen["compare"] = _stop_and_measure(p, "compare", lambda: _status(page), "stopped")
+    assert page.get_by_text("evaluations to within").count() == 0
+
+    _tab(page, "Sweep explorer").click()
+    page.get_by_role("button", name="▶ Sweep").first.wait_for(timeout=10000)
+    _max_sliders(page)  # 5 seeds per cell: 100 runs
+    page.get_by_text(re.compile(r"^Seeds per cell: 5")).first.wait_for(timeout=5000)
+    _click(page, "▶ Sweep")
+    done = page.locator(".runs-done").first
+    done.wait_for(timeout=20000)
+    _wait_change(lambda: done.inner_text(), "0", timeout=20.0)
+    seen["sweep"] = _stop_and_measure(p, "sweep", lambda: done.inner_text())
+    assert int(done.inner_text()) < 100
+    _click(page, "▶ Resume")  # a sweep resumes where it stopped
+    n = done.inner_text()
+    _wait_change(lambda: done.inner_text(), n, timeout=20.0)
+    _click(page, "■ Stop")
+    _wait_change(lambda: _status(page), "running", timeout=5.0)
+    p.shot("sweep_stopped")
+    log = server["log"].read_text(errors="replace")
+    in_server = {tab: re.findall(rf"knotlab {tab}: the run stopped ([0-9.]+) s", log)
+                 for tab in seen}
+    print(f"\nfirst readout {first:.2f} s after Run; Stop shown in the page after "
+          + ", ".join(f"{tab} {s:.3f} s" for tab, s in seen.items())
+          + "; the state in flight ended after (server) "
+          + ", ".join(f"{tab} {v[-1] if v else '?'} s" for tab, v in in_server.items()))
+    assert all(in_server.values()), f"a run did not report its stop: {in_server}"
+    assert p.errors == []
+
+
+def test_closing_the_tab_ends_its_runs(app_page, server):
+    p = app_page()
+    p.open()
+    page = p.page
+    _slow_cooling(page)
+    _click(page, "▶ Run")
     _wait_change(lambda: p.text(".iteration-value"), "0", timeout=5.0)
+    _tab(page, "Compare samplers").click()
+    page.get_by_role("button", name="▶ Compare").first.wait_for(timeout=10000)
+    _max_sliders(page)
+    _click(page, "▶ Compare")
+    _wait_change(lambda: _status(page), "idle", timeout=5.0)
+    assert _status(page) == "running"
     p.close()
-    line = _log_line(server, "its page disconnected; paused 1 running run", timeout=10.0)
-    assert line, "the closed page's run was not paused within 10 s"
+    line = _log_line(server, "its page disconnected; paused 2 running run", timeout=10.0)
+    assert line, "the closed page's runs were not paused within 10 s"
+    session = re.search(r"knotlab session (\S+):", line).group(1)
+    # Bokeh discards the session after dashboard.serve.SESSION_LIFETIME_MS; then every
+    # thread of it ends
+    ended = _log_line(server, f"knotlab session {session}: every worker thread has exited",
+                      timeout=60.0)
+    assert ended, "the closed session's worker threads did not all exit"
 
 
 def test_page_with_a_slow_websocket_loads_everything_from_the_server(app_page):
