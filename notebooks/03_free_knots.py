@@ -27,7 +27,7 @@ import pandas as pd
 
 from knotlab import data
 from knotlab.fitting.curve import fit, fit_states, fixed_knot_fit
-from knotlab.report.build import fitpack_reference
+from knotlab.fitting.fitpack import fitpack_reference
 
 hv.extension("bokeh")
 

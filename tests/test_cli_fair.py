@@ -7,12 +7,10 @@ import re
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 
 import knotlab as kl
 from knotlab import cli, shapes
-from knotlab.fairing.fair import format_table, results_table
 
 
 def run(capsys, *argv):
@@ -82,13 +80,28 @@ def test_the_real_command_exits_2_without_traceback():
     assert "unknown shape 'nope'" in p.stderr
 
 
-def test_results_table_has_every_shape():
-    rows = results_table(0, curve_cooling=0.9, patch_cooling=0.8)
-    assert [r["name"] for r in rows] == [*shapes.CURVES, *shapes.SURFACES]
+def test_table_json_rows_are_direct_fair_calls(capsys):
+    code, out, err = run(capsys, "--table", "--seed", "4", "--cooling", "0.9", "--json")
+    assert code == 0 and err == ""
+    d = json.loads(out)
+    assert d["seed"] == 4 and d["settings"]["cooling"] == 0.9
+    rows = d["rows"]
+    assert [(r["kind"], r["name"]) for r in rows] == [
+        *(("curve", n) for n in shapes.CURVES), *(("surface", n) for n in shapes.SURFACES)]
     for r in rows:
-        assert r["improved"] <= r["original"] and r["iterations"] > 0
-        kind = shapes.curve if r["kind"] == "curve" else shapes.surface
-        assert r["original"] == kl.energy(kind(r["name"]))
-    text = format_table(rows)
-    assert "Table 1" in text and "Table 2" in text and "question-mark" in text
-    assert np.isfinite([r["improved"] for r in rows]).all()
+        make = shapes.curve if r["kind"] == "curve" else shapes.surface
+        res = kl.fair(make(r["name"]), rng=4, cooling=0.9)
+        assert r["energy"] == res.energy and r["initial_energy"] == res.initial_energy
+        assert r["iterations"] == res.n_iterations and r["evaluations"] == res.n_evaluations
+        assert r["knots"] == res.knots.tolist()
+
+
+@pytest.mark.parametrize(("argv", "needle"), [
+    (["--table", "--shape", "wave"], "drop --shape"),
+    (["--table", "--metric", "length"], "drop --metric"),
+    (["--table", "--cooling", "2"], "cooling must lie in (0, 1)"),
+])
+def test_table_bad_flags_exit_2(capsys, argv, needle):
+    code, out, err = run(capsys, *argv)
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and needle in err

@@ -14,7 +14,9 @@ from knotlab import cli, data
 from knotlab.experiments.compare import compare_samplers
 from knotlab.experiments.sweep import sweep
 from knotlab.fitting.curve import fit, fixed_knot_fit
-from knotlab.report.build import ReportError, build_report, fitpack_reference
+from knotlab.fitting.fitpack import fitpack_reference
+from knotlab.report import build as report_build
+from knotlab.report.build import ReportError, build_report
 
 # a tag that loads something: <script src=...>, <link href=...>, <img src=...>, <iframe src=...>
 _LOADS = re.compile(r"<(script|link|img|iframe|source|embed)\b[^>]*\b(src|href)\s*=\s*"
@@ -209,3 +211,40 @@ def test_report_stays_offline_in_a_process_that_imported_panel(tmp_path, monkeyp
     assert "static/extensions" not in text
     assert "Bokeh.safely" in text and "bokeh.min.js" in text  # BokehJS itself is inline
     assert len(re.findall(r'data-root-id="', text)) >= 1
+
+
+def test_overwriting_keeps_the_mode_of_the_file(tmp_path):
+    out = tmp_path / "r.html"
+    out.write_text("old contents")
+    out.chmod(0o600)  # a private report stays private
+    build_report(out, sections=())
+    assert out.stat().st_mode & 0o777 == 0o600 and out.read_text().startswith("<!DOCTYPE")
+    out.chmod(0o640)
+    build_report(out, sections=())
+    assert out.stat().st_mode & 0o777 == 0o640
+
+
+def test_unwritable_out_fails_before_anything_is_computed(tmp_path, monkeypatch, capsys):
+    computed = []
+    monkeypatch.setattr(report_build, "_document", lambda *a, **k: computed.append(1))
+    blocker = tmp_path / "a-file"
+    blocker.write_text("x")
+    for out in (blocker / "r.html", tmp_path):  # a parent that is a file; a directory
+        assert cli.main(["report", "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and f"cannot write {str(out)!r}" in err
+    assert computed == [] and blocker.read_text() == "x"
+
+
+def test_an_interrupted_report_leaves_the_old_file_and_no_temporary(tmp_path, monkeypatch):
+    out = tmp_path / "r.html"
+    out.write_text("old contents")
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(report_build, "_document", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        build_report(out, sections=())
+    assert out.read_text() == "old contents" and [p.name for p in tmp_path.iterdir()] == [
+        "r.html"]

@@ -15,7 +15,7 @@ def add(sub: Any) -> None:
     p = sub.add_parser("fair", help="fair a curve or patch by knot-vector annealing",
                        description="Fair one of the paper's shapes by annealing its knots "
                                    "(or print the results table with --table).")
-    p.add_argument("--shape", default="wave", help="shape name (default wave): curves "
+    p.add_argument("--shape", default=None, help="shape name (default wave): curves "
                    "wave, helix, gauss, circle; patches gauss, rugby, terrain, cloth, "
                    "question-mark")
     p.add_argument("--kind", choices=("curve", "surface"), default=None,
@@ -38,34 +38,59 @@ def add(sub: Any) -> None:
     p.add_argument("--every", type=int, default=100, help="iterations per trace entry")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--table", action="store_true",
-                   help="fair every shape and print the paper's Tables 1 and 2")
+                   help="fair every shape of the paper (each row kl.fair(shape, rng=--seed, "
+                        "**the other flags)) and print Tables 1 and 2")
     p.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
-    from .. import shapes
-    from ..fairing.fair import fair, format_table, results_table
-
-    if args.table:
-        rows = results_table(args.seed)
-        if args.json:
-            print_json({"rows": rows})
-        else:
-            sys.stdout.write(format_table(rows) + "\n")
-        return 0
-    name, kind = args.shape, args.kind
-    if kind is None:
-        if name not in shapes.CURVES and name not in shapes.SURFACES:
-            raise ValueError(f"unknown shape {name!r}; valid curves: {', '.join(shapes.CURVES)};"
-                             f" valid surfaces: {', '.join(shapes.SURFACES)}")
-        kind = "curve" if name in shapes.CURVES else "surface"
-    shape = (shapes.curve if kind == "curve" else shapes.surface)(name, rng=args.shape_seed)
+def _settings(args: argparse.Namespace) -> dict[str, Any]:
+    """The keyword arguments of ``kl.fair`` the flags give (besides the shape and ``rng``)."""
     t0: Any = args.t0
     if t0 != "auto":
         try:
             t0 = float(t0)
         except ValueError:
             raise UsageError(f"--t0 must be 'auto' or a number, got {args.t0!r}") from None
+    return {"metric": args.metric, "sampler": args.sampler, "cooling": args.cooling, "t0": t0,
+            "k": args.k, "t_min": args.t_min, "bound": args.bound, "every": args.every,
+            "move": args.move, "sweeps": args.sweeps}
+
+
+def _table(args: argparse.Namespace) -> int:
+    """``--table``: Tables 1 and 2, each row ``kl.fair(shape, rng=--seed, **the flags)``."""
+    from ..experiments.tables import fairing_tables, format_table
+
+    given = [flag for flag, value in (("--shape", args.shape), ("--kind", args.kind),
+                                      ("--shape-seed", args.shape_seed),
+                                      ("--point", args.point),
+                                      ("--metric", None if args.metric == "curvature"
+                                       else args.metric)) if value is not None]
+    if given:
+        raise UsageError(f"--table fairs every shape of the paper by its curvature integral; "
+                         f"drop {', '.join(given)}")
+    rows = fairing_tables(seed=args.seed, settings=_settings(args))
+    if args.json:
+        settings = {k: v for k, v in rows[0].settings.items()}
+        print_json({"seed": args.seed, "settings": settings,
+                    "rows": [r.as_dict() for r in rows]})
+    else:
+        sys.stdout.write(format_table(rows) + "\n")
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+    from .. import shapes
+    from ..fairing.fair import fair
+
+    if args.table:
+        return _table(args)
+    name, kind = args.shape or "wave", args.kind
+    if kind is None:
+        if name not in shapes.CURVES and name not in shapes.SURFACES:
+            raise ValueError(f"unknown shape {name!r}; valid curves: {', '.join(shapes.CURVES)};"
+                             f" valid surfaces: {', '.join(shapes.SURFACES)}")
+        kind = "curve" if name in shapes.CURVES else "surface"
+    shape = (shapes.curve if kind == "curve" else shapes.surface)(name, rng=args.shape_seed)
     options: dict[str, Any] = {}
     if args.point is not None:
         try:
@@ -73,9 +98,7 @@ def run(args: argparse.Namespace) -> int:
         except ValueError:
             raise UsageError(f"--point must be numbers separated by commas, got {args.point!r}"
                              ) from None
-    res = fair(shape, metric=args.metric, sampler=args.sampler, cooling=args.cooling, t0=t0,
-               k=args.k, t_min=args.t_min, bound=args.bound, rng=args.seed, every=args.every,
-               move=args.move, sweeps=args.sweeps, **options)
+    res = fair(shape, rng=args.seed, **_settings(args), **options)
     if args.json:
         print_json({
             "shape": name, "kind": kind, "metric": args.metric,

@@ -1,12 +1,8 @@
 """Fairing by knot-vector annealing: :func:`fair` and its generator :func:`fair_states`.
-
-``knotlab fair --table`` prints the results table in the form of the paper's Tables 1 and 2 (see
-:func:`results_table`).
 """
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -18,7 +14,7 @@ from ..geometry.nurbs import NurbsCurve, NurbsSurface
 from .anneal import GeometricCooling, Metropolis, State, _check_k, _number, auto_temperature
 from .problem import FairingProblem, check_bound
 
-__all__ = ["SAMPLERS", "FairingResult", "fair", "fair_states", "results_table"]
+__all__ = ["SAMPLERS", "FairingResult", "fair", "fair_states"]
 
 SAMPLERS = ("metropolis", "emcee")
 
@@ -270,56 +266,3 @@ def fair(
         seconds=time.perf_counter() - start,
         problem=problem,
     )
-
-
-# --------------------------------------------------------------------------------------------
-# the paper's tables
-# --------------------------------------------------------------------------------------------
-#: Cooling used by :func:`results_table` for patches (the paper's 0.999, like the curves).
-TABLE_PATCH_COOLING = 0.999
-
-
-def results_table(rng: Any = 0, *, curve_cooling: float = 0.999,
-                  patch_cooling: float = TABLE_PATCH_COOLING) -> list[dict[str, Any]]:
-    """Fair every shape of :mod:`knotlab.shapes`: rows like the paper's Tables 1 and 2.
-
-    Curves cool at ``curve_cooling``, patches at ``patch_cooling`` (both the paper's 0.999 by
-    default; the whole table takes a few seconds), from ``t0="auto"`` down to ``t0 * 1e-4``
-    (9206 iterations at 0.999). "iterations" is the length of that schedule, not the
-    iteration at which the best was found. Returns one dict per shape: kind, name, original,
-    improved, iterations, seconds (after a warm-up run, so no compilation or cache loading).
-    """
-    from .. import shapes
-
-    fair(shapes.curve("gauss"), cooling=0.5)  # warm-up: load the compiled kernels
-    fair(shapes.surface("question-mark"), cooling=0.5)
-    base = np.random.default_rng(rng)
-    out = []
-    for kind, names, cool in (("curve", shapes.CURVES, curve_cooling),
-                              ("surface", shapes.SURFACES, patch_cooling)):
-        for name in names:
-            shp = shapes.curve(name) if kind == "curve" else shapes.surface(name)
-            res = fair(shp, cooling=cool, rng=base.integers(2**63), every=500)
-            out.append(dict(kind=kind, name=name, original=res.initial_energy,
-                            improved=res.energy, iterations=res.n_iterations,
-                            seconds=res.seconds))
-    return out
-
-
-def format_table(rows: list[dict[str, Any]]) -> str:
-    """The rows of :func:`results_table` as two plain-text tables."""
-    lines = []
-    for kind, title in (("curve", "Table 1: curvature integral of curves (degrees)"),
-                        ("surface", "Table 2: curvature integral of patches (degrees)")):
-        sel = [r for r in rows if r["kind"] == kind]
-        if not sel:
-            continue
-        lines.append(title)
-        lines.append(f"{'Name':<14}{'Original':>10}{'Improved':>10}{'Change':>8}"
-                     f"{'Iterations':>12}{'Seconds':>9}")
-        for r in sel:
-            ch = 100.0 * (r["improved"] / r["original"] - 1.0) if r["original"] else math.nan
-            lines.append(f"{r['name']:<14}{r['original']:>10.2f}{r['improved']:>10.2f}"
-                         f"{ch:>7.1f}%{r['iterations']:>12d}{r['seconds']:>9.2f}")
-        lines.append("")
-    return "\n".join(lines)
