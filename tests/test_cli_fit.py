@@ -9,6 +9,7 @@ from importlib import resources
 import numpy as np
 import pytest
 
+import knotlab as kl
 from knotlab.cli import main
 
 TITANIUM = str(resources.files("knotlab").joinpath("datasets/titanium.csv"))
@@ -28,6 +29,12 @@ def test_fit_json_titanium_bspline(capsys):
     assert d["rss"] <= 0.00773
     assert len(d["knots"]) == 5 and len(d["weights"]) == len(d["control_points"]) == 9
     assert d["weights"] == [1.0] * 9
+    # the shared vocabulary: "evaluations" and "iterations", as in fair --json
+    assert "n_evaluations" not in d
+    x, y = np.loadtxt(TITANIUM, delimiter=",", skiprows=1, unpack=True)
+    res = kl.fit(x, y, n_knots=5, rational=False, rng=0)
+    assert d["evaluations"] == res.n_evaluations and d["rss"] == res.rss
+    assert d["iterations"] == len(res.trace["iteration"]) >= 1
 
 
 def test_fit_text_output_nurbs_and_degree(capsys):
@@ -100,3 +107,19 @@ def test_fit_missing_knots_flag_is_a_usage_error(capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--knots" in err
+
+
+def test_plot_is_written_atomically_and_keeps_the_mode(tmp_path, capsys):
+    plot = tmp_path / "fit.html"
+    plot.write_text("old")
+    plot.chmod(0o600)
+    code, _, err = _run(capsys, "fit", TITANIUM, "--knots", "2", "--bspline", "--starts", "1",
+                        "--plot", str(plot))
+    assert code == 0 and err == ""
+    assert plot.stat().st_mode & 0o777 == 0o600 and "Bokeh" in plot.read_text()
+    assert [p.name for p in tmp_path.iterdir()] == ["fit.html"]  # no temporary left
+    blocker = tmp_path / "fit.html" / "x.html"  # its parent is a file
+    code, out, err = _run(capsys, "fit", TITANIUM, "--knots", "2", "--bspline", "--starts",
+                          "1", "--plot", str(blocker))
+    assert code == 2 and out == "" and err.count("\n") == 1 and "cannot write" in err
+    assert "Traceback" not in err and "Bokeh" in plot.read_text()

@@ -67,8 +67,8 @@ def run(args: argparse.Namespace) -> int:
         out = {"rss": res.rss, "knots": c.interior_knots, "weights": c.weights,
                "control_points": c.control_points, "degree": c.degree,
                "full_knots": c.knots, "n_knots": res.n_knots,
-               "n_evaluations": res.n_evaluations, "aic": res.aic, "bic": res.bic,
-               "seconds": seconds}
+               "iterations": len(res.trace["iteration"]), "evaluations": res.n_evaluations,
+               "aic": res.aic, "bic": res.bic, "seconds": seconds}
         if res.criterion is not None:
             out["criterion"] = dict(res.criterion)
         print_json(out)
@@ -90,6 +90,8 @@ def _fit_plot(path: str, params: np.ndarray, pts: np.ndarray, curve: Any) -> Non
         from bokeh.resources import INLINE
     except ImportError:
         raise UsageError("--plot needs bokeh (pip install bokeh)") from None
+    from ..report.html import write_atomic
+
     pts = np.asarray(pts, dtype=float).reshape(len(params), -1)
     lo, hi = curve.domain
     u = np.linspace(lo, hi, 1000)
@@ -107,5 +109,4 @@ def _fit_plot(path: str, params: np.ndarray, pts: np.ndarray, curve: Any) -> Non
         kp = curve.evaluate(curve.interior_knots)
         fig.scatter(kp[:, 0], kp[:, 1], marker="triangle", size=9, color="black",
                     legend_label="knots")
-    with open(path, "w", encoding="utf-8") as fh:
-        fh.write(file_html(fig, INLINE, "knotlab fit"))
+    write_atomic(path, file_html(fig, INLINE, "knotlab fit"))
