@@ -3,7 +3,9 @@
 Each subcommand lives in its own module (:mod:`.fair`, :mod:`.fit`, :mod:`.sweep`,
 :mod:`.report`) with ``add(sub)``, which registers its arguments, and ``run(args) -> int``.
 Bad input (a ``ValueError``/``TypeError``/``OSError`` raised at the library's boundary, or an
-argparse error) exits with status 2 and one line on stderr; never a traceback.
+argparse error) exits with status 2 and one line on stderr; never a traceback. Any other
+exception is a bug: one line "knotlab CMD: internal error, please report: ..." and status 1
+(:func:`._common.internal_error`; the test suite makes it raise).
 """
 
 from __future__ import annotations
@@ -12,8 +14,10 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+import numpy as np
+
 from . import fair, fit, report, sweep
-from ._common import UsageError, _Parser, print_json
+from ._common import UsageError, _Parser, internal_error, one_line, print_json
 
 __all__ = ["UsageError", "build_parser", "main", "print_json"]
 
@@ -35,13 +39,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
+    except np.linalg.LinAlgError as exc:  # a ValueError, but never the input's fault: a bug
+        return internal_error(args.command, exc)
     except (ValueError, TypeError, OSError, UsageError) as exc:
-        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        sys.stderr.write(f"knotlab {args.command}: error: {msg}\n")
+        sys.stderr.write(f"knotlab {args.command}: error: {one_line(exc)}\n")
         return 2
     except KeyboardInterrupt:
         sys.stderr.write(f"knotlab {args.command}: interrupted\n")
         return 130
+    except Exception as exc:  # a bug: still one line for the user, never a traceback
+        return internal_error(args.command, exc)
 
 
 if __name__ == "__main__":

@@ -1,10 +1,11 @@
 """What every ``knotlab`` subcommand shares: the one-line argparse errors, the usage error,
-JSON output."""
+the internal-error line, JSON output."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from typing import Any
 
@@ -21,6 +22,31 @@ class _Parser(argparse.ArgumentParser):
 
 class UsageError(ValueError):
     """Bad command-line input that the library would not see (a file, a flag's format)."""
+
+
+#: Environment variable: when set (to anything but "" or "0"), an internal error re-raises
+#: after its one line, so the test suite (``tests/conftest.py`` sets it) fails on it, in
+#: process and in a subprocess (a traceback on stderr) alike.
+RAISE_INTERNAL_ERRORS = "KNOTLAB_RAISE_INTERNAL_ERRORS"
+
+
+def one_line(exc: BaseException) -> str:
+    """The first line of an exception's message, or its type name if it has none."""
+    text = str(exc)
+    return text.splitlines()[0] if text.strip() else type(exc).__name__
+
+
+def internal_error(command: str, exc: Exception) -> int:
+    """Report an unexpected exception (a bug) as one line on stderr; exit status 1.
+
+    Never a traceback for a user; with :data:`RAISE_INTERNAL_ERRORS` set the exception is
+    re-raised after the line (call this inside the ``except`` block).
+    """
+    sys.stderr.write(f"knotlab {command}: internal error, please report: "
+                     f"{type(exc).__name__}: {one_line(exc)}\n")
+    if os.environ.get(RAISE_INTERNAL_ERRORS, "") not in ("", "0"):
+        raise exc
+    return 1
 
 
 def _jsonable(x: Any) -> Any:
