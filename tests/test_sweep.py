@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import sys
@@ -159,8 +160,8 @@ def test_lost_worker_rows_are_not_persisted(tmp_path):
 
 def test_sweep_iter_streams_rows_and_stops_early(tmp_path):
     out = tmp_path / "r.csv"
-    with pytest.raises(ValueError, match="cooling"):
-        sweep_iter({"cooling": "fast"}, task=standin)  # checked at the call, not at next()
+    with pytest.raises(TypeError, match="cooling must be a number, got 'fast'"):
+        sweep_iter({"cooling": "fast"}, task="fair")  # checked at the call, not at next()
     rows = sweep_iter({"a": [1.0, 2.0, 3.0], "b": "x"}, task=standin, seeds=2, out=out,
                       workers=0)
     first = next(rows)
@@ -233,9 +234,6 @@ def test_impossible_settings_fail_before_any_run(grid, match, tmp_path):
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
-        ({"grid": {"cooling": ["fast"]}}, "cooling"),
-        ({"grid": {"t0": [-1.0]}}, "t0"),
-        ({"grid": {"n_knots": [2.5]}}, "n_knots"),
         ({"grid": {"a": []}}, "empty"),
         ({"grid": {"seed": [1]}}, "seed"),
         ({"grid": {"a": 1}, "seeds": 0}, "seeds"),
@@ -249,6 +247,49 @@ def test_bad_input(kwargs, match):
     kwargs.setdefault("task", standin)
     with pytest.raises(ValueError, match=match):
         sweep(**kwargs)
+
+
+@pytest.mark.parametrize(
+    ("grid", "task", "exc", "match"),
+    [
+        ({"cooling": ["fast"]}, "fair", TypeError, "cooling must be a number, got 'fast'"),
+        ({"t0": [-1.0]}, "fair", ValueError, "t0 must be finite and > 0"),
+        ({"t0": ["hot"]}, "fair", ValueError, "t0 must be 'auto' or a number"),
+        ({"n_knots": [3, 2.5]}, "fit", TypeError, "n_knots must be an integer"),
+        ({"n_knots": ["many"]}, "fit", ValueError, "n_knots must be an integer"),
+        ({"n_knots": 3, "degree": [3, 0]}, "fit", ValueError, "degree"),
+        ({"n_knots": 3, "eps": [1e-3, 0.9]}, "fit", ValueError, "eps must be < 0.5"),
+    ],
+)
+def test_settings_are_checked_by_the_tasks_own_checks(grid, task, exc, match):
+    """The message is the one fair()/fit() give (their check_settings), plus the config."""
+    with pytest.raises(exc, match=match) as info:
+        sweep_iter(grid, task=task)
+    assert "in the configuration" in str(info.value)
+
+
+def test_what_fit_accepts_the_sweep_accepts():
+    """n_knots="auto" is a fit setting: a fit sweep takes it (it was refused)."""
+    rows = sweep_iter({"n_knots": ["auto", 3]}, task="fit", workers=0)
+    rows.close()
+    rows = sweep_iter({"data": "w_form", "n": 30, "noise": 0.05, "n_knots": [2]},
+                      task="fit", workers=0)  # W-form's own options are no fit settings
+    rows.close()
+
+
+def test_a_callable_task_checks_its_own_arguments():
+    """No sweep-side type tables: a callable may take any value under any name."""
+    df = sweep({"cooling": ["fast", "slow"], "n_knots": 2.5},
+               task=lambda rng=None, cooling="", n_knots=0: {"energy": len(cooling) + n_knots},
+               seeds=1, workers=0)
+    assert df["energy"].tolist() == [6.5, 6.5] and (df["error"] == "").all()
+
+
+def test_a_schedule_past_max_iterations_is_refused():
+    """cooling 1 - 1e-16 plans 8e16 iterations: fair's check_settings refuses it (the
+    max_iterations bound of the fairing settings), so the sweep does before any run."""
+    with pytest.raises(ValueError, match="max_iterations"):
+        sweep_iter({"shape": "wave", "cooling": [0.99, 0.9999999999999999]}, task="fair")
 
 
 def test_pivot_over_two_parameters():
@@ -311,3 +352,155 @@ def test_cli_bad_input_exit_2(argv, tmp_path, capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "error" in err
+
+
+# --------------------------------------------------------------------------------------------
+# resuming a results file: a partial last row is rerun, a garbage row is refused
+# --------------------------------------------------------------------------------------------
+
+_GRID4 = {"a": [1.0, 2.0], "b": "x"}  # 2 configurations x 2 seeds = 4 runs
+
+
+def _cut_last_row(out, inside):
+    """Cut the file's last row as a killed write would: inside a number or the knots."""
+    text = out.read_text()
+    head, last = text[:-1].rsplit("\n", 1)
+    cut = last.index('"[') + 5 if inside == "knots" else last.index(",", last.index(",") + 1) + 4
+    out.write_text(head + "\n" + last[:cut])
+    return last
+
+
+@pytest.mark.parametrize("inside", ["number", "knots"])
+def test_a_partial_last_row_is_rerun(tmp_path, inside):
+    out = tmp_path / "r.csv"
+    full = sweep(_GRID4, task=standin, seeds=2, out=out, workers=0)
+    last = _cut_last_row(out, inside)
+    assert not out.read_text().endswith("\n")
+    assert len(read_results(out)) == 3  # the cut row is no row (and no parse error)
+    CALLS.clear()
+    again = sweep(_GRID4, task=standin, seeds=2, out=out, workers=0)
+    assert len(CALLS) == 1 and len(again) == 4  # the cut row ran again ...
+    lines = out.read_text().splitlines()
+    assert len(lines) == 5 and lines[-1].split(",")[:3] == last.split(",")[:3]  # ... once
+    np.testing.assert_array_equal(again["energy"].to_numpy(), full["energy"].to_numpy())
+
+
+@pytest.mark.parametrize("inside", ["number", "knots"])
+def test_cli_resume_of_a_partial_last_row(tmp_path, capsys, inside):
+    out = tmp_path / "r.csv"
+    argv = ["sweep", "--shape", "wave", "--cooling", "0.5,0.6", "--seeds", "2", "--workers",
+            "0", "--quiet", "--out", str(out)]
+    assert cli.main(argv) == 0
+    _cut_last_row(out, inside)
+    capsys.readouterr()
+    assert cli.main(argv) == 0
+    assert capsys.readouterr().out.startswith("4 runs (0 failed)")
+    df = read_results(out)
+    assert len(df) == 4 and (df["error"] == "").all()
+    assert len(out.read_text().splitlines()) == 5
+
+
+@pytest.mark.parametrize(
+    ("edit", "match"),
+    [
+        (lambda f: f.replace(",x,1,", ",x,garbage,", 1), "line 3: seed must be an integer"),
+        (lambda f: f.replace(",x,1,", ",x,-1,", 1), "line 3: seed must be an integer"),
+        (lambda f: f.replace(",x,1,", ",x,1,oops,", 1), "line 3: 11 fields, the header has 10"),
+        (lambda f: f.replace("\n2.0,x,0,", "\n2.0,x,0,lots", 1), "line 4: energy must be a"),
+        (lambda f: f.replace('"[', '"[{', 1), "line 2: knots must be a JSON list"),
+        (lambda f: f + 'garbage,"unterminated\n', "line 6"),
+    ],
+)
+def test_a_garbage_row_is_refused_naming_its_line(tmp_path, edit, match):
+    out = tmp_path / "r.csv"
+    sweep(_GRID4, task=standin, seeds=2, out=out, workers=0)
+    out.write_text(edit(out.read_text()))
+    CALLS.clear()
+    with pytest.raises(ValueError, match=match):
+        sweep(_GRID4, task=standin, seeds=2, out=out, workers=0)
+    with pytest.raises(ValueError, match=match):
+        read_results(out)
+    assert CALLS == []
+
+
+def test_every_row_stays_one_line(tmp_path):
+    with pytest.raises(ValueError, match="line break"):
+        sweep({"b": ["x\ny", "z"]}, task=standin, seeds=1, workers=0)
+    out = tmp_path / "r.csv"  # a task's row the file could not give back is a failed row
+    df = sweep({"a": [1.0, 2.0]}, task=_odd_rows, seeds=1, out=out, workers=0)
+    assert df["error"].tolist() == [
+        "TypeError: the task returned initial_energy='a\\nb', not a number",
+        "TypeError: the task returned knots='1, 2', not numbers"]
+    assert out.read_text().count("\n") == 3
+    assert read_results(out)["error"].tolist() == df["error"].tolist()
+
+
+def _odd_rows(rng=None, a=0):
+    if a == 1.0:
+        return {"energy": a, "initial_energy": "a\nb"}
+    return {"energy": a, "knots": "1, 2"}
+
+
+# --------------------------------------------------------------------------------------------
+# a scheduler out of reach, a killed sweep
+# --------------------------------------------------------------------------------------------
+
+
+def test_a_scheduler_out_of_reach_fails_fast_and_leaves_nothing(tmp_path, monkeypatch, capsys):
+    assert sweep_module.CONNECT_TIMEOUT <= 5  # Dask's own default waits 30 s
+    monkeypatch.setattr(sweep_module, "CONNECT_TIMEOUT", 0.5)
+    out = tmp_path / "r.csv"
+    rc = cli.main(["sweep", "--shape", "wave", "--cooling", "0.5", "--out", str(out),
+                   "--scheduler", "tcp://127.0.0.1:1"])  # no --quiet: no progress bar either
+    out_, err = capsys.readouterr()
+    assert rc == 2 and out_ == "" and err.count("\n") == 1
+    assert "cannot reach the Dask scheduler 'tcp://127.0.0.1:1' within 0.5 s" in err
+    assert "after 0.5 s" in err  # Dask's own words: the timeout was passed to the client
+    assert list(tmp_path.iterdir()) == []  # no header-only file
+
+
+def test_an_unwritable_out_is_refused_before_any_run(tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("x")
+    for out, match in ((blocker / "r.csv", "not found"), (tmp_path, "is a directory")):
+        with pytest.raises(OSError, match=match):
+            sweep({"a": 1.0}, task=standin, seeds=1, out=out, workers=0)
+    assert CALLS == []
+
+
+def test_pool_workers_exit_with_a_killed_sweep(tmp_path):
+    """SIGKILL runs no cleanup: the workers (and multiprocessing's resource tracker, alive
+    while a worker holds its pipe) must notice their parent is gone and exit."""
+    import signal
+    import subprocess
+    import time
+
+    import psutil
+
+    out = tmp_path / "r.csv"
+    p = subprocess.Popen([sys.executable, "-m", "knotlab", "sweep", "--shape", "wave",
+                          "--cooling", "0.99999", "--seeds", "6", "--workers", "2", "--quiet",
+                          "--out", str(out)], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL)  # no pipe an orphan could hold open
+    children: list = []
+    try:
+        parent = psutil.Process(p.pid)
+        deadline = time.monotonic() + 120
+        workers: list = []
+        while len(workers) < 2 and time.monotonic() < deadline and p.poll() is None:
+            time.sleep(0.2)
+            workers = [c for c in parent.children(recursive=True)
+                       if "spawn_main" in " ".join(c.cmdline())]
+        assert len(workers) == 2, "the pool never started"
+        children = parent.children(recursive=True)  # the workers and the resource tracker
+        assert any("resource_tracker" in " ".join(c.cmdline()) for c in children)
+        p.send_signal(signal.SIGKILL)
+        p.wait(timeout=30)
+        _, alive = psutil.wait_procs(children, timeout=30)
+        alive = [c for c in alive if c.is_running() and c.status() != psutil.STATUS_ZOMBIE]
+        assert alive == [], [" ".join(c.cmdline()) for c in alive]
+    finally:
+        for proc in [p, *children]:  # on a failure, end what this test started
+            with contextlib.suppress(Exception):
+                proc.kill()
+        p.wait(timeout=30)

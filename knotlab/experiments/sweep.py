@@ -54,14 +54,19 @@ RESULT_COLUMNS: dict[str, tuple[str, ...]] = {
     "fit": ("rss", "initial_rss", "iterations", "evaluations", "seconds", "knots", "error"),
 }
 
-# parameters whose values must be real numbers (checked before anything runs)
-_REAL = {"cooling", "k", "bound", "t_min", "alpha", "eps", "noise", "step"}
-_INT = {"n_knots", "degree", "sweeps", "every", "n_walkers", "n", "max_iterations"}
+#: Data sets of ``task="fit"`` by name (anything else is a CSV path).
+_DATA_SETS = ("titanium", "w_form", "w-form")
 _NOT_PERSISTED = "_not_persisted"
 _LOST = "worker lost:"
 # ``workers=None`` starts a pool once the remaining runs would take longer than this in-process
 # (starting spawn workers that import knotlab costs a few seconds)
 _POOL_WORTH = 5.0
+#: Seconds to reach a Dask scheduler given by address before the sweep fails (Dask's own
+#: default is 30 s, too long to learn of a typo in the address).
+CONNECT_TIMEOUT = 5.0
+# result columns that hold numbers (or nothing) in a results file
+_NUMERIC = {"energy", "initial_energy", "rss", "initial_rss", "iterations", "evaluations",
+            "seconds"}
 
 
 # --------------------------------------------------------------------------------------------
@@ -74,6 +79,9 @@ def _shape(name: str, kind: str | None, shape_seed: Any):
 
     if kind not in (None, "curve", "surface"):
         raise ValueError(f"kind must be 'curve' or 'surface', got {kind!r}")
+    if kind is None and name not in shapes.CURVES and name not in shapes.SURFACES:
+        raise ValueError(f"unknown shape {name!r}; valid curves: {', '.join(shapes.CURVES)}; "
+                         f"valid surfaces: {', '.join(shapes.SURFACES)}")
     if kind == "surface" or (kind is None and name not in shapes.CURVES):
         return shapes.surface(name, rng=shape_seed)
     return shapes.curve(name, rng=shape_seed)
@@ -85,7 +93,7 @@ def _fit_data(name: str, options: dict, data_seed: Any):
     if name == "titanium":
         x, y = data.titanium()
         return np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    if name in ("w_form", "w-form"):
+    if name in ("w_form", "w-form"):  # _DATA_SETS
         kw = {k: options.pop(k) for k in ("n", "noise") if k in options}
         return data.w_form(rng=data_seed, **kw)
     return data.read_csv(name)
@@ -109,8 +117,8 @@ def _summary(result: Any) -> dict[str, Any]:
         rss = trace.get("rss")
         if rss is not None and len(rss):
             out["initial_rss"] = float(rss[0])
-        it = trace.get("iteration")
-        out["iterations"] = int(it[-1]) if it is not None and len(it) else None
+        it = trace.get("iteration")  # one entry per LM iterate, over all starts
+        out["iterations"] = len(it) if it is not None else None
         out["evaluations"] = int(result.n_evaluations)
         curve = getattr(result, "curve", None)
         if curve is not None:
@@ -146,6 +154,31 @@ def _call(task: str | Callable, params: Mapping[str, Any], seed: int) -> Any:
     raise ValueError(f"task must be 'fair', 'fit' or a callable, got {task!r}")
 
 
+def _checked(summary: dict[str, Any]) -> dict[str, Any]:
+    """A task's row fields, refused (``TypeError``, so the run becomes a failed row) if a
+    result column holds what a results file could not give back: a number column a
+    non-number, ``knots`` anything but numbers."""
+    for col in _NUMERIC.intersection(summary):
+        v = summary[col]
+        if v is not None and not (isinstance(v, numbers.Real) and not isinstance(v, bool)):
+            raise TypeError(f"the task returned {col}={v!r}, not a number")
+    knots = summary.get("knots")
+    if knots is not None:
+        try:
+            arr = np.asarray(knots, dtype=float)
+        except (TypeError, ValueError):
+            raise TypeError(f"the task returned knots={knots!r}, not numbers") from None
+        if arr.ndim > 2:
+            raise TypeError(f"the task returned knots of shape {arr.shape}, not numbers")
+    return summary
+
+
+def _error_text(exc: BaseException) -> str:
+    """``"Type: first line of the message"`` (just the type if there is no message)."""
+    lines = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {lines[0]}" if lines else type(exc).__name__
+
+
 def run_one(task: str | Callable, params: Mapping[str, Any], seed: int) -> dict[str, Any]:
     """Run one configuration and return its row; an exception becomes the row's ``error``.
 
@@ -172,11 +205,10 @@ def run_one(task: str | Callable, params: Mapping[str, Any], seed: int) -> dict[
     row["seed"] = seed
     start = time.perf_counter()
     try:
-        row.update(_summary(_call(task, params, seed)))
+        row.update(_checked(_summary(_call(task, params, seed))))
         row["error"] = ""
     except Exception as exc:  # a failed run is a row, not the end of the sweep
-        msg = str(exc).splitlines()[0] if str(exc) else ""
-        row["error"] = f"{type(exc).__name__}: {msg}" if msg else type(exc).__name__
+        row["error"] = _error_text(exc)
     row["seconds"] = time.perf_counter() - start
     if isinstance(row.get("knots"), np.ndarray | list | tuple):
         row["knots"] = json.dumps([float(v) for v in np.ravel(row["knots"])])
@@ -194,66 +226,62 @@ def _as_values(name: str, values: Any) -> list[Any]:
     values = [v.item() if isinstance(v, np.generic) else v for v in values]
     if not values:
         raise ValueError(f"grid[{name!r}] is empty")
-    for v in values:
-        ok = True
-        if name in _REAL:
-            ok = isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
-        elif name in _INT:
-            ok = isinstance(v, numbers.Integral) and not isinstance(v, bool)
-        elif name == "t0":
-            ok = v == "auto" or (
-                isinstance(v, numbers.Real) and not isinstance(v, bool) and v > 0
-            )
-        if not ok:
-            raise ValueError(f"grid[{name!r}] has a bad value {v!r}")
+    for v in values:  # a row of the results file is one line
+        if isinstance(v, str) and ("\n" in v or "\r" in v):
+            raise ValueError(f"grid[{name!r}] has a value with a line break: {v!r}")
     return values
 
 
-def _check_names(task: Any, grid: Mapping[str, Any]) -> None:
-    """Names that must exist (a shape, a sampler, a data set), checked before anything runs."""
-    def values(name):
-        v = grid.get(name, ())
-        return [v] if isinstance(v, str) or not isinstance(v, Iterable) else list(v)
+def _check_data(name: Any) -> None:
+    if not isinstance(name, str) or not (name in _DATA_SETS or Path(name).is_file()):
+        raise ValueError(f"unknown data {name!r}; valid: {', '.join(_DATA_SETS)} or a CSV path")
 
+
+def _given(check: Callable, cfg: Mapping[str, Any]) -> dict[str, Any]:
+    names = inspect.signature(check).parameters
+    return {k: v for k, v in cfg.items() if k in names}
+
+
+def _check_configs(task: Any, configs: list[dict[str, Any]]) -> None:
+    """Refuse, before anything runs, what no run could take, through the task's own checks.
+
+    ``"fair"``: the shape (``kl.shapes.curve``/``surface`` of its name and kind), its metric
+    (:func:`knotlab.fairing.energy.check_metric`) and
+    :func:`knotlab.fairing.fair.check_settings`, the checks :func:`knotlab.fair` makes
+    first; ``"fit"``: the data set's name and :func:`knotlab.fitting.curve.check_settings`.
+    A callable task checks its own arguments. Each distinct case is checked once.
+    """
     if task == "fair":
-        from .. import shapes
-        from ..fairing.energy import METRICS
-        from ..fairing.fair import SAMPLERS
+        from ..fairing.energy import check_metric
+        from ..fairing.fair import check_settings
 
-        checks = (("shape", (*shapes.CURVES, *shapes.SURFACES)), ("kind", ("curve", "surface")),
-                  ("sampler", SAMPLERS), ("metric", METRICS))
+        shapes: dict[str, Any] = {}
+
+        def check(cfg: Mapping[str, Any]) -> None:
+            spec = (cfg.get("shape", "wave"), cfg.get("kind"), cfg.get("shape_seed"))
+            if repr(spec) not in shapes:
+                shapes[repr(spec)] = _shape(*spec)
+            if "metric" in cfg:
+                check_metric(cfg["metric"], shapes[repr(spec)])
+            check_settings(**_given(check_settings, cfg))
     elif task == "fit":
-        checks = (("data", ("titanium", "w_form", "w-form")),)
+        from ..fitting.curve import check_settings
+
+        def check(cfg: Mapping[str, Any]) -> None:
+            _check_data(cfg.get("data", "titanium"))
+            check_settings(**_given(check_settings, cfg))
     else:
         return
-    for name, known in checks:
-        for v in values(name):
-            if not isinstance(v, str):
-                continue  # an object (a sampler, a metric callable) is the task's to check
-            if v not in known and not (name == "data" and Path(v).is_file()):
-                raise ValueError(f"grid[{name!r}] has an unknown value {v!r}; known: "
-                                 f"{', '.join(known)}" + (" or a CSV path" if name == "data"
-                                                         else ""))
-
-
-def _check_settings(task: Any, configs: list[dict[str, Any]]) -> None:
-    """Values that no run could take (cooling 2, t0 -1, ...), refused before anything runs."""
-    if task != "fair":
-        return
-    from ..fairing.fair import check_settings
-
-    settings = set(inspect.signature(check_settings).parameters)
     seen: set[str] = set()
     for cfg in configs:
-        given = {k: v for k, v in cfg.items() if k in settings}
-        key = repr(sorted(given.items()))
+        key = repr(sorted(cfg.items(), key=lambda kv: kv[0]))
         if key in seen:
             continue
         seen.add(key)
         try:
-            check_settings(**given)
+            check(cfg)
         except (TypeError, ValueError) as exc:
-            raise type(exc)(f"grid: {exc} (in the configuration {given})") from None
+            raise type(exc)(f"grid: {exc} (in the configuration {cfg})") from None
 
 
 def _grid(grid: Mapping[str, Any]) -> tuple[list[str], list[dict[str, Any]]]:
@@ -325,12 +353,86 @@ def _parse(v: Any) -> Any:
     return v
 
 
+def _complete_lines(path: Path) -> list[tuple[int, str]]:
+    """The lines of ``path`` that end in a newline, as ``(line number, text)``.
+
+    Every row of a results file is one line written by one ``write`` (no field holds a line
+    break: grid values with one are refused, results are numbers, errors one line), so a last
+    line without its newline is a write cut short (a kill, a full disk): it is not a run, and
+    is left out here, before any parsing. The next sweep that appends to the file cuts it off
+    first (:func:`_repair_tail`) and runs it again.
+    """
+    data = path.read_bytes()
+    data = data[: data.rfind(b"\n") + 1]
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[: exc.start].count(b"\n") + 1
+        raise ValueError(f"{str(path)!r} line {line}: not UTF-8 text; not a sweep results "
+                         "file") from None
+    return [(n, line.removesuffix("\r"))
+            for n, line in enumerate(text.split("\n")[:-1], start=1)]
+
+
+def _check_row(path: Path, n: int, header: list[str], fields: list[str]) -> None:
+    """Refuse a row a sweep could not have written, naming its line."""
+    where = f"{str(path)!r} line {n}"
+    if len(fields) != len(header):
+        raise ValueError(f"{where}: {len(fields)} fields, the header has {len(header)}; "
+                         "not a row this sweep wrote (fix or remove the line)")
+    row = dict(zip(header, fields, strict=True))
+    seed = row["seed"].strip()
+    if not seed.isdigit():
+        raise ValueError(f"{where}: seed must be an integer >= 0, got {row['seed']!r} "
+                         "(fix or remove the line)")
+    for col in _NUMERIC.intersection(header):
+        v = row[col].strip()
+        if v:
+            try:
+                float(v)
+            except ValueError:
+                raise ValueError(f"{where}: {col} must be a number or empty, got "
+                                 f"{row[col]!r} (fix or remove the line)") from None
+    if row.get("knots", "").strip():
+        try:
+            knots = json.loads(row["knots"])
+        except ValueError:
+            knots = None
+        if not isinstance(knots, list) or not all(
+                isinstance(v, int | float) and not isinstance(v, bool) for v in knots):
+            raise ValueError(f"{where}: knots must be a JSON list of numbers, got "
+                             f"{row['knots'][:60]!r} (fix or remove the line)")
+
+
+def _read_table(path: Path) -> tuple[list[str] | None, list[list[str]]]:
+    """The header and the rows (strings) of a results file; ``(None, [])`` if it holds no
+    complete line. Every complete row is checked (:func:`_check_row`)."""
+    lines = _complete_lines(path)
+    if not lines:
+        return None, []
+    reader = csv.reader([lines[0][1]], strict=True)
+    header = next(reader, [])
+    if "seed" not in header or "error" not in header:
+        raise ValueError(f"{str(path)!r} is not a sweep results file (no seed/error columns)")
+    rows = []
+    for n, text in lines[1:]:
+        try:
+            fields = next(csv.reader([text], strict=True), [])
+        except csv.Error as exc:
+            raise ValueError(f"{str(path)!r} line {n}: {exc}; not a row this sweep wrote "
+                             "(fix or remove the line)") from None
+        _check_row(path, n, header, fields)
+        rows.append(fields)
+    return header, rows
+
+
 def read_results(path: str | os.PathLike) -> Any:
     """Read a sweep's CSV file into a DataFrame (one row per configuration and seed).
 
     Values that look like numbers become numbers (so a ``t0`` column holds ``"auto"`` and
     floats); an empty ``error`` is ``""``. When the file holds several rows for one key (a
-    failed run that was retried), the last one is kept.
+    failed run that was retried), the last one is kept. A last line cut short (no newline: a
+    killed write) is not a row.
 
     Parameters
     ----------
@@ -340,15 +442,29 @@ def read_results(path: str | os.PathLike) -> Any:
     Returns
     -------
     pandas.DataFrame
-    """
-    import pandas as pd
 
+    Raises
+    ------
+    OSError
+        No such file.
+    ValueError
+        Not a sweep's file, or a row no sweep could have written (a seed that is not an
+        integer, a field count unlike the header's, a result that is not a number, ...):
+        the message names the line.
+    """
     path = Path(path)
     if not path.is_file():
         raise OSError(f"sweep results {str(path)!r} not found")
-    df = pd.read_csv(path, dtype=str, keep_default_na=False)
-    if "seed" not in df.columns or "error" not in df.columns:
-        raise ValueError(f"{str(path)!r} is not a sweep results file (no seed/error columns)")
+    header, rows = _read_table(path)
+    if header is None:
+        raise ValueError(f"{str(path)!r} holds no complete line; not a sweep results file")
+    return _frame(header, rows)
+
+
+def _frame(header: list[str], rows: list[list[str]]) -> Any:
+    import pandas as pd
+
+    df = pd.DataFrame(rows, columns=header, dtype=object)
     for col in df.columns:
         if col in ("error", "knots"):
             continue
@@ -366,7 +482,7 @@ def _param_names(columns: Iterable[str]) -> list[str]:
 
 
 def _repair_tail(path: Path) -> None:
-    """Drop a partial last line (a write cut short by a kill) so appends start clean."""
+    """Cut off a partial last line (a write cut short by a kill) so appends start clean."""
     with open(path, "rb+") as f:
         f.seek(0, os.SEEK_END)
         size = f.tell()
@@ -381,16 +497,24 @@ def _repair_tail(path: Path) -> None:
 
 
 class _Writer:
-    """Appends rows to a CSV file, one ``write`` and flush per row."""
+    """Appends rows to a CSV file, one ``write`` and flush per row.
+
+    The file is touched only when the first row comes: a sweep that fails before any run
+    finishes (a scheduler out of reach) leaves no file, and an existing file is repaired
+    (:func:`_repair_tail`) just before the first append.
+    """
 
     def __init__(self, path: Path, columns: list[str]):
         self.path, self.columns = path, columns
-        new = not path.exists() or path.stat().st_size == 0
-        if not new:
-            _repair_tail(path)
-        self.file = open(path, "a", newline="", encoding="utf-8")
+        self.file: Any = None
+
+    def _open(self) -> None:
+        if self.path.exists():
+            _repair_tail(self.path)
+        new = not self.path.exists() or self.path.stat().st_size == 0
+        self.file = open(self.path, "a", newline="", encoding="utf-8")
         if new:
-            self._write(columns)
+            self._write(self.columns)
 
     def _write(self, values: Sequence[Any]) -> None:
         buf = io.StringIO()
@@ -400,10 +524,13 @@ class _Writer:
         os.fsync(self.file.fileno())
 
     def write(self, row: Mapping[str, Any]) -> None:
+        if self.file is None:
+            self._open()
         self._write(["" if row.get(c) is None else row.get(c) for c in self.columns])
 
     def close(self) -> None:
-        self.file.close()
+        if self.file is not None:
+            self.file.close()
 
 
 # --------------------------------------------------------------------------------------------
@@ -476,8 +603,7 @@ def _result_or_row(fut, job: _Job) -> dict[str, Any]:
         return fut.result()
     except Exception as exc:  # the worker died (BrokenProcessPool, KilledWorker, ...)
         row = dict(job.params)
-        msg = f"{type(exc).__name__}: {exc}".splitlines()[0]
-        row.update(seed=job.seed, error=f"{_LOST} {msg}")
+        row.update(seed=job.seed, error=f"{_LOST} {_error_text(exc)}")
         row[_NOT_PERSISTED] = True  # not the run's fault: a rerun tries it again
         return row
 
@@ -514,7 +640,42 @@ def _run_auto(task, jobs: list[_Job], pools: list) -> Iterator[dict[str, Any]]:
 
 
 def _pool(workers: int) -> ProcessPoolExecutor:
-    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_exit_with_parent)
+
+
+def _exit_with_parent() -> None:
+    """In a pool worker: end this process as soon as the process that started it is gone.
+
+    A SIGKILLed sweep runs no cleanup, and its workers would otherwise live on (and with them
+    multiprocessing's resource tracker, which waits for every holder of its pipe). A daemon
+    thread waits on the parent's sentinel (``multiprocessing.parent_process()``, readable
+    when the parent ends) and calls ``os._exit``.
+    """
+    import threading
+    from multiprocessing.connection import wait
+
+    parent = multiprocessing.parent_process()
+    if parent is None:  # not a multiprocessing child (a test calling it directly)
+        return
+
+    def watch() -> None:
+        wait([parent.sentinel])
+        os._exit(1)
+
+    threading.Thread(target=watch, name="knotlab-exit-with-parent", daemon=True).start()
+
+
+def _connect(scheduler: str) -> Any:
+    """A Dask client of ``scheduler``; an ``OSError`` within :data:`CONNECT_TIMEOUT` seconds
+    if it cannot be reached."""
+    from distributed import Client
+
+    try:
+        return Client(scheduler, timeout=CONNECT_TIMEOUT)
+    except OSError as exc:
+        raise OSError(f"cannot reach the Dask scheduler {scheduler!r} within "
+                      f"{CONNECT_TIMEOUT:g} s ({_error_text(exc)})") from None
 
 
 # --------------------------------------------------------------------------------------------
@@ -591,7 +752,8 @@ def sweep(
     names, columns = plan.names, plan.columns
     order = {_key(j.params, names, j.seed): i for i, j in enumerate(plan.jobs)}
     if plan.out is not None:  # the file's values (as a rerun would see them), in grid order
-        df = read_results(plan.out)
+        header, rows = _read_table(plan.out) if plan.out.exists() else (None, [])
+        df = _frame(header or columns, rows)
         lost = [r for r in new if str(r.get("error", "")).startswith(_LOST)]
         if lost:
             df = pd.concat([df, pd.DataFrame(lost, columns=columns)], ignore_index=True)
@@ -648,8 +810,7 @@ def _plan(grid, task, seeds, out, workers, scheduler, client, executor, retry_fa
     if not (callable(task) or task in RESULT_COLUMNS):
         raise ValueError(f"task must be 'fair', 'fit' or a callable, got {task!r}")
     names, configs = _grid(grid)
-    _check_names(task, grid)
-    _check_settings(task, configs)
+    _check_configs(task, configs)
     seed_list = _seeds(seeds)
     given = [n for n, v in (("scheduler", scheduler), ("client", client),
                             ("executor", executor)) if v is not None]
@@ -667,13 +828,13 @@ def _plan(grid, task, seeds, out, workers, scheduler, client, executor, retry_fa
     wanted = {_key(j.params, names, j.seed) for j in jobs}
     done: dict[tuple[str, ...], dict[str, Any]] = {}
     if out is not None:
-        out = Path(out)
-        if out.exists() and out.stat().st_size > 0:
-            prev = read_results(out)
-            if list(prev.columns) != columns:
+        out = _check_out(out)
+        header, rows = _read_table(out) if out.exists() else (None, [])
+        if header is not None:
+            if header != columns:
                 raise ValueError(f"out={str(out)!r} holds another sweep (columns "
-                                 f"{list(prev.columns)}, this sweep: {columns})")
-            for r in prev.to_dict("records"):
+                                 f"{header}, this sweep: {columns})")
+            for r in _frame(header, rows).to_dict("records"):
                 if retry_failed and r.get("error"):
                     continue
                 done[_key(r, names, r["seed"])] = r
@@ -681,22 +842,33 @@ def _plan(grid, task, seeds, out, workers, scheduler, client, executor, retry_fa
     return _Plan(names, columns, jobs, pending, [r for k, r in done.items() if k in wanted], out)
 
 
+def _check_out(out: Any) -> Path:
+    """``out`` as a Path, refused up front if no row could be appended to it (the file itself
+    is created only when the first row comes)."""
+    out = Path(out)
+    if out.is_dir():
+        raise OSError(f"out={str(out)!r} is a directory")
+    if not out.parent.is_dir():
+        raise OSError(f"out={str(out)!r}: directory {str(out.parent)!r} not found")
+    if not os.access(out if out.exists() else out.parent, os.W_OK):
+        raise OSError(f"out={str(out)!r} is not writable")
+    return out
+
+
 def _stream(plan: _Plan, task, workers, scheduler, client, executor,
             progress) -> Iterator[dict[str, Any]]:
     pending = plan.pending
+    # reach the scheduler first: if it fails, nothing was drawn or written
+    own_client = _connect(scheduler) if pending and scheduler is not None else None
     writer = _Writer(plan.out, plan.columns) if plan.out is not None else None
     bar = _Progress(len(plan.jobs), len(plan.jobs) - len(pending), progress)
-    own_client = None
     pools: list[ProcessPoolExecutor] = []
     try:
         if not pending:
             stream: Iterator[dict[str, Any]] = iter(())
         elif client is not None:
             stream = _run_dask(task, pending, client)
-        elif scheduler is not None:
-            from distributed import Client
-
-            own_client = Client(scheduler)
+        elif own_client is not None:
             stream = _run_dask(task, pending, own_client)
         elif executor is not None:
             stream = _run_executor(task, pending, executor)
