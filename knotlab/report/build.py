@@ -355,6 +355,24 @@ def _versions() -> list[list[str]]:
 # the document
 # --------------------------------------------------------------------------------------------
 
+#: The computed sections: (name and anchor, title, introduction, what failed, function).
+_SECTIONS: tuple[tuple[str, str, str, str, Any], ...] = (
+    ("fairing", "Fairing by knot-vector annealing (Tables 1, 2; Figures 6, 7)",
+     "<p>Control points and weights fixed; the interior knots move (each within 0.5 of its "
+     "default, never reordering) to minimise the curvature integral, by simulated annealing "
+     "with Metropolis sampling. The paper's values are shown for reference; its shapes were "
+     "randomised by hand, so the absolute numbers differ.</p>",
+     "the fairing tables", _fairing_section),
+    ("fit", "Free-knot NURBS approximation (titanium, W-form)",
+     "<p>Weights and control points from the linear solve for each knot vector; the knots by "
+     "Levenberg-Marquardt with the order penalty and a multi-start global search. FITPACK's "
+     "knots: <code>scipy.interpolate.splrep</code>'s smoothing spline with the same number of "
+     "interior knots.</p>",
+     "the free-knot fits", _fit_section),
+    ("samplers", "Metropolis against emcee", "", "the sampler comparison", _compare_section),
+)
+
+
 def _document(s: ReportSettings, *, quick: bool, sweep: Any, state: Mapping[str, Any] | None,
               chosen: Sequence[str]) -> Doc:
     """Every chosen section computed and laid out (failed ones show their error)."""
@@ -363,24 +381,12 @@ def _document(s: ReportSettings, *, quick: bool, sweep: Any, state: Mapping[str,
     if state is not None:
         doc.h2("state", str(state.get("title", "Dashboard")))
         doc.section("the dashboard state", lambda: _state_section(doc, state))
-    if "fairing" in chosen:
-        doc.h2("fairing", "Fairing by knot-vector annealing (Tables 1, 2; Figures 6, 7)")
-        doc.add("<p>Control points and weights fixed; the interior knots move (each within "
-                "0.5 of its default, never reordering) to minimise the curvature integral, "
-                "by simulated annealing with Metropolis sampling. The paper's values are "
-                "shown for reference; its shapes were randomised by hand, so the absolute "
-                "numbers differ.</p>")
-        doc.section("the fairing tables", lambda: _fairing_section(doc, s))
-    if "fit" in chosen:
-        doc.h2("fit", "Free-knot NURBS approximation (titanium, W-form)")
-        doc.add("<p>Weights and control points from the linear solve for each knot vector; "
-                "the knots by Levenberg-Marquardt with the order penalty and a multi-start "
-                "global search. FITPACK's knots: <code>scipy.interpolate.splrep</code>'s "
-                "smoothing spline with the same number of interior knots.</p>")
-        doc.section("the free-knot fits", lambda: _fit_section(doc, s))
-    if "samplers" in chosen:
-        doc.h2("samplers", "Metropolis against emcee")
-        doc.section("the sampler comparison", lambda: _compare_section(doc, s))
+    for key, title, intro, what, fn in _SECTIONS:
+        if key in chosen:
+            doc.h2(key, title)
+            if intro:
+                doc.add(intro)
+            doc.section(what, lambda fn=fn: fn(doc, s))
     if sweep is not None:
         doc.h2("sweep", "Parameter sweep")
         doc.section("the sweep heat maps", lambda: _sweep_section(doc, sweep))
@@ -449,7 +455,7 @@ def build_report(path: str | os.PathLike, *, quick: bool = False, sweep: Any = N
     ReportError
         With ``strict=True``, when a section failed.
     """
-    all_sections = ("fairing", "fit", "samplers")
+    all_sections = tuple(key for key, *_ in _SECTIONS)
     if isinstance(sections, str):
         sections = [x.strip() for x in sections.split(",") if x.strip()]
     chosen = all_sections if sections is None else tuple(sections)
