@@ -16,6 +16,7 @@ import holoviews as hv
 import numpy as np
 
 import knotlab as kl
+from knotlab.report.figures import project as report_project
 
 hv.extension("bokeh", logo=False)
 
@@ -35,20 +36,12 @@ WARM = "#c2410c"
 FONT = {"title": 15, "labels": 14, "xticks": 12, "yticks": 12, "legend": 12}
 N_SAMPLES = 240
 
-_COS, _SIN = np.cos(np.radians(30.0)), np.sin(np.radians(30.0))
-
-
 def project(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Screen coordinates of points ``(m, dim)``: the plane as is, space in oblique view."""
+    """Screen ``(x, y)`` of points ``(m, dim)`` or ``(m,)``: the report's projection
+    (:func:`knotlab.report.figures.project`, one for the app and its report), as two arrays."""
     p = np.asarray(points, dtype=float)
-    if p.ndim == 1:
-        p = p[:, None]
-    if p.shape[1] == 1:
-        return np.arange(len(p), dtype=float), p[:, 0]
-    if p.shape[1] == 2:
-        return p[:, 0], p[:, 1]
-    # cabinet projection: x to the right, y into the page at 30 degrees, z up
-    return p[:, 0] + 0.5 * _COS * p[:, 1], p[:, 2] + 0.5 * _SIN * p[:, 1]
+    xy = report_project(p[:, None] if p.ndim == 1 else p)
+    return xy[:, 0], xy[:, 1]
 
 
 def _samples(domain: tuple[float, float], n: int = N_SAMPLES) -> np.ndarray:

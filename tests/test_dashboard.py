@@ -550,3 +550,17 @@ def test_messages_quoting_user_data_are_escaped():
     shown = view.message.object
     assert "<b>" not in shown and "<img" not in shown and "<script>" not in shown
     assert text(name) in shown and "&lt;b&gt;bold&lt;/b&gt;" in shown
+
+
+def test_one_projection_for_the_app_and_its_report():
+    """Issue 10: 3-D shapes were drawn at 30° in the app and 40° in the report."""
+    from dashboard import plots
+    from knotlab.report.figures import project
+
+    helix = kl.shapes.curve("helix")
+    pts = helix.evaluate(np.linspace(*helix.domain, 50))
+    x, y = plots.project(pts)
+    np.testing.assert_array_equal(np.column_stack([x, y]), project(pts))
+    frame = plots.curve_frame(helix, helix)
+    np.testing.assert_array_equal(np.column_stack(frame["control"]),
+                                  project(helix.control_points))
