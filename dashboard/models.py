@@ -42,6 +42,15 @@ METRIC_LABELS = {
 OWN_SHAPE = "Own shape (upload)"
 
 
+def vector_text(values: Any, fmt: str, edge: int = 12) -> str:
+    """``[v0, v1, ...]`` for the readout; a long vector shows its ends and how many there are
+    (a 20 000-point upload would otherwise send 190 kB of text at every update)."""
+    v = [fmt.format(x) for x in np.asarray(values, dtype=float).ravel()]
+    if len(v) > 2 * edge + 1:
+        v = [*v[:edge], f"… ({len(v) - 2 * edge} more) …", *v[-edge:]]
+    return "[" + ", ".join(v) + "]"
+
+
 # ------------------------------------------------------------------------------------------
 # fairing
 # ------------------------------------------------------------------------------------------
@@ -208,7 +217,7 @@ class FairingModel(Runner):
 
     def knot_vector_text(self, shape: Any) -> str:
         def fmt(t: np.ndarray) -> str:
-            return "[" + ", ".join(f"{v:.2f}" for v in t) + "]"
+            return vector_text(t, "{:.2f}")
 
         if isinstance(shape, kl.NurbsSurface):
             return f"u: {fmt(shape.knots_u)}  v: {fmt(shape.knots_v)}"
@@ -361,7 +370,7 @@ class FitModel(Runner):
             "start": "–" if s is None else f"{s.start + 1:d}",
             "iteration": "0" if s is None else f"{s.iteration:d}",
             "evaluations": "0" if s is None else f"{s.n_evaluations:d}",
-            "knots": "–" if s is None else "[" + ", ".join(f"{v:.3g}" for v in s.knots) + "]",
+            "knots": "–" if s is None else vector_text(s.knots, "{:.3g}"),
         }
 
     def parameters(self) -> dict[str, Any]:

@@ -564,3 +564,12 @@ def test_one_projection_for_the_app_and_its_report():
     frame = plots.curve_frame(helix, helix)
     np.testing.assert_array_equal(np.column_stack(frame["control"]),
                                   project(helix.control_points))
+
+
+def test_a_long_knot_vector_is_shown_by_its_ends():
+    from dashboard.models import vector_text
+
+    assert vector_text([0, 1, 2], "{:.1f}") == "[0.0, 1.0, 2.0]"
+    text = vector_text(np.arange(20_004), "{:.0f}")
+    assert text.startswith("[0, 1, 2,") and text.endswith("20002, 20003]")
+    assert "(19980 more)" in text and len(text) < 300
