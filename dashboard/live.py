@@ -267,6 +267,9 @@ class FitPlots:
         """A frame of ``plots.fit_frame`` (None: no data)."""
         frame = frame or {"scalar": True}
         scalar = frame.get("scalar", True)
+        n, drawn = frame.get("n_data", 0), frame.get("n_drawn", 0)
+        self.fit.title.text = "Data, initial and current fit" + (
+            f" (every {-(-n // drawn)}th of {n} points drawn)" if drawn and drawn < n else "")
         self.fit.xaxis.axis_label, self.fit.yaxis.axis_label = (
             ("t", "value") if scalar else ("x", "y"))
         self.residual.yaxis.axis_label = "residual" if scalar else "|residual|"

@@ -35,6 +35,15 @@ ACCENT = "#1f5fa8"
 WARM = "#c2410c"
 FONT = {"title": 15, "labels": 14, "xticks": 12, "yticks": 12, "legend": 12}
 N_SAMPLES = 240
+MAX_SAMPLES = 4000  # samples of a curve with very many segments
+MAX_MARKERS = 2000  # markers (data, control points, borders) drawn; more: every k-th
+
+
+def thin(n: int, limit: int = MAX_MARKERS) -> slice:
+    """Every k-th of ``n`` items, so that at most ``limit`` are drawn (a 100 000-row upload
+    must not cost the browser 100 000 markers at every update)."""
+    return slice(None, None, max(1, -(-n // limit)))
+
 
 def project(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Screen ``(x, y)`` of points ``(m, dim)`` or ``(m,)``: the report's projection
@@ -54,14 +63,18 @@ def _border_params(knots: np.ndarray, domain: tuple[float, float]) -> np.ndarray
 
 
 def curve_xy(curve: kl.NurbsCurve) -> tuple[np.ndarray, np.ndarray]:
-    return project(curve.evaluate(_samples(curve.domain)))
+    """The curve sampled finely enough for its segments (8 points each, 240 to 4000)."""
+    n = int(np.clip(8 * len(curve.interior_knots) + 8, N_SAMPLES, MAX_SAMPLES))
+    return project(curve.evaluate(_samples(curve.domain, n)))
 
 
 def curve_frame(original: kl.NurbsCurve, current: kl.NurbsCurve,
                 history: list[tuple[np.ndarray, np.ndarray]] | None = None) -> dict[str, Any]:
-    """Everything the curve plot draws, as arrays."""
-    cx, cy = project(current.control_points)
-    kx, ky = project(current.evaluate(_border_params(current.knots, current.domain)))
+    """Everything the curve plot draws, as arrays (markers thinned, see :func:`thin`)."""
+    cp = np.asarray(current.control_points)
+    cx, cy = project(cp[thin(len(cp))])
+    borders = _border_params(current.knots, current.domain)
+    kx, ky = project(current.evaluate(borders[thin(len(borders))]))
     return {
         "original": curve_xy(original),
         "current": curve_xy(current),
@@ -119,11 +132,16 @@ def fit_frame(t: np.ndarray, points: np.ndarray, initial: kl.NurbsCurve | None,
     """Data, the initial, current and best fits, the knots on the axis, the residuals.
 
     Knots, residuals and weights are those of ``best`` (the fit so far), or of ``current``.
+    Data and residuals are drawn at every k-th point of a large data set (:func:`thin`);
+    ``frame["n_data"]``, ``frame["n_drawn"]`` say how many.
     """
     t = np.asarray(t, dtype=float)
     p = _as_2d(points)
     scalar = p.shape[1] == 1
-    frame: dict[str, Any] = {"scalar": scalar}
+    frame: dict[str, Any] = {"scalar": scalar, "n_data": len(t)}
+    keep = thin(len(t))
+    t, p = t[keep], p[keep]
+    frame["n_drawn"] = len(t)
     frame["data"] = (t, p[:, 0]) if scalar else (p[:, 0], p[:, 1])
 
     def line(c: kl.NurbsCurve | None) -> tuple[np.ndarray, np.ndarray] | None:
