@@ -15,11 +15,6 @@ from .experiments import CompareModel
 from .views import (
     PLOT_OPTS,
     ModelView,
-    buttons,
-    message_pane,
-    set_buttons,
-    show_message,
-    status_badge,
 )
 
 __all__ = ["CompareView"]
@@ -35,6 +30,7 @@ tr:nth-child(even) td { background: #f4f6f9; }
 
 class CompareView(ModelView):
     model = param.ClassSelector(class_=CompareModel)
+    RUN_LABEL = "▶ Compare"
 
     def __init__(self, **params: Any) -> None:
         super().__init__(**params)
@@ -46,10 +42,6 @@ class CompareView(ModelView):
             sizing_mode="stretch_width")
         self.w_seeds = pn.widgets.IntSlider.from_param(m.param.n_seeds, name="Seeds per sampler",
                                                        sizing_mode="stretch_width")
-        self.b_run, self.b_stop, self.b_reset = buttons(m.start, m.stop, m.reset,
-                                                        run_label="▶ Compare")
-        self.message = message_pane()
-        self.status = pn.pane.HTML(status_badge(m.status), margin=(12, 10))
         self.intro = pn.pane.Markdown(
             "Both samplers anneal the same problem with the same budget of energy "
             "evaluations; the x axis is that budget, so the curves compare the cost of "
@@ -58,7 +50,6 @@ class CompareView(ModelView):
                                       min_height=430, linked_axes=False)
         self.table = pn.pane.DataFrame(None, index=False, sizing_mode="stretch_width",
                                        css_classes=["compare-table"], stylesheets=[TABLE_CSS])
-        m.param.watch(self._status_changed, ["status", "message"])
         m.param.watch(self._redraw, "resets")
         self._status_changed()
 
@@ -108,11 +99,6 @@ class CompareView(ModelView):
             self.plot.object = self._traces_plot()
             self.table.object = None if m.table is None else _display_table(m.table)
 
-    def _status_changed(self, *events: Any) -> None:
-        m = self.model
-        set_buttons(m.status, self.b_run, self.b_stop, run_label="▶ Compare")
-        self.status.object = status_badge(m.status)
-        show_message(self.message, m.message, "danger" if m.status == "error" else "warning")
 
 
 def _iter_traces(traces: Any):

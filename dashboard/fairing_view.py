@@ -14,18 +14,13 @@ from .models import METRIC_LABELS, OWN_SHAPE, FairingModel
 from .views import (
     READOUT_CSS,
     ModelView,
-    buttons,
     cooling_slider,
     hint,
     labelled_select,
     log_slider,
-    message_pane,
     readout_html,
-    set_buttons,
     show_message,
-    status_badge,
     text,
-    upload_file,
     upload_widget,
 )
 
@@ -85,13 +80,10 @@ class FairingView(ModelView):
         self.w_speed = pn.widgets.Select(
             label="Animation speed", options=SPEEDS, value=m.delay, width=170)
         self.w_speed.link(m, value="delay")
-        self.b_run, self.b_stop, self.b_reset = buttons(m.start, m.stop, m.reset)
-        self.message = message_pane()
 
         self.w_upload.param.watch(self._upload, "value")
         m.param.watch(self._problem_changed, "problem")
         m.param.watch(self._t0_auto_changed, "t0_auto")
-        m.param.watch(self._status_changed, ["status", "message"])
         m.param.watch(self._reset_plots, "resets")
 
         # -- plots (Bokeh, updated in place: see dashboard.live) ---------------------------
@@ -101,7 +93,6 @@ class FairingView(ModelView):
                                         height=560)
         self.readout = pn.pane.HTML("", sizing_mode="stretch_width", css_classes=["readout-pane"],
                                     stylesheets=[READOUT_CSS], min_height=60)
-        self.status = pn.pane.HTML("", margin=(12, 10))
         tp = self.trace_plots
         self.traces = pn.Column(
             *(pn.pane.Bokeh(f, sizing_mode="stretch_width")
@@ -213,11 +204,7 @@ class FairingView(ModelView):
             self.t0_note.object = ""
 
     def _status_changed(self, *events: Any) -> None:
-        m = self.model
-        set_buttons(m.status, self.b_run, self.b_stop)
-        self.status.object = status_badge(m.status)
-        kind = "warning" if m.status != "error" else "danger"
-        show_message(self.message, m.message, kind)
+        super()._status_changed()
         self._update_text()
 
     def _reset_plots(self, *events: Any) -> None:
@@ -242,14 +229,5 @@ class FairingView(ModelView):
         self.w_t0.visible = self.t0_hint.visible = not event.new
         self._update_text()
 
-    def _upload(self, event: Any) -> None:
-        upload = upload_file(event)
-        if upload is None:
-            return
-        name, data = upload
-        try:
-            self.model.load_own_shape(data, name)
-        except (ValueError, TypeError) as exc:
-            show_message(self.message, f"Could not use the file: {exc}")
-            return
-        show_message(self.message, "")
+    def _load(self, data: bytes, name: str) -> None:
+        self.model.load_own_shape(data, name)

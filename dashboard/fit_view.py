@@ -15,15 +15,10 @@ from .views import (
     READOUT_CSS,
     ModelView,
     Throttle,
-    buttons,
     hint,
     log_slider,
-    message_pane,
     readout_html,
-    set_buttons,
     show_message,
-    status_badge,
-    upload_file,
     upload_widget,
 )
 
@@ -68,12 +63,9 @@ class FitView(ModelView):
             m.param.strategy, name="Search", color="primary", variant="outline",
             sizing_mode="stretch_width")
         self.w_seed = pn.widgets.IntInput.from_param(m.param.seed, name="Seed", width=120)
-        self.b_run, self.b_stop, self.b_reset = buttons(m.start, m.stop, m.reset)
-        self.message = message_pane()
 
         self.w_upload.param.watch(self._upload, "value")
         m.param.watch(self._dataset_changed, "dataset")
-        m.param.watch(self._status_changed, ["status", "message"])
         m.param.watch(self._reset_plots, "resets")
         self._dataset_changed()
 
@@ -82,7 +74,6 @@ class FitView(ModelView):
         self.plots = FitPlots()
         self.readout = pn.pane.HTML("", sizing_mode="stretch_width", stylesheets=[READOUT_CSS],
                                     min_height=60)
-        self.status = pn.pane.HTML("", margin=(12, 10))
         self._send_frame()
         self._status_changed()
 
@@ -169,12 +160,6 @@ class FitView(ModelView):
             self._send_frame()
         return True
 
-    def _status_changed(self, *events: Any) -> None:
-        m = self.model
-        set_buttons(m.status, self.b_run, self.b_stop)
-        self.status.object = status_badge(m.status)
-        show_message(self.message, m.message, "danger" if m.status == "error" else "warning")
-
     def _reset_plots(self, *events: Any) -> None:
         self._pending = []
         with pn.io.hold():
@@ -187,14 +172,5 @@ class FitView(ModelView):
         synthetic = m.dataset == "synthetic"
         self.w_noise.visible = self.w_points.visible = synthetic
 
-    def _upload(self, event: Any) -> None:
-        upload = upload_file(event)
-        if upload is None:
-            return
-        name, data = upload
-        try:
-            self.model.load_csv(data, name)
-        except (ValueError, TypeError, OSError) as exc:
-            show_message(self.message, f"Could not use the file: {exc}")
-            return
-        show_message(self.message, "")
+    def _load(self, data: bytes, name: str) -> None:
+        self.model.load_csv(data, name)

@@ -19,13 +19,8 @@ from .views import (
     PLOT_OPTS,
     ModelView,
     Throttle,
-    buttons,
-    message_pane,
-    set_buttons,
     show_message,
-    status_badge,
     text,
-    upload_file,
     upload_widget,
 )
 
@@ -34,6 +29,7 @@ __all__ = ["SweepView"]
 
 class SweepView(ModelView):
     model = param.ClassSelector(class_=SweepModel)
+    RUN_LABEL = "▶ Sweep"
 
     def __init__(self, **params: Any) -> None:
         super().__init__(**params)
@@ -49,16 +45,11 @@ class SweepView(ModelView):
         self.w_value = pn.widgets.Select.from_param(m.param.value, name="Colour shows",
                                                     sizing_mode="stretch_width")
         self.w_upload = upload_widget()
-        self.b_run, self.b_stop, self.b_reset = buttons(m.start, m.stop, m.reset,
-                                                        run_label="▶ Sweep")
         self.w_upload.param.watch(self._upload, "value")
-        self.message = message_pane()
-        self.status = pn.pane.HTML(status_badge(m.status), margin=(12, 10))
         self.progress = pn.pane.HTML("", margin=(12, 10), css_classes=["sweep-progress"])
         self.plot = pn.pane.HoloViews(self._heatmap(), sizing_mode="stretch_width",
                                       min_height=460, linked_axes=False)
         self.table = pn.pane.DataFrame(None, sizing_mode="stretch_width")
-        m.param.watch(self._status_changed, ["status", "message"])
         m.param.watch(self._redraw, ["value", "x", "y", "resets"])
         self._pending = False
         self._throttle = Throttle()
@@ -134,21 +125,11 @@ class SweepView(ModelView):
             self._redraw()
         return True
 
-    def _status_changed(self, *events: Any) -> None:
-        m = self.model
-        set_buttons(m.status, self.b_run, self.b_stop, run_label="▶ Sweep")
-        self.status.object = status_badge(m.status)
-        show_message(self.message, m.message, "danger" if m.status == "error" else "warning")
+    def _load(self, data: bytes, name: str) -> None:
+        self.model.load_csv(data, name)
 
-    def _upload(self, event: Any) -> None:
-        upload = upload_file(event)
-        if upload is None:
-            return
-        name, data = upload
-        try:
-            self.model.load_csv(data, name)
-        except (ValueError, TypeError, OSError) as exc:
-            show_message(self.message, f"Could not use the file: {exc}")
-            return
-        show_message(self.message, "")
+    def _upload(self, event: Any) -> bool:
+        if not super()._upload(event):
+            return False
         self._redraw()
+        return True

@@ -49,16 +49,50 @@ def text(value: Any) -> str:
 
 
 class ModelView(pn.viewable.Viewer):
-    """A tab's view over one model object (its ``model`` parameter, a ClassSelector).
+    """A tab's view over one :class:`dashboard.runner.Runner` (its ``model`` parameter).
 
     Each view gets a fresh model of that class unless one is passed, so two browser sessions
-    never share a model.
+    never share a model. The base gives every tab the same Run/Stop/Reset buttons
+    (``RUN_LABEL`` on Run), status badge and message pane, kept in step with the model's
+    status by :meth:`_status_changed`, and one upload handler (:meth:`_upload`) that hands
+    the file to :meth:`_load` and reports a refusal as text.
     """
+
+    RUN_LABEL = "▶ Run"
 
     def __init__(self, **params: Any) -> None:
         if "model" not in params:
             params["model"] = type(self).param["model"].class_()
         super().__init__(**params)
+        m = self.model
+        self.b_run, self.b_stop, self.b_reset = buttons(m.start, m.stop, m.reset,
+                                                        self.RUN_LABEL)
+        self.message = message_pane()
+        self.status = pn.pane.HTML(status_badge(m.status), margin=(12, 10))
+        m.param.watch(self._status_changed, ["status", "message"])
+
+    def _status_changed(self, *events: Any) -> None:
+        m = self.model
+        set_buttons(m.status, self.b_run, self.b_stop, self.RUN_LABEL)
+        self.status.object = status_badge(m.status)
+        show_message(self.message, m.message, "danger" if m.status == "error" else "warning")
+
+    def _load(self, data: bytes, name: str) -> None:  # pragma: no cover - tabs with uploads
+        raise NotImplementedError
+
+    def _upload(self, event: Any) -> bool:
+        """A FileDropper's new file: :meth:`_load` it; True when it was taken."""
+        upload = upload_file(event)
+        if upload is None:
+            return False
+        name, data = upload
+        try:
+            self._load(data, name)
+        except (ValueError, TypeError, OSError) as exc:
+            show_message(self.message, f"Could not use the file: {exc}")
+            return False
+        show_message(self.message, "")
+        return True
 
 
 class Throttle:

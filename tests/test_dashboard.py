@@ -246,9 +246,16 @@ def test_fit_models_independent():
 
 
 # -- runner machinery ------------------------------------------------------------------------
-class _Counter(Runner):
-    TRACE_KEYS = ("iteration",)
+class _Ints(Runner):
+    """A run of plain integers (its trace column ``i``)."""
 
+    TRACE_KEYS = ("i",)
+
+    def _record(self, state):
+        return {"i": state}
+
+
+class _Counter(_Ints):
     def _build(self):
         def gen():
             i = 0
@@ -257,9 +264,6 @@ class _Counter(Runner):
                 i += 1
                 yield i
         return gen()
-
-    def _record(self, state):
-        return {"iteration": state}
 
 
 def test_runner_stops_between_states():
@@ -270,7 +274,7 @@ def test_runner_stops_between_states():
     assert r.wait(1.0)
     assert r.stop_latency is not None  # measured (figures in the report, never asserted)
     r.drain()
-    assert r.trace["iteration"] == list(range(1, len(r.trace["iteration"]) + 1))
+    assert r.trace["i"] == list(range(1, len(r.trace["i"]) + 1))
 
 
 def test_compare_model_runs():
@@ -379,10 +383,8 @@ def test_step_right_after_stop_continues_the_same_run():
     np.testing.assert_array_equal(np.asarray(m.trace["iteration"]), res.trace["iteration"])
 
 
-class _Gated(Runner):
+class _Gated(_Ints):
     """Yields 0 and 1; computing state 1, and the end of the run, waits for ``gate``."""
-
-    TRACE_KEYS = ("i",)
 
     def __init__(self, **params):
         super().__init__(**params)
@@ -398,9 +400,6 @@ class _Gated(Runner):
             self.entered.release()
             self.gate.acquire()
         return gen()
-
-    def _record(self, state):
-        return {"i": state}
 
 
 def test_status_is_paused_at_once_and_a_stopped_run_never_finishes_by_itself():
