@@ -14,6 +14,7 @@ from .models import METRIC_LABELS, OWN_SHAPE, FairingModel
 from .views import (
     READOUT_CSS,
     ModelView,
+    Throttle,
     cooling_slider,
     hint,
     labelled_select,
@@ -27,7 +28,8 @@ from .views import (
 __all__ = ["FairingView"]
 
 HISTORY = 8  # faded earlier states kept in the curve plot
-HISTORY_EVERY = 5  # ticks between two faded snapshots
+HISTORY_EVERY = 3  # figure updates between two faded snapshots
+PLOT_EVERY = 0.2  # seconds between two figure updates while running (at most)
 SPEEDS = {"slow": 0.03, "lecture": 0.01, "fast": 0.002, "full speed": 0.0}
 
 
@@ -40,6 +42,8 @@ class FairingView(ModelView):
         super().__init__(**params)
         m = self.model
         self._ticks = 0
+        self._pending: list = []
+        self._throttle = Throttle(PLOT_EVERY)
         self._history: list[tuple[np.ndarray, np.ndarray]] = []
 
         # -- controls -------------------------------------------------------------------
@@ -160,14 +164,22 @@ class FairingView(ModelView):
 
     # -- events ---------------------------------------------------------------------------
     def tick(self) -> bool:
-        """Drain new states into the streams (called by the periodic callback)."""
+        """Drain new states: the readout at every tick, the figures as often as
+        :class:`Throttle` allows (at most every PLOT_EVERY s; a loaded browser that redraws
+        five figures twelve times a second falls behind, and a Stop click waits in its queue)."""
         m = self.model
         new = m.drain()
-        if not new:
+        if new:
+            self._pending.extend(new)
+        if not self._pending:
             return False
+        if m.running and not self._throttle.due():
+            self._update_text()
+            return True
+        new, self._pending = self._pending, []
         self._ticks += 1
         chunk = {k: np.asarray([float(getattr(s, k)) for s in new]) for k in m.TRACE_KEYS}
-        with pn.io.hold():
+        with self._throttle, pn.io.hold():
             self.trace_plots.stream(chunk)
             snap = not m.is_patch and self._ticks % HISTORY_EVERY == 0
             if snap:
@@ -208,6 +220,7 @@ class FairingView(ModelView):
         self._update_text()
 
     def _reset_plots(self, *events: Any) -> None:
+        self._pending = []
         with pn.io.hold():
             self.trace_plots.clear()
             self._new_shape_plot()

@@ -22,7 +22,7 @@ import os
 import sys
 from pathlib import Path
 
-__all__ = ["SESSION_LIFETIME_MS", "WEBSOCKET_MAX_BYTES", "command", "main"]
+__all__ = ["SESSION_LIFETIME_MS", "WEBSOCKET_MAX_BYTES", "command", "environment", "main"]
 
 ROOT = Path(__file__).resolve().parents[1]
 APP = ROOT / "dashboard" / "app.py"
@@ -36,6 +36,22 @@ CHECK_SESSIONS_MS = 1_000
 #: near it: the browser refuses files above :data:`dashboard.uploads.MAX_UPLOAD_BYTES` and
 #: sends the others in chunks of :data:`dashboard.views.UPLOAD_CHUNK_BYTES`.
 WEBSOCKET_MAX_BYTES = 20 * 1024 * 1024
+
+
+#: One BLAS thread per process. OpenBLAS otherwise starts a thread per core for every small
+#: solve of a fit; on this 2-core machine under load its spinning threads starved the event
+#: loop (stalls of up to 1.2 s, 5.3 s in all during one 2000-point fit, Stop shown seconds
+#: late) and made the fit 5x slower (15.1 s against 2.4-3.5 s).
+BLAS_THREADS = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+def environment(base: dict[str, str] | None = None) -> dict[str, str]:
+    """The server's environment: ``base`` (default ``os.environ``) with :data:`BLAS_THREADS`
+    (a value already set is kept)."""
+    env = dict(os.environ if base is None else base)
+    for key, value in BLAS_THREADS.items():
+        env.setdefault(key, value)
+    return env
 
 
 def command(port: int = 5006, address: str = "127.0.0.1") -> list[str]:
@@ -60,7 +76,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     argv = command(args.port, args.address)
     os.chdir(ROOT)
-    os.execv(argv[0], argv)
+    os.execve(argv[0], argv, environment())
 
 
 if __name__ == "__main__":

@@ -45,7 +45,7 @@ def _listening(port: int) -> bool:
 def server():
     """The dashboard's ``panel serve`` (:func:`dashboard.serve.command`, as ``make run``) on a
     free port; yields its url, origin, start time and log file."""
-    from dashboard.serve import command
+    from dashboard.serve import command, environment
 
     port = _free_port()
     cmd = command(port)
@@ -53,7 +53,7 @@ def server():
     log = open(SCREENSHOTS / "server.log", "w")  # closed below (screenshots/ is gitignored)
     start = time.perf_counter()
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT,
-                            env=dict(os.environ, PYTHONUNBUFFERED="1"))
+                            env=environment(dict(os.environ, PYTHONUNBUFFERED="1")))
     try:
         deadline = time.time() + 180  # a cold numba cache compiles in --setup
         while not _listening(port):
