@@ -26,6 +26,8 @@ from .views import (
 
 __all__ = ["SweepView"]
 
+HEATMAP_EVERY = 1.0  # seconds between two heat maps while a sweep runs (a whole new figure)
+
 
 class SweepView(ModelView):
     model = param.ClassSelector(class_=SweepModel)
@@ -52,7 +54,7 @@ class SweepView(ModelView):
         self.table = pn.pane.DataFrame(None, sizing_mode="stretch_width")
         m.param.watch(self._redraw, ["value", "x", "y", "resets"])
         self._pending = False
-        self._throttle = Throttle()
+        self._throttle = Throttle(HEATMAP_EVERY)
         self._status_changed()
 
     @property
@@ -101,11 +103,15 @@ class SweepView(ModelView):
             responsive=True, min_height=460, title=f"Mean {m.value} over the seeds",
             **PLOT_OPTS)
 
-    def _redraw(self, *events: Any) -> None:
+    def _show_progress(self) -> None:
         m = self.model
         self.progress.object = (
             f"<b class='runs-done'>{m.n_states}</b> of {m.n_runs} runs" if m.rows is not None
             else text(f"from {m.uploaded_name}") if m.uploaded is not None else "")
+
+    def _redraw(self, *events: Any) -> None:
+        m = self.model
+        self._show_progress()
         self.plot.object = self._heatmap()
         try:
             piv = m.pivot()
@@ -114,10 +120,11 @@ class SweepView(ModelView):
         self.table.object = None if piv is None else piv.round(3)
 
     def tick(self) -> bool:
-        """New rows: the heat map is redrawn at most as often as :class:`Throttle` allows
-        (a HoloViews redraw costs tens of ms or more), and at once when the run is over."""
+        """New rows: the count at once; the heat map as often as :class:`Throttle` allows (a
+        HoloViews redraw costs tens of ms, seconds under load), and when the run pauses."""
         if self.model.drain():
             self._pending = True
+            self._show_progress()
         if not self._pending or (self.model.running and not self._throttle.due()):
             return False
         self._pending = False
