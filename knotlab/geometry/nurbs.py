@@ -10,10 +10,20 @@ Evaluation outside the domain
 Parameters outside ``domain`` raise :class:`ValueError`. Values within ``1e-12`` times the domain's
 width of an end are taken as that end (this absorbs rounding in ``np.linspace``-style grids);
 nothing further is clipped silently.
+
+Metadata
+--------
+Curves and surfaces carry ``meta``, a read-only mapping of descriptive entries (``name``,
+``layer``, ... as :mod:`knotlab.io` fills them from a CAD file), empty by default. It travels
+with the shape through ``with_knots``, ``with_interior_knots``, ``insert_knot`` and pickling
+(a faired shape keeps its name), is set with ``with_meta(...)``, and is ignored by ``==``:
+two shapes with the same data are equal whatever they are called.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from types import MappingProxyType
 from typing import Any, NoReturn
 
 import numpy as np
@@ -30,6 +40,24 @@ __all__ = [
 ]
 
 _DOMAIN_RTOL = 1e-12
+_NO_META: Mapping[str, Any] = MappingProxyType({})
+
+
+def _merged_meta(old: Mapping[str, Any], new: Mapping[str, Any] | None,
+                 entries: dict[str, Any]) -> Mapping[str, Any]:
+    """``old`` updated with ``new`` and ``entries`` (string keys), as a read-only mapping."""
+    if new is not None and not isinstance(new, Mapping):
+        raise TypeError(f"meta must be a mapping, got {type(new).__name__}")
+    out = {**old, **(new or {}), **entries}
+    bad = [k for k in out if not isinstance(k, str)]
+    if bad:
+        raise TypeError(f"meta keys must be strings, got {bad[0]!r}")
+    return MappingProxyType(out)
+
+
+def _rebuild(cls: type, args: tuple, meta: dict[str, Any]):
+    """Unpickle a shape: the trusted constructor, then its metadata."""
+    return cls._trusted(*args)._keep_meta(MappingProxyType(meta))
 
 
 # --------------------------------------------------------------------------------------------
@@ -252,13 +280,19 @@ class NurbsCurve:
     degree : int, optional
         Polynomial degree, default 3.
 
+    Attributes
+    ----------
+    meta : Mapping[str, Any]
+        Read-only descriptive entries (``name``, ``layer``, ...), empty by default; kept by
+        ``with_knots``/``insert_knot``/pickling, ignored by ``==`` (see :meth:`with_meta`).
+
     Notes
     -----
     The curve is ``C(u) = sum_i w_i N_i(u) P_i / sum_i w_i N_i(u)`` for ``u`` in ``domain``.
     Parameters outside the domain raise ``ValueError``.
     """
 
-    __slots__ = ("_cpw", "_domain", "control_points", "degree", "knots", "weights")
+    __slots__ = ("_cpw", "_domain", "control_points", "degree", "knots", "meta", "weights")
 
     control_points: np.ndarray
     weights: np.ndarray
@@ -295,6 +329,19 @@ class NurbsCurve:
         object.__setattr__(self, "degree", degree)
         object.__setattr__(self, "_cpw", _frozen(np.hstack([p * w[:, None], w[:, None]])))
         object.__setattr__(self, "_domain", (float(t[degree]), float(t[p.shape[0]])))
+        object.__setattr__(self, "meta", _NO_META)
+
+    def _keep_meta(self, meta: Mapping[str, Any]) -> NurbsCurve:
+        object.__setattr__(self, "meta", meta)
+        return self
+
+    def with_meta(self, meta: Mapping[str, Any] | None = None, /, **entries: Any) -> NurbsCurve:
+        """The same curve with ``meta`` updated by ``meta`` and ``entries``.
+
+        ``c.with_meta(name="rail", layer="Curves")``; the data arrays are shared, not copied.
+        """
+        new = NurbsCurve._trusted(self.control_points, self.weights, self.knots, self.degree)
+        return new._keep_meta(_merged_meta(self.meta, meta, entries))
 
     @classmethod
     def _trusted(cls, p: np.ndarray, w: np.ndarray, t: np.ndarray, degree: int) -> NurbsCurve:
@@ -383,7 +430,8 @@ class NurbsCurve:
     def with_knots(self, knots: Any) -> NurbsCurve:
         """The same control points and weights on another (validated) knot vector."""
         t = validate_knots(knots, self.n_basis, self.degree)
-        return NurbsCurve._trusted(self.control_points, self.weights, t, self.degree)
+        return NurbsCurve._trusted(self.control_points, self.weights, t,
+                                   self.degree)._keep_meta(self.meta)
 
     def with_interior_knots(self, interior: Any) -> NurbsCurve:
         """The same curve data with the interior knots replaced (ends kept)."""
@@ -424,12 +472,12 @@ class NurbsCurve:
             t = np.insert(t, k + 1, u)
             q = new
         w = q[:, -1]
-        return NurbsCurve._trusted(q[:, :-1] / w[:, None], w, t, p)
+        return NurbsCurve._trusted(q[:, :-1] / w[:, None], w, t, p)._keep_meta(self.meta)
 
     def __reduce__(self):
         # immutable: rebuild through the trusted constructor (pickle, Dask, process pools)
-        return (NurbsCurve._trusted, (np.array(self.control_points), np.array(self.weights),
-                                      np.array(self.knots), self.degree))
+        return (_rebuild, (NurbsCurve, (np.array(self.control_points), np.array(self.weights),
+                                        np.array(self.knots), self.degree), dict(self.meta)))
 
     # ----- conversions ----------------------------------------------------------------------
     def to_scipy(self):
@@ -505,10 +553,15 @@ class NurbsSurface:
         :func:`default_knots`.
     degree_u, degree_v : int, optional
         Degrees, default 3.
+
+    Attributes
+    ----------
+    meta : Mapping[str, Any]
+        Read-only descriptive entries, as :attr:`NurbsCurve.meta`.
     """
 
     __slots__ = ("_cpw", "control_points", "degree_u", "degree_v", "knots_u", "knots_v",
-                 "weights")
+                 "meta", "weights")
 
     def __init__(
         self,
@@ -540,8 +593,19 @@ class NurbsSurface:
                           ("knots_u", _frozen(tu)), ("knots_v", _frozen(tv)),
                           ("degree_u", du), ("degree_v", dv),
                           ("_cpw", _frozen(np.concatenate([p * w[..., None], w[..., None]],
-                                                          axis=2)))):
+                                                          axis=2))), ("meta", _NO_META)):
             object.__setattr__(self, name, val)
+
+    def _keep_meta(self, meta: Mapping[str, Any]) -> NurbsSurface:
+        object.__setattr__(self, "meta", meta)
+        return self
+
+    def with_meta(self, meta: Mapping[str, Any] | None = None, /,
+                  **entries: Any) -> NurbsSurface:
+        """The same surface with ``meta`` updated (see :meth:`NurbsCurve.with_meta`)."""
+        new = NurbsSurface._trusted(self.control_points, self.weights, self.knots_u,
+                                    self.knots_v, self.degree_u, self.degree_v)
+        return new._keep_meta(_merged_meta(self.meta, meta, entries))
 
     @classmethod
     def _trusted(cls, p, w, tu, tv, du, dv) -> NurbsSurface:
@@ -551,9 +615,10 @@ class NurbsSurface:
         return s
 
     def __reduce__(self):
-        return (NurbsSurface._trusted, (np.array(self.control_points), np.array(self.weights),
-                                        np.array(self.knots_u), np.array(self.knots_v),
-                                        self.degree_u, self.degree_v))
+        return (_rebuild, (NurbsSurface, (np.array(self.control_points),
+                                          np.array(self.weights), np.array(self.knots_u),
+                                          np.array(self.knots_v), self.degree_u,
+                                          self.degree_v), dict(self.meta)))
 
     def __setattr__(self, name: str, value: Any) -> None:
         raise AttributeError(f"NurbsSurface is immutable; use with_knots() ({name})")
@@ -621,7 +686,7 @@ class NurbsSurface:
         tv = self.knots_v if knots_v is None else validate_knots(knots_v, nv, self.degree_v,
                                                                 "knots_v")
         return NurbsSurface._trusted(self.control_points, self.weights, tu, tv,
-                                     self.degree_u, self.degree_v)
+                                     self.degree_u, self.degree_v)._keep_meta(self.meta)
 
     def to_geomdl(self):
         """A ``geomdl.NURBS.Surface`` with the same data."""
