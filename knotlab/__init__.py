@@ -12,7 +12,7 @@ The package is layered, each layer using only the ones above it:
 for every layer.
 """
 
-from . import data, shapes
+from . import data, io, shapes
 from .experiments.sweep import sweep, sweep_iter, sweep_pivot  # eager: no pandas until a sweep runs
 from .fairing.energy import energy
 from .fairing.fair import FairingResult, fair, fair_states
@@ -55,6 +55,7 @@ __all__ = [
     "fit",
     "fit_states",
     "fixed_knot_fit",
+    "io",
     "shapes",
     "sweep",
     "sweep_iter",
