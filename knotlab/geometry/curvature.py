@@ -158,17 +158,29 @@ def curvature(curve: NurbsCurve, u: Any, *, signed: bool | None = None) -> np.nd
     return np.linalg.norm(_curvature_parts(d[1], d[2])[0], axis=1)
 
 
-def arc_length(curve: NurbsCurve, u: Any) -> np.ndarray:
+def _gauss(c: NurbsCurve, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """12-node Gauss-Legendre integrals of the speed ``|C'|`` over each ``[a_i, b_i]``."""
+    nodes, weights = _GAUSS
+    mid, half = 0.5 * (a + b), 0.5 * (b - a)
+    q = (mid[None, :] + half[None, :] * nodes[:, None]).ravel()
+    speed = np.linalg.norm(_derivs(c, q)[1], axis=1).reshape(nodes.shape[0], -1)
+    return half * (weights @ speed)
+
+
+def arc_length(curve: NurbsCurve, u: Any, *, rtol: float = 1e-13) -> np.ndarray:
     """Arc length from the start of the domain to each ``u``.
 
-    Gauss-Legendre (12 nodes) between consecutive parameters and knots, where the speed is
-    smooth: exact to rounding for polynomial speeds, about 1e-12 relative on the usual shapes.
+    Adaptive Gauss-Legendre (12 nodes) between consecutive parameters and knots, where the
+    speed is smooth: an interval is halved until its two halves agree with it to ``rtol``
+    times the whole length (rational curves with uneven weights have peaked speeds).
 
     Parameters
     ----------
     curve : NurbsCurve
     u : float or array_like, shape (m,)
         Any order.
+    rtol : float, optional
+        Relative accuracy, default 1e-13.
 
     Returns
     -------
@@ -176,16 +188,29 @@ def arc_length(curve: NurbsCurve, u: Any) -> np.ndarray:
         ``s(u)``; for a scalar function, the length of its graph.
     """
     c = _check_curve(curve)
+    rtol = positive("rtol", rtol)
     x = _params(u, c.domain)
     lo, hi = c.domain
     t = c.knots
     breaks = np.unique(np.concatenate([[lo, hi], t[(t > lo) & (t < hi)], x]))
+    owner = np.arange(breaks.shape[0] - 1)  # which break interval each piece belongs to
     a, b = breaks[:-1], breaks[1:]
-    nodes, weights = _GAUSS
-    mid, half = 0.5 * (a + b), 0.5 * (b - a)
-    q = (mid[None, :] + half[None, :] * nodes[:, None]).ravel()
-    speed = np.linalg.norm(_derivs(c, q)[1], axis=1).reshape(nodes.shape[0], -1)
-    seg = half * (weights @ speed)
+    seg = np.zeros(owner.shape[0])
+    whole = _gauss(c, a, b)
+    total = whole.sum()
+    for _ in range(40):
+        mid = 0.5 * (a + b)
+        left, right = _gauss(c, a, mid), _gauss(c, mid, b)
+        done = np.abs(left + right - whole) <= rtol * total
+        np.add.at(seg, owner[done], (left + right)[done])
+        todo = ~done
+        if not todo.any():
+            break
+        owner = np.concatenate([owner[todo], owner[todo]])
+        a, b = np.concatenate([a[todo], mid[todo]]), np.concatenate([mid[todo], b[todo]])
+        whole = np.concatenate([left[todo], right[todo]])
+    else:
+        np.add.at(seg, owner, whole)  # depth exhausted (a cusp): the best estimate
     cum = np.concatenate([[0.0], np.cumsum(seg)])
     return cum[np.searchsorted(breaks, x)]
 
