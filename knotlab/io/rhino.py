@@ -275,7 +275,7 @@ def _read_object(rh, obj, index: int, name: str, layer: str) -> CadObject:
     if otype == rh.ObjectType.Brep:
         faces = geom.Faces
         if len(faces) == 1 and geom.IsSurface:
-            under = faces[0].UnderlyingSurface()
+            under = _face_surface(rh, geom)
             note = "the surface of an untrimmed one-face Brep"
             if faces[0].OrientationIsReversed:
                 note += " (face orientation reversed: its normal is -Su x Sv)"
@@ -284,6 +284,13 @@ def _read_object(rh, obj, index: int, name: str, layer: str) -> CadObject:
         what = "trimmed surface" if len(faces) == 1 else f"polysurface of {len(faces)} faces"
         return CadObject(kind="other", note=f"{what}: kept, not read", **base)
     return CadObject(kind="other", note=f"{str(otype).split('.')[-1]}: kept, not read", **base)
+
+
+def _face_surface(rh, brep):
+    """The surface of a Brep's first face in its own class: rhino3dm hands it out as a plain
+    ``Surface``; decoding its archive gives the real one (a NurbsSurface, the same data)."""
+    under = brep.Faces[0].UnderlyingSurface()
+    return rh.CommonObject.Decode(under.Encode()) or under
 
 
 def _read_curve(geom, base: dict[str, Any]) -> CadObject:
@@ -403,7 +410,26 @@ def dumps(shapes: Sequence[Shape]) -> bytes:
         attrs.Name = name
         attrs.LayerIndex = _layer_index(rh, f3dm, layer, cache)
         f3dm.Objects.Add(geom, attrs)
-    return _encode(f3dm)
+    data = _encode(f3dm)
+    _check_names(rh, data, shapes)
+    return data
+
+
+def _check_names(rh, data: bytes, shapes: Sequence[Shape]) -> None:
+    """A ``ValueError`` for a name or layer that OpenNURBS changed on writing (it trims
+    white space and drops names that start with a bracket or hold control characters)."""
+    back = _decode(rh, data, "the written file")
+    for i, (shape, obj) in enumerate(zip(shapes, back.Objects, strict=True)):
+        name, layer = shape_meta(shape, i)
+        kept = (str(obj.Attributes.Name or ""), _layer_path(back, int(obj.Attributes.LayerIndex)))
+        for what, want, got in (("name", name, kept[0]), ("layer", layer or _DEFAULT_LAYER,
+                                                           kept[1])):
+            if want != got:
+                raise ValueError(
+                    f"shapes[{i}]: a .3dm file cannot keep the {what} {want!r} (OpenNURBS "
+                    f"makes it {got!r}): names must not start or end with white space or "
+                    f"start with a bracket, nor hold control characters; layer names at one "
+                    f"level must differ in more than case")
 
 
 class Rhino3dmModel(CadModel):
@@ -466,7 +492,7 @@ class Rhino3dmModel(CadModel):
                 raise ValueError(f"{label}: OpenNURBS cannot make a Brep of the new surface")
             if geom.Faces[0].OrientationIsReversed:
                 brep.Flip()
-            _store_exact(brep, brep.Faces[0].UnderlyingSurface(), shape)
+            _store_exact(brep, _face_surface(rh, brep), shape)
             return brep
         return new
 
