@@ -1,4 +1,5 @@
-"""``knotlab fair``: fair one of the papers' shapes, or print the paper's tables."""
+"""``knotlab fair``: fair one of the papers' shapes, every NURBS of a CAD file, or print the
+paper's tables."""
 
 from __future__ import annotations
 
@@ -14,8 +15,15 @@ from ._common import UsageError, print_json
 def add(sub: Any) -> None:
     p = sub.add_parser("fair", help="fair a curve or patch by knot-vector annealing",
                        description="Fair one of the paper's shapes by annealing its knots "
-                                   "(or print the results table with --table).")
-    p.add_argument("--shape", default="wave", help="shape name (default wave): curves "
+                                   "(or print the results table with --table), or every "
+                                   "NURBS curve and surface of MODEL.3dm / MODEL.json "
+                                   "(--out; everything else in the file is kept).")
+    p.add_argument("model", nargs="?", default=None, metavar="MODEL",
+                   help="a .3dm (Rhino) or geomdl .json file: fair each of its NURBS curves "
+                        "and surfaces, write the file with the new knots to --out")
+    p.add_argument("--out", default=None, metavar="OUT",
+                   help="with MODEL: the faired file (same format), written atomically")
+    p.add_argument("--shape", default=None, help="shape name (default wave): curves "
                    "wave, helix, gauss, circle; patches gauss, rugby, terrain, cloth, "
                    "question-mark")
     p.add_argument("--kind", choices=("curve", "surface"), default=None,
@@ -46,6 +54,10 @@ def run(args: argparse.Namespace) -> int:
     from .. import shapes
     from ..fairing.fair import fair, format_table, results_table
 
+    if args.model is not None:
+        return run_model(args)
+    if args.out is not None:
+        raise UsageError("--out needs a MODEL file (knotlab fair MODEL.3dm --out OUT.3dm)")
     if args.table:
         rows = results_table(args.seed)
         if args.json:
@@ -53,29 +65,14 @@ def run(args: argparse.Namespace) -> int:
         else:
             sys.stdout.write(format_table(rows) + "\n")
         return 0
-    name, kind = args.shape, args.kind
+    name, kind = args.shape or "wave", args.kind
     if kind is None:
         if name not in shapes.CURVES and name not in shapes.SURFACES:
             raise ValueError(f"unknown shape {name!r}; valid curves: {', '.join(shapes.CURVES)};"
                              f" valid surfaces: {', '.join(shapes.SURFACES)}")
         kind = "curve" if name in shapes.CURVES else "surface"
     shape = (shapes.curve if kind == "curve" else shapes.surface)(name, rng=args.shape_seed)
-    t0: Any = args.t0
-    if t0 != "auto":
-        try:
-            t0 = float(t0)
-        except ValueError:
-            raise UsageError(f"--t0 must be 'auto' or a number, got {args.t0!r}") from None
-    options: dict[str, Any] = {}
-    if args.point is not None:
-        try:
-            options["point"] = [float(v) for v in args.point.split(",")]
-        except ValueError:
-            raise UsageError(f"--point must be numbers separated by commas, got {args.point!r}"
-                             ) from None
-    res = fair(shape, metric=args.metric, sampler=args.sampler, cooling=args.cooling, t0=t0,
-               k=args.k, t_min=args.t_min, bound=args.bound, rng=args.seed, every=args.every,
-               move=args.move, sweeps=args.sweeps, **options)
+    res = fair(shape, rng=args.seed, **_fair_options(args))
     if args.json:
         print_json({
             "shape": name, "kind": kind, "metric": args.metric,
@@ -98,3 +95,112 @@ def run(args: argparse.Namespace) -> int:
     width = max(len(k) for k, _ in rows)
     sys.stdout.write("".join(f"{k:<{width}}  {v}\n" for k, v in rows))
     return 0
+
+
+def _fair_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The keyword arguments of :func:`knotlab.fair` from the command line (but ``rng``)."""
+    t0: Any = args.t0
+    if t0 != "auto":
+        try:
+            t0 = float(t0)
+        except ValueError:
+            raise UsageError(f"--t0 must be 'auto' or a number, got {args.t0!r}") from None
+    options: dict[str, Any] = {}
+    if args.point is not None:
+        try:
+            options["point"] = [float(v) for v in args.point.split(",")]
+        except ValueError:
+            raise UsageError(f"--point must be numbers separated by commas, got {args.point!r}"
+                             ) from None
+    return dict(metric=args.metric, sampler=args.sampler, cooling=args.cooling, t0=t0,
+                k=args.k, t_min=args.t_min, bound=args.bound, every=args.every,
+                move=args.move, sweeps=args.sweeps, **options)
+
+
+def run_model(args: argparse.Namespace) -> int:
+    """``knotlab fair MODEL --out OUT``: fair every native NURBS curve and surface of a CAD
+    file, keep everything else, write OUT atomically; a JSON entry per object with --json."""
+    import time
+
+    from ..fairing.energy import check_metric
+    from ..fairing.fair import check_settings, fair
+    from ..geometry.nurbs import NurbsCurve
+    from ..io import format_of, load
+
+    for flag, given in (("--table", args.table), ("--shape", args.shape is not None),
+                        ("--kind", args.kind is not None),
+                        ("--shape-seed", args.shape_seed is not None)):
+        if given:
+            raise UsageError(f"{flag} does not go with a MODEL file")
+    if args.out is None:
+        raise UsageError(f"fairing {args.model} needs --out OUT (the faired file)")
+    fmt = format_of(args.model)
+    if format_of(args.out) != fmt:
+        raise UsageError(f"--out {args.out} must be a .{fmt} file like {args.model}")
+    options = _fair_options(args)
+    # settings that need no shape fail here (exit 2); what one shape cannot take is reported
+    # for that object (an energy that is NaN on a degenerate patch, a curve-only metric)
+    check_settings(**{k: v for k, v in options.items() if k not in ("metric", "point")})
+    check_metric(options["metric"], NurbsCurve(np.zeros((2, 1)), degree=1))  # the name only
+    start = time.perf_counter()
+    try:
+        model = load(args.model)
+    except ImportError as exc:
+        raise UsageError(str(exc)) from None
+    # one independent stream per object, by its place in the file: reproducible per object
+    streams = np.random.SeedSequence(args.seed).spawn(len(model.objects))
+    entries, replace = [], {}
+    for obj, stream in zip(model.objects, streams, strict=True):
+        entry: dict[str, Any] = {"index": obj.index, "name": obj.name, "layer": obj.layer,
+                                 "kind": obj.kind, "source": obj.source}
+        reason = _not_faired(obj)
+        if reason:
+            entries.append({**entry, "status": "kept", "reason": reason})
+            continue
+        try:
+            res = fair(obj.shape, rng=np.random.default_rng(stream), **options)
+        except ValueError as exc:
+            entries.append({**entry, "status": "kept", "reason": f"not faired: {exc}"})
+            continue
+        replace[obj.index] = res.shape
+        entries.append({**entry, "status": "faired", "initial_energy": res.initial_energy,
+                        "energy": res.energy, "iterations": res.n_iterations,
+                        "evaluations": res.n_evaluations, "initial_knots": res.initial_knots,
+                        "knots": res.knots, "seconds": res.seconds})
+        if obj.kind == "surface":
+            entries[-1]["n_knots_u"] = res.problem.n_free_u
+    model.write(args.out, replace)
+    seconds = time.perf_counter() - start
+    if args.json:
+        print_json({"file": str(args.model), "out": str(args.out), "metric": args.metric,
+                    "faired": len(replace), "objects": entries, "seconds": seconds})
+        return 0
+    lines = [f"{args.model}: {len(replace)} of {len(entries)} objects faired -> {args.out}"]
+    for e in entries:
+        label = f"{e['index']:>3} {e['kind']:<7} {e['name'] or '-':<16.16} {e['source']:<13.13}"
+        if e["status"] == "faired":
+            change = 100.0 * (e["energy"] / e["initial_energy"] - 1.0) if e["initial_energy"] \
+                else 0.0
+            lines.append(f"{label} {e['initial_energy']:.6g} -> {e['energy']:.6g} "
+                         f"({change:+.2f} %)")
+        else:
+            lines.append(f"{label} kept: {e['reason']}")
+    lines.append(f"seconds {seconds:.3f}")
+    sys.stdout.write("\n".join(lines) + "\n")
+    return 0
+
+
+def _not_faired(obj: Any) -> str:
+    """Why an object of a model is kept as it is ("" when it is faired)."""
+    if obj.kind == "other":
+        return obj.note
+    if not obj.native:
+        return (f"a {obj.source}, not a NURBS in the file (its NURBS form is read, not "
+                f"faired)")
+    shape = obj.shape
+    free = shape.interior_knots if obj.kind == "curve" else np.concatenate(shape.interior_knots)
+    if free.size == 0:
+        return "no interior knots to move"
+    if shape.dim > 3:
+        return f"dim={shape.dim}: the fairing metrics need 1 to 3 coordinates"
+    return ""

@@ -34,6 +34,9 @@ def add(sub: Any) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--plot", metavar="OUT.html", default=None,
                    help="write a self-contained bokeh plot of data and fit")
+    p.add_argument("--out", metavar="OUT.3dm|OUT.json", default=None,
+                   help="write the fitted curve to a .3dm (Rhino) or geomdl .json file; a "
+                        "scalar fit y(t) goes into a .3dm as the plane curve (t, y(t))")
     p.set_defaults(func=run)
 
 
@@ -50,6 +53,10 @@ def run(args: argparse.Namespace) -> int:
             n_knots = int(args.knots)
         except ValueError:
             raise UsageError(f"--knots must be an integer or 'auto', got {args.knots!r}") from None
+    if args.out:
+        from ..io import format_of
+
+        format_of(args.out)  # an unknown suffix fails before the fit, not after it
     t, pts = read_csv(args.data)
     params: Any = t
     if args.params is not None:
@@ -61,6 +68,8 @@ def run(args: argparse.Namespace) -> int:
               n_starts=args.starts)
     seconds = time.perf_counter() - t0
     c = res.curve
+    if args.out:
+        _write_fit(args.out, c, args.data)
     if args.plot:
         _fit_plot(args.plot, res.params, pts, c)
     if args.json:
@@ -69,6 +78,8 @@ def run(args: argparse.Namespace) -> int:
                "full_knots": c.knots, "n_knots": res.n_knots,
                "n_evaluations": res.n_evaluations, "aic": res.aic, "bic": res.bic,
                "seconds": seconds}
+        if args.out:
+            out["out"] = str(args.out)
         if res.criterion is not None:
             out["criterion"] = dict(res.criterion)
         print_json(out)
@@ -109,3 +120,22 @@ def _fit_plot(path: str, params: np.ndarray, pts: np.ndarray, curve: Any) -> Non
                     legend_label="knots")
     with open(path, "w", encoding="utf-8") as fh:
         fh.write(file_html(fig, INLINE, "knotlab fit"))
+
+
+def _write_fit(path: str, curve: Any, data: str) -> None:
+    """The fitted curve, named after the data file, to ``path`` (.3dm or .json, atomically).
+
+    A .3dm holds geometry: a scalar fit ``y(t)`` goes there as its graph ``(t, y(t))``
+    (:func:`knotlab.io.graph_curve`); a .json keeps the curve as it is."""
+    from pathlib import Path
+
+    from ..io import format_of, graph_curve, write
+
+    fmt = format_of(path)
+    shape = curve.with_meta(name=f"fit {Path(data).stem}", layer="knotlab")
+    if fmt == "3dm" and shape.dim == 1:
+        shape = graph_curve(shape)
+    try:
+        write(path, [shape])
+    except ImportError as exc:
+        raise UsageError(str(exc)) from None

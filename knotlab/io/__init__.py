@@ -39,8 +39,8 @@ from . import geomdl_json, rhino
 from ._model import FORMATS, CadModel, CadObject, format_of, write_bytes_atomic
 from .graph import graph_curve
 
-__all__ = ["FORMATS", "CadModel", "CadObject", "dumps", "graph_curve", "load", "read",
-           "write"]
+__all__ = ["FORMATS", "CadModel", "CadObject", "dumps", "format_of", "graph_curve", "load",
+           "read", "write"]
 
 Shape = NurbsCurve | NurbsSurface
 _MODULES = {"3dm": rhino, "json": geomdl_json}

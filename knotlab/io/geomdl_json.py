@@ -168,7 +168,8 @@ def load_bytes(data: bytes, source: str, unsupported: str = "raise") -> JsonMode
         base = {"index": index, "source": source_type, "name": name, "layer": layer}
         label = object_label(index, name, source_type)
         if kind == "surface" and item.get("trims"):
-            objects.append(CadObject(kind="other", note="trimmed surface: kept, not read",
+            objects.append(CadObject(kind="other", note="a trimmed surface (its trims would not "
+                                     "follow new knots)",
                                      **base))
             continue
         try:

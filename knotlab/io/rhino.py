@@ -266,7 +266,7 @@ def _read_object(rh, obj, index: int, name: str, layer: str) -> CadObject:
     source = type(geom).__name__
     base = {"index": index, "source": source, "name": name, "layer": layer}
     if obj.Attributes.IsInstanceDefinitionObject:
-        return CadObject(kind="other", note="block definition geometry", **base)
+        return CadObject(kind="other", note="block definition geometry (not read)", **base)
     otype = geom.ObjectType
     if otype == rh.ObjectType.Curve:
         return _read_curve(geom, base)
@@ -281,9 +281,11 @@ def _read_object(rh, obj, index: int, name: str, layer: str) -> CadObject:
                 note += " (face orientation reversed: its normal is -Su x Sv)"
             return _read_surface(rh, under, geom, base, native=isinstance(under,
                                  rh.NurbsSurface), note=note)
-        what = "trimmed surface" if len(faces) == 1 else f"polysurface of {len(faces)} faces"
-        return CadObject(kind="other", note=f"{what}: kept, not read", **base)
-    return CadObject(kind="other", note=f"{str(otype).split('.')[-1]}: kept, not read", **base)
+        what = ("a trimmed surface (its trims would not follow new knots)" if len(faces) == 1
+                else f"a polysurface of {len(faces)} faces")
+        return CadObject(kind="other", note=what, **base)
+    what = str(otype).split(".")[-1].lower()
+    return CadObject(kind="other", note=f"a {what}, not a curve or surface", **base)
 
 
 def _face_surface(rh, brep):
