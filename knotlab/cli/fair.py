@@ -46,25 +46,67 @@ def add(sub: Any) -> None:
     p.add_argument("--every", type=int, default=100, help="iterations per trace entry")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--table", action="store_true",
-                   help="fair every shape and print the paper's Tables 1 and 2")
+                   help="fair every shape of the paper (each row kl.fair(shape, rng=--seed, "
+                        "**the other flags)) and print Tables 1 and 2")
     p.set_defaults(func=run)
+
+
+def _settings(args: argparse.Namespace) -> dict[str, Any]:
+    """The keyword arguments of ``kl.fair`` the flags give (besides the shape and ``rng``)."""
+    t0: Any = args.t0
+    if t0 != "auto":
+        try:
+            t0 = float(t0)
+        except ValueError:
+            raise UsageError(f"--t0 must be 'auto' or a number, got {args.t0!r}") from None
+    return {"metric": args.metric, "sampler": args.sampler, "cooling": args.cooling, "t0": t0,
+            "k": args.k, "t_min": args.t_min, "bound": args.bound, "every": args.every,
+            "move": args.move, "sweeps": args.sweeps}
+
+
+def _point(args: argparse.Namespace) -> dict[str, Any]:
+    """``{"point": [x, y, ...]}`` from ``--point`` (the distance metric's), or ``{}``."""
+    if args.point is None:
+        return {}
+    try:
+        return {"point": [float(v) for v in args.point.split(",")]}
+    except ValueError:
+        raise UsageError(f"--point must be numbers separated by commas, got {args.point!r}"
+                         ) from None
+
+
+def _table(args: argparse.Namespace) -> int:
+    """``--table``: Tables 1 and 2, each row ``kl.fair(shape, rng=--seed, **the flags)``."""
+    from ..experiments.tables import fairing_tables, format_table
+
+    given = [flag for flag, value in (("--shape", args.shape), ("--kind", args.kind),
+                                      ("--shape-seed", args.shape_seed),
+                                      ("--point", args.point),
+                                      ("--metric", None if args.metric == "curvature"
+                                       else args.metric)) if value is not None]
+    if given:
+        raise UsageError(f"--table fairs every shape of the paper by its curvature integral; "
+                         f"drop {', '.join(given)}")
+    rows = fairing_tables(seed=args.seed, settings=_settings(args))
+    if args.json:
+        settings = {k: v for k, v in rows[0].settings.items()}
+        print_json({"seed": args.seed, "settings": settings,
+                    "rows": [r.as_dict() for r in rows]})
+    else:
+        sys.stdout.write(format_table(rows) + "\n")
+    return 0
 
 
 def run(args: argparse.Namespace) -> int:
     from .. import shapes
-    from ..fairing.fair import fair, format_table, results_table
+    from ..fairing.fair import fair
 
     if args.model is not None:
         return run_model(args)
     if args.out is not None:
         raise UsageError("--out needs a MODEL file (knotlab fair MODEL.3dm --out OUT.3dm)")
     if args.table:
-        rows = results_table(args.seed)
-        if args.json:
-            print_json({"rows": rows})
-        else:
-            sys.stdout.write(format_table(rows) + "\n")
-        return 0
+        return _table(args)
     name, kind = args.shape or "wave", args.kind
     if kind is None:
         if name not in shapes.CURVES and name not in shapes.SURFACES:
@@ -72,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
                              f" valid surfaces: {', '.join(shapes.SURFACES)}")
         kind = "curve" if name in shapes.CURVES else "surface"
     shape = (shapes.curve if kind == "curve" else shapes.surface)(name, rng=args.shape_seed)
-    res = fair(shape, rng=args.seed, **_fair_options(args))
+    res = fair(shape, rng=args.seed, **_settings(args), **_point(args))
     if args.json:
         print_json({
             "shape": name, "kind": kind, "metric": args.metric,
@@ -97,26 +139,6 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _fair_options(args: argparse.Namespace) -> dict[str, Any]:
-    """The keyword arguments of :func:`knotlab.fair` from the command line (but ``rng``)."""
-    t0: Any = args.t0
-    if t0 != "auto":
-        try:
-            t0 = float(t0)
-        except ValueError:
-            raise UsageError(f"--t0 must be 'auto' or a number, got {args.t0!r}") from None
-    options: dict[str, Any] = {}
-    if args.point is not None:
-        try:
-            options["point"] = [float(v) for v in args.point.split(",")]
-        except ValueError:
-            raise UsageError(f"--point must be numbers separated by commas, got {args.point!r}"
-                             ) from None
-    return dict(metric=args.metric, sampler=args.sampler, cooling=args.cooling, t0=t0,
-                k=args.k, t_min=args.t_min, bound=args.bound, every=args.every,
-                move=args.move, sweeps=args.sweeps, **options)
-
-
 def run_model(args: argparse.Namespace) -> int:
     """``knotlab fair MODEL --out OUT``: fair every native NURBS curve and surface of a CAD
     file, keep everything else, write OUT atomically; a JSON entry per object with --json."""
@@ -137,7 +159,7 @@ def run_model(args: argparse.Namespace) -> int:
     fmt = format_of(args.model)
     if format_of(args.out) != fmt:
         raise UsageError(f"--out {args.out} must be a .{fmt} file like {args.model}")
-    options = _fair_options(args)
+    options = {**_settings(args), **_point(args)}
     # settings that need no shape fail here (exit 2); what one shape cannot take is reported
     # for that object (an energy that is NaN on a degenerate patch, a curve-only metric)
     check_settings(**{k: v for k, v in options.items() if k not in ("metric", "point")})

@@ -34,9 +34,10 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .._checks import choice
+from .._files import write_atomic
 from ..geometry.nurbs import NurbsCurve, NurbsSurface
 from . import geomdl_json, rhino
-from ._model import FORMATS, CadModel, CadObject, format_of, write_bytes_atomic
+from ._model import FORMATS, CadModel, CadObject, format_of
 from .graph import graph_curve
 
 __all__ = ["FORMATS", "CadModel", "CadObject", "dumps", "format_of", "graph_curve", "load",
@@ -129,6 +130,5 @@ def write(path: str | os.PathLike, shapes: Sequence[Shape] | Shape, *,
         data = dumps(shapes, fmt)
     except (ValueError, TypeError) as exc:
         raise type(exc)(f"{path}: {exc}") from None
-    write_bytes_atomic(path, data)
-    return path
+    return write_atomic(path, data)
 

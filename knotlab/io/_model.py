@@ -1,19 +1,18 @@
-"""What every CAD format shares: the object records, the model, atomic writes, the errors."""
+"""What every CAD format shares: the object records, the model, the errors."""
 
 from __future__ import annotations
 
-import contextlib
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from .._checks import choice
+from .._files import write_atomic
 from ..geometry.nurbs import NurbsCurve, NurbsSurface
 
-__all__ = ["FORMATS", "CadModel", "CadObject", "format_of", "write_bytes_atomic"]
+__all__ = ["FORMATS", "CadModel", "CadObject", "format_of"]
 
 #: file suffix -> format name
 FORMATS = {".3dm": "3dm", ".json": "json"}
@@ -159,26 +158,7 @@ class CadModel:
         if fmt != self.format:
             raise ValueError(f"{path}: a {self.format} model is written as .{self.format}, "
                              f"not {path.suffix}")
-        write_bytes_atomic(path, self.to_bytes(replace))
-        return path
-
-
-def write_bytes_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to a temporary file beside ``path``, then rename it into place: a
-    reader sees the old file or the new one, never half of one."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)  # an ordinary shareable file, not mkstemp's private 0600
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+        return write_atomic(path, self.to_bytes(replace))
 
 
 def shape_meta(shape: Any, index: int) -> tuple[str, str]:
