@@ -133,3 +133,22 @@ def test_pages_open_offline(faired, tmp_path):
     parser.feed(page)
     assert parser.inline_scripts >= 3  # plotly.js itself plus one per figure
     assert len(F.plotly_script()) > 1_000_000 and F.plotly_script() in page
+
+
+def test_the_report_shows_combs_and_shaded_patches_offline(tmp_path):
+    import re
+
+    from knotlab.report.build import build_report
+
+    gauss = kl.shapes.surface("gauss")
+    state = {"fairing": kl.fair(gauss, cooling=0.9, rng=0), "shape": gauss}
+    path = build_report(tmp_path / "r.html", quick=True, sections=("fairing",), state=state,
+                        strict=True)
+    text = path.read_text(encoding="utf-8")
+    assert text.count(F.plotly_script()) == 1  # plotly.js inline, once
+    assert network_resources(text) == []
+    divs = re.findall(r'<div id="([^"]+)" class="plotly-graph-div"', text)
+    n_curves, n_patches = 4, 5  # the paper's shapes: 2 figures per curve, 1 per patch
+    assert len(divs) == 2 * n_curves + n_patches + 1  # + the dashboard patch
+    assert text.count("curvature comb") >= n_curves and "zebra stripes" in text
+    assert "isoparametric lines" not in text  # the oblique wireframe is gone

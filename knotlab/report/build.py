@@ -137,12 +137,9 @@ def _fairing_section(doc: Doc, s: ReportSettings) -> None:
             doc.fig(gridplot(figs, ncols=2, toolbar_location="right"),
                     f"Figure {fig_num}: the curves before (grey) and after (black) fairing; "
                     "triangles are the control points (3-D curves in cabinet projection).")
+            _cad_curves(doc, results, f"Figure {fig_num}c")
         else:
-            figs = [F.surface_wireframe(shape, r.shape, name.capitalize())
-                    for name, shape, r in results]
-            doc.fig(gridplot(figs, ncols=3, toolbar_location="right"),
-                    f"Figure {fig_num}: the patches' isoparametric lines before (grey) and "
-                    "after (black) fairing; triangles are the control net.")
+            _cad_patches(doc, results, f"Figure {fig_num}")
             from bokeh.layouts import column
 
             maps = [F.turning_pair(shape, r.shape, name.capitalize())
@@ -151,6 +148,29 @@ def _fairing_section(doc: Doc, s: ReportSettings) -> None:
                     f"Figure {fig_num}b: where the patches bend: the angle between each "
                     "facet's normal and its neighbours' on the metric's tessellation (5 "
                     "points per knot span), before and after; one colour scale per patch.")
+
+
+def _cad_curves(doc: Doc, results: Sequence[tuple], label: str) -> None:
+    """Curvature combs and curvature against arc length of each curve, before and after."""
+    from . import cad_figures as P
+
+    for name, shape, r in results:
+        doc.plotly(P.comb_figure(shape, r.shape, f"{name.capitalize()}: curvature comb"),
+                   f"{label}: the curvature comb of {name} before and after fairing "
+                   "(teeth on the convex side, one scale; squares are the knots).")
+        doc.plotly(P.curvature_figure(shape, r.shape, f"{name.capitalize()}: curvature "
+                                      "against arc length"))
+
+
+def _cad_patches(doc: Doc, results: Sequence[tuple], label: str) -> None:
+    """Each patch shaded by its mean curvature (buttons: Gaussian, zebra), before and after."""
+    from . import cad_figures as P
+
+    for name, shape, r in results:
+        doc.plotly(P.patch_figure(shape, r.shape, name.capitalize()),
+                   f"{label}: {name} before and after fairing, coloured by mean "
+                   "curvature (buttons: Gaussian curvature, zebra stripes); drag to turn both "
+                   "views; black lines are the knots.")
 
 
 # --------------------------------------------------------------------------------------------
@@ -310,9 +330,10 @@ def _state_section(doc: Doc, state: Mapping[str, Any]) -> None:
         if before is None:
             before = res.problem.shape_at(res.initial_knots)
         if hasattr(res.shape, "knots_u"):
-            doc.fig(F.surface_wireframe(before, res.shape, "dashboard patch"))
+            _cad_patches(doc, [("the dashboard patch", before, res)], "Dashboard")
         else:
             doc.fig(F.curve_before_after(before, res.shape, "dashboard curve"))
+            _cad_curves(doc, [("the dashboard curve", before, res)], "Dashboard")
     fitres = state.get("fit")
     if fitres is not None:
         knots = fitres.curve.interior_knots
@@ -472,7 +493,7 @@ def build_report(path: str | os.PathLike, *, quick: bool = False, sweep: Any = N
     with atomic_writer(path) as out:  # an unwritable path fails here, before any computing
         doc = _document(s, quick=quick, sweep=sweep, state=state, chosen=chosen)
         title = "knotlab report" + (" (quick)" if quick else "")
-        out.write(render(doc, title, f"seed {s.seed}; {len(doc.models)} figures; "
+        out.write(render(doc, title, f"seed {s.seed}; {len(doc.models) + doc.n_plotly} figures; "
                          f"{len(doc.errors)} section errors"))
     if strict and doc.errors:
         raise ReportError(path, doc.errors)

@@ -184,7 +184,7 @@ def _light_axis(normals: np.ndarray) -> np.ndarray:
 def _symmetric_range(values: Sequence[np.ndarray]) -> float:
     allv = np.concatenate([np.ravel(v) for v in values])
     allv = np.abs(allv[np.isfinite(allv)])
-    top = float(np.percentile(allv, 98)) if allv.size else 1.0
+    top = float(np.percentile(allv, 95)) if allv.size else 1.0  # spikes saturate
     return top if top > 0 else 1.0
 
 

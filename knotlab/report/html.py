@@ -76,6 +76,8 @@ class Doc:
         self.models: dict[str, Any] = {}
         self.errors: list[str] = []
         self.toc: list[tuple[str, str]] = []
+        self._plotly_js = False
+        self.n_plotly = 0
 
     def h2(self, anchor: str, title: str) -> None:
         self.toc.append((anchor, title))
@@ -89,6 +91,17 @@ class Doc:
         self.models[name] = model
         cap = f"<figcaption>{esc(caption)}</figcaption>" if caption else ""
         self.parts.append(f'<figure>\x00{name}\x00{cap}</figure>')
+
+    def plotly(self, fig: Any, caption: str = "") -> None:
+        """A Plotly figure (:mod:`.cad_figures`); plotly.js goes in inline, once."""
+        from .cad_figures import figure_html, plotly_script
+
+        if not self._plotly_js:
+            self.parts.append(plotly_script())
+            self._plotly_js = True
+        cap = f"<figcaption>{esc(caption)}</figcaption>" if caption else ""
+        self.parts.append(f"<figure>{figure_html(fig)}{cap}</figure>")
+        self.n_plotly += 1
 
     def section(self, what: str, fn: Callable[[], None]) -> None:
         """Run ``fn``; if it raises, show the error in place (the other sections stay)."""
