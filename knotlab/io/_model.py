@@ -100,9 +100,10 @@ class CadModel:
 
     format: str = ""
 
-    def __init__(self, source: str, objects: Sequence[CadObject]) -> None:
+    def __init__(self, source: str, objects: Sequence[CadObject], data: bytes) -> None:
         self.source = source
         self.objects = tuple(objects)
+        self._data = bytes(data)  # the file as read: every write starts from it
 
     @property
     def shapes(self) -> list[Shape]:
@@ -146,8 +147,14 @@ class CadModel:
         """The file's bytes with the objects ``replace`` maps to new shapes.
 
         Every other object, and each replaced object's name, layer and attributes, are kept as
-        read. See the format modules for how a replacement is stored.
+        read (no replacement: the file's own bytes). See the format modules for how a
+        replacement is stored.
         """
+        repl = self.check_replacements(replace)
+        return self._replaced(repl) if repl else self._data
+
+    def _replaced(self, repl: dict[int, Shape]) -> bytes:
+        """The format's own write-back of checked, non-empty replacements."""
         raise NotImplementedError
 
     def write(self, path: str | os.PathLike, replace: Mapping[int, Shape] | None = None) -> Path:

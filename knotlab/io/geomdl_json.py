@@ -193,14 +193,7 @@ class JsonModel(CadModel):
 
     format = "json"
 
-    def __init__(self, source: str, objects: Sequence[CadObject], data: bytes) -> None:
-        super().__init__(source, objects)
-        self._data = data
-
-    def to_bytes(self, replace: Mapping[int, Shape] | None = None) -> bytes:
-        repl = self.check_replacements(replace)
-        if not repl:
-            return self._data
+    def _replaced(self, repl: dict[int, Shape]) -> bytes:
         doc = json.loads(self._data.decode("utf-8-sig"))
         items = doc["shape"]["data"]
         for index, shape in repl.items():

@@ -41,7 +41,7 @@ from __future__ import annotations
 import base64
 import hashlib
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -295,19 +295,27 @@ def _face_surface(rh, brep):
     return rh.CommonObject.Decode(under.Encode()) or under
 
 
+def _read_nurbs(nurbs, holder, native: bool, periodic: bool) -> Shape:
+    """The knotlab shape of a ``rhino3dm`` NURBS curve or surface; a native one's exact string
+    (on ``holder``) applied. Periodic ones are refused."""
+    surface = not hasattr(nurbs, "Knots")
+    kind = "surface" if surface else "curve"
+    if periodic:
+        raise _Unsupported(f"is a periodic {kind}: knotlab reads non-periodic (clamped or "
+                           f"unclamped) NURBS only, because moving a periodic {kind}'s knots "
+                           "one by one breaks its periodicity; make it non-periodic first")
+    data, fp = (_surface_data if surface else _curve_data)(nurbs)
+    if native:
+        _apply_exact(data, fp, holder)
+    return _shape_from(data, surface=surface)
+
+
 def _read_curve(geom, base: dict[str, Any]) -> CadObject:
     native = base["source"] in _CURVE_SOURCES_NATIVE
     nc = geom if native else geom.ToNurbsCurve()
     if nc is None:
         raise _Unsupported("has no NURBS form")
-    if nc.IsPeriodic:
-        raise _Unsupported("is a periodic curve: knotlab reads non-periodic (clamped or "
-                           "unclamped) NURBS only, because moving a periodic curve's knots "
-                           "one by one breaks its periodicity; make it non-periodic first")
-    data, fp = _curve_data(nc)
-    if native:
-        _apply_exact(data, fp, geom)
-    shape = _shape_from(data, surface=False)
+    shape = _read_nurbs(nc, geom, native, periodic=nc.IsPeriodic)
     note = "" if native else f"the NURBS form of a {base['source']}"
     return _record("curve", shape, base, native, note)
 
@@ -317,14 +325,7 @@ def _read_surface(rh, surf, holder, base: dict[str, Any], native: bool,
     ns = surf if isinstance(surf, rh.NurbsSurface) else surf.ToNurbsSurface()
     if ns is None:
         raise _Unsupported("has no NURBS form")
-    if ns.IsPeriodic(0) or ns.IsPeriodic(1):
-        raise _Unsupported("is a periodic surface: knotlab reads non-periodic NURBS only, "
-                           "because moving a periodic surface's knots one by one breaks its "
-                           "periodicity; make it non-periodic first")
-    data, fp = _surface_data(ns)
-    if native:
-        _apply_exact(data, fp, holder)
-    shape = _shape_from(data, surface=True)
+    shape = _read_nurbs(ns, holder, native, periodic=ns.IsPeriodic(0) or ns.IsPeriodic(1))
     if not native:
         note = note or f"the NURBS form of a {type(surf).__name__}"
     return _record("surface", shape, base, native, note)
@@ -439,14 +440,7 @@ class Rhino3dmModel(CadModel):
 
     format = "3dm"
 
-    def __init__(self, source: str, objects: Sequence[CadObject], data: bytes) -> None:
-        super().__init__(source, objects)
-        self._data = data
-
-    def to_bytes(self, replace: Mapping[int, Shape] | None = None) -> bytes:
-        repl = self.check_replacements(replace)
-        if not repl:
-            return self._data
+    def _replaced(self, repl: dict[int, Shape]) -> bytes:
         rh = rhino3dm()
         f3dm = _decode(rh, self._data, self.source)
         table = list(f3dm.Objects)
