@@ -1,27 +1,26 @@
 """Writing self-contained HTML: escaped tables, a document of fragments and Bokeh figures,
 inline BokehJS, and the atomic file write (Bokeh is imported only inside the functions).
 
-The report (:mod:`.build`) and ``knotlab fit --plot`` write through :func:`atomic_writer`:
+The report (:mod:`.build`) and ``knotlab fit --plot`` write through :func:`atomic_writer`
+(its one home is :mod:`knotlab._files`, re-exported here):
 the file is checked first (before anything is computed), written beside its target and
 renamed into place, so a reader never sees half a file and a failure leaves nothing behind.
 """
 
 from __future__ import annotations
 
-import contextlib
 import html
 import math
-import os
-import stat
-import tempfile
 import traceback
-from collections.abc import Callable, Iterator, Sequence
-from pathlib import Path
-from typing import Any, TextIO
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
-__all__ = ["Doc", "atomic_writer", "esc", "fmt", "render", "table", "write_atomic"]
+from .._files import NEW_FILE_MODE, atomic_writer, write_atomic
+
+__all__ = ["NEW_FILE_MODE", "Doc", "atomic_writer", "esc", "fmt", "render", "table",
+           "write_atomic"]
 
 
 def esc(x: Any) -> str:
@@ -77,6 +76,8 @@ class Doc:
         self.models: dict[str, Any] = {}
         self.errors: list[str] = []
         self.toc: list[tuple[str, str]] = []
+        self._plotly_js = False
+        self.n_plotly = 0
 
     def h2(self, anchor: str, title: str) -> None:
         self.toc.append((anchor, title))
@@ -90,6 +91,17 @@ class Doc:
         self.models[name] = model
         cap = f"<figcaption>{esc(caption)}</figcaption>" if caption else ""
         self.parts.append(f'<figure>\x00{name}\x00{cap}</figure>')
+
+    def plotly(self, fig: Any, caption: str = "") -> None:
+        """A Plotly figure (:mod:`.cad_figures`); plotly.js goes in inline, once."""
+        from .cad_figures import figure_html, plotly_script
+
+        if not self._plotly_js:
+            self.parts.append(plotly_script())
+            self._plotly_js = True
+        cap = f"<figcaption>{esc(caption)}</figcaption>" if caption else ""
+        self.parts.append(f"<figure>{figure_html(fig)}{cap}</figure>")
+        self.n_plotly += 1
 
     def section(self, what: str, fn: Callable[[], None]) -> None:
         """Run ``fn``; if it raises, show the error in place (the other sections stay)."""
@@ -156,77 +168,3 @@ def render(doc: Doc, title: str, subtitle: str) -> str:
             f"<title>{esc(title)}</title><style>{_CSS}</style>{assets}</head><body>"
             f"<h1>{esc(title)}</h1><p class=\"meta\">{esc(subtitle)}</p><nav>{nav}</nav>"
             f"{body}{script}</body></html>\n")
-
-
-# --------------------------------------------------------------------------------------------
-# the atomic write
-# --------------------------------------------------------------------------------------------
-
-#: Mode of a new file: an ordinary, shareable file (not ``0666 & ~umask``: reading the umask
-#: means setting it, a race with other threads; not mkstemp's private 0600).
-NEW_FILE_MODE = 0o644
-
-
-def _cannot(path: Path, exc: OSError) -> OSError:
-    reason = exc.strerror or str(exc)
-    return OSError(exc.errno, f"cannot write {str(path)!r}: {reason}")
-
-
-@contextlib.contextmanager
-def atomic_writer(path: str | os.PathLike) -> Iterator[TextIO]:
-    """A text file (UTF-8) written atomically: checked on entry, in place only on success.
-
-    On entry the target is checked and a temporary file is created beside it (so an
-    unwritable place fails at once, before the caller computes anything); the caller writes
-    to the yielded file; on a normal exit it is flushed, synced, given the mode of the file it
-    replaces (or :data:`NEW_FILE_MODE` for a new one) and renamed over ``path``. If the block
-    raises, the temporary file is removed and ``path`` is untouched.
-
-    Parameters
-    ----------
-    path : str or path-like
-        The file to write; missing parent directories are created.
-
-    Yields
-    ------
-    file object
-        Open for writing text.
-
-    Raises
-    ------
-    OSError
-        ``path`` is a directory, an existing file we may not write, or its directory cannot
-        be created or written ("cannot write 'path': reason").
-    """
-    path = Path(path)
-    try:
-        if path.is_dir():
-            raise IsADirectoryError(21, "it is a directory")
-        if path.exists() and not os.access(path, os.W_OK):
-            raise PermissionError(13, "the file is not writable")
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    except OSError as exc:
-        raise _cannot(path, exc) from None
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            yield f
-            f.flush()
-            os.fsync(f.fileno())
-        try:
-            mode = stat.S_IMODE(os.stat(path).st_mode)
-        except FileNotFoundError:
-            mode = NEW_FILE_MODE
-        os.chmod(tmp, mode)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-
-
-def write_atomic(path: str | os.PathLike, text: str) -> Path:
-    """Write ``text`` to ``path`` through :func:`atomic_writer`; returns the path."""
-    with atomic_writer(path) as f:
-        f.write(text)
-    return Path(path)
