@@ -158,7 +158,9 @@ class KnotlabApp(pn.viewable.Viewer):
             latency = model.stop_latency
             if latency is not None and self._stops_logged.get(tab) != model.stop_requested_at:
                 self._stops_logged[tab] = model.stop_requested_at
-                LOG.info("knotlab %s: the run stopped %.3f s after Stop", tab, latency)
+                LOG.info("knotlab %s: the run stopped %.3f s after Stop (%d state(s) after it, "
+                         "%d in all)", tab, latency, model.states_after_stop,
+                         model.states_produced)
 
     def pause_all(self) -> int:
         """Stop every running run (a fairing or fit can be resumed); returns how many ran."""

@@ -65,6 +65,7 @@ class _Worker:
         self.lock = threading.Lock()  # held while inside next(): read the run under it
         self.target: int | None = 0
         self.produced = 0
+        self.paused_at_state = 0  # states produced when pause() was last called
         self.cancelled = False
         self.parked = False
         self.ended = False
@@ -82,6 +83,7 @@ class _Worker:
     def pause(self) -> None:
         with self._cond:
             self.target = self.produced
+            self.paused_at_state = self.produced
             self._cond.notify_all()
 
     def advance(self, n: int) -> None:
@@ -301,6 +303,20 @@ class Runner(param.Parameterized):
         if w.idle_at is None or w.idle_at < self.stop_requested_at:
             return None
         return w.idle_at - self.stop_requested_at
+
+    @property
+    def states_after_stop(self) -> int | None:
+        """States the run produced after the last :meth:`stop` (0, or 1: the state in flight);
+        None until the worker is idle after it."""
+        w = self._worker
+        if self.stop_latency is None or w is None:
+            return None
+        return w.produced - w.paused_at_state
+
+    @property
+    def states_produced(self) -> int:
+        """States the current run's worker has produced (drained or not)."""
+        return 0 if self._worker is None else self._worker.produced
 
     def step(self, n: int = 1) -> list:
         """Advance ``n`` states in the worker and wait for them (tests, notebooks).

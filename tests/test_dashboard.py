@@ -412,6 +412,7 @@ def test_status_is_paused_at_once_and_a_stopped_run_never_finishes_by_itself():
     assert m.wait(10.0)
     m.drain()
     assert m.n_states == 2 and m.latest == 1, "the state in flight at Stop is kept"
+    assert m.states_after_stop == 1 and m.states_produced == 2
     assert m.status == "paused"
     m.start()
     assert m.entered.acquire(timeout=10)  # the end of the run is in flight

@@ -230,12 +230,16 @@ def test_report_download_opens_offline(app_page, tmp_path: Path, browser):
     assert p.errors == []
 
 
-def _log_line(server, text: str, timeout: float) -> str:
-    """The first line of the server log containing ``text`` (waits up to ``timeout`` s)."""
+def _log_lines(server) -> list[str]:
+    return server["log"].read_text(errors="replace").splitlines()
+
+
+def _log_line(server, text: str, timeout: float, since: int = 0) -> str:
+    """The first line of the server log after line ``since`` containing ``text``; waits up to
+    ``timeout`` s."""
     deadline = time.time() + timeout
     while True:
-        log = server["log"].read_text(errors="replace")
-        line = next((ln for ln in log.splitlines() if text in ln), "")
+        line = next((ln for ln in _log_lines(server)[since:] if text in ln), "")
         if line or time.time() > deadline:
             return line
         time.sleep(0.2)
@@ -253,19 +257,41 @@ def _max_sliders(page, which=None) -> None:
         handles.nth(i).press("End")
 
 
-def _stop_and_measure(p, tab: str, frozen, expect: str = "paused") -> float:
-    """Press Stop; the seconds until the page shows ``expect``; the page must then freeze."""
+def _settled(read, quiet: float = 1.5, timeout: float = 20.0) -> str:
+    """``read()`` once it has stayed the same for ``quiet`` s (the page drew what it got)."""
+    deadline = time.perf_counter() + timeout
+    value, since = read(), time.perf_counter()
+    while time.perf_counter() - since < quiet and time.perf_counter() < deadline:
+        time.sleep(0.1)
+        new = read()
+        if new != value:
+            value, since = new, time.perf_counter()
+    return value
+
+
+def _stop_and_measure(p, server, tab: str, frozen, expect: str = "paused"):
+    """Press Stop; returns the seconds until the page shows ``expect``, and the states the
+    run produced in all.
+
+    Then: the server says at most the state in flight at Stop came after it, and the page
+    settles on what the run had produced, and stays there.
+    """
+    since = len(_log_lines(server))
     t = time.perf_counter()
     _click(p.page, "■ Stop")
     shown = _wait_change(lambda: _status(p.page), "running", timeout=5.0, poll=0.02)
     seconds = time.perf_counter() - t
     assert shown == expect, f"{tab}: the page shows {shown!r} after Stop, not {expect!r}"
-    time.sleep(0.5)  # the state in flight at the click may still arrive
-    before = frozen()
-    time.sleep(1.5)
-    assert frozen() == before, f"{tab}: the page kept changing after Stop"
+    line = _log_line(server, f"knotlab {tab}: the run stopped", timeout=10.0, since=since)
+    got = re.search(r"\((\d+) state\(s\) after it, (\d+) in all\)", line)
+    assert got, f"{tab}: the server did not report the stop: {line!r}"
+    after, total = int(got.group(1)), int(got.group(2))
+    assert after <= 1, f"{tab}: {after} states came after Stop (at most the one in flight)"
+    value = _settled(frozen)
+    time.sleep(2.0)
+    assert frozen() == value, f"{tab}: the page kept changing after Stop"
     assert _status(p.page) == expect, f"{tab}: a stopped run changed its status"
-    return seconds
+    return seconds, total
 
 
 def test_stop_works_on_every_tab(app_page, server):
@@ -281,7 +307,8 @@ def test_stop_works_on_every_tab(app_page, server):
     _wait_change(lambda: p.text(".iteration-value"), "0", timeout=10.0, poll=0.02)
     first = time.perf_counter() - t
     time.sleep(1.0)
-    seen["fairing"] = _stop_and_measure(p, "fairing", lambda: p.text(".iteration-value"))
+    seen["fairing"], _ = _stop_and_measure(p, server, "fairing",
+                                           lambda: p.text(".iteration-value"))
 
     _tab(page, "Free-knot fit").click()
     page.locator(".rss-value").first.wait_for(timeout=10000)
@@ -292,7 +319,7 @@ def test_stop_works_on_every_tab(app_page, server):
     _click(page, "▶ Run")
     _wait_change(lambda: p.text(".rss-value"), "–", timeout=15.0)
     time.sleep(1.0)
-    seen["fit"] = _stop_and_measure(p, "fit", lambda: p.text(".rss-value"))
+    seen["fit"], _ = _stop_and_measure(p, server, "fit", lambda: p.text(".rss-value"))
 
     _tab(page, "Compare samplers").click()
     page.get_by_role("button", name="▶ Compare").first.wait_for(timeout=10000)
@@ -301,7 +328,8 @@ def test_stop_works_on_every_tab(app_page, server):
     _click(page, "▶ Compare")
     _wait_change(lambda: _status(page), "idle", timeout=5.0)
     time.sleep(1.0)
-    seen["compare"] = _stop_and_measure(p, "compare", lambda: _status(page), "stopped")
+    seen["compare"], _ = _stop_and_measure(p, server, "compare", lambda: _status(page),
+                                           "stopped")
     assert page.get_by_text("evaluations to within").count() == 0
 
     _tab(page, "Sweep explorer").click()
@@ -312,8 +340,8 @@ def test_stop_works_on_every_tab(app_page, server):
     done = page.locator(".runs-done").first
     done.wait_for(timeout=20000)
     _wait_change(lambda: done.inner_text(), "0", timeout=20.0)
-    seen["sweep"] = _stop_and_measure(p, "sweep", lambda: done.inner_text())
-    assert int(done.inner_text()) < 100
+    seen["sweep"], total = _stop_and_measure(p, server, "sweep", lambda: done.inner_text())
+    assert int(done.inner_text()) == total < 100, "the page shows every row the run made"
     _click(page, "▶ Resume")  # a sweep resumes where it stopped
     n = done.inner_text()
     _wait_change(lambda: done.inner_text(), n, timeout=20.0)
