@@ -153,14 +153,17 @@ class KnotlabApp(pn.viewable.Viewer):
                 fh.write(f"{time.time():.3f} {time.perf_counter() - t:.4f}\n")
 
     def _log_stops(self) -> None:
-        """One server-log line per Stop: how long the state in flight took to finish."""
+        """One server-log line per Stop, once the run is idle and drained: how long the state
+        in flight took, how many states came after Stop, and the last one as the page names it."""
         for tab, model in self.models.items():
             latency = model.stop_latency
-            if latency is not None and self._stops_logged.get(tab) != model.stop_requested_at:
-                self._stops_logged[tab] = model.stop_requested_at
-                LOG.info("knotlab %s: the run stopped %.3f s after Stop (%d state(s) after it, "
-                         "%d in all)", tab, latency, model.states_after_stop,
-                         model.states_produced)
+            if (latency is None or not model.drained
+                    or self._stops_logged.get(tab) == model.stop_requested_at):
+                continue
+            self._stops_logged[tab] = model.stop_requested_at
+            LOG.info("knotlab %s: the run stopped %.3f s after Stop (%d state(s) after it, "
+                     "%d in all; the last: %s)", tab, latency, model.states_after_stop,
+                     model.states_produced, model.state_label() or "-")
 
     def pause_all(self) -> int:
         """Stop every running run (a fairing or fit can be resumed); returns how many ran."""

@@ -183,6 +183,9 @@ class SweepModel(Runner):
 
         self.rows = pd.DataFrame(self.states)
 
+    def state_label(self) -> str:
+        return f"runs {self.n_states}"
+
     def _axes_changed(self, *events: Any) -> None:
         self._stale = True  # the next Run sweeps the new grid; what is shown stays
 

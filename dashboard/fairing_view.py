@@ -21,6 +21,7 @@ from .views import (
     log_slider,
     readout_html,
     show_message,
+    speed_select,
     text,
     upload_widget,
 )
@@ -30,7 +31,6 @@ __all__ = ["FairingView"]
 HISTORY = 8  # faded earlier states kept in the curve plot
 HISTORY_EVERY = 3  # figure updates between two faded snapshots
 PLOT_EVERY = 0.2  # seconds between two figure updates while running (at most)
-SPEEDS = {"slow": 0.03, "lecture": 0.01, "fast": 0.002, "full speed": 0.0}
 
 
 class FairingView(ModelView):
@@ -81,9 +81,7 @@ class FairingView(ModelView):
         m.param.watch(self._sampler_settings, "sampler")
         self._sampler_settings()
         self.w_seed = pn.widgets.IntInput.from_param(m.param.seed, name="Seed", width=120)
-        self.w_speed = pn.widgets.Select(
-            label="Animation speed", options=SPEEDS, value=m.delay, width=170)
-        self.w_speed.link(m, value="delay")
+        self.w_speed = speed_select(m)
 
         self.w_upload.param.watch(self._upload, "value")
         m.param.watch(self._problem_changed, "problem")

@@ -19,6 +19,7 @@ from .views import (
     log_slider,
     readout_html,
     show_message,
+    speed_select,
     upload_widget,
 )
 
@@ -63,6 +64,7 @@ class FitView(ModelView):
             m.param.strategy, name="Search", color="primary", variant="outline",
             sizing_mode="stretch_width")
         self.w_seed = pn.widgets.IntInput.from_param(m.param.seed, name="Seed", width=120)
+        self.w_speed = speed_select(m)
 
         self.w_upload.param.watch(self._upload, "value")
         m.param.watch(self._dataset_changed, "dataset")
@@ -90,7 +92,7 @@ class FitView(ModelView):
             self.w_strategy,
             hint("multistart: the best of many starts; equidistant: the paper's single "
                  "start."),
-            self.w_seed,
+            pn.Row(self.w_seed, self.w_speed),
             pn.Row(self.b_run, self.b_stop, self.b_reset),
             sizing_mode="stretch_width",
         )

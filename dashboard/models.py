@@ -239,6 +239,9 @@ class FairingModel(Runner):
             "evaluations": "0" if s is None else f"{s.n_evaluations:d}",
         }
 
+    def state_label(self) -> str:
+        return "" if self.latest is None else f"iteration {self.latest.iteration:d}"
+
     def parameters(self) -> dict[str, Any]:
         return {p: getattr(self, p) for p in (
             "problem", "metric", "sampler", "cooling", "t0_auto", "t0", "t0_used", "k",
@@ -372,6 +375,9 @@ class FitModel(Runner):
             "evaluations": "0" if s is None else f"{s.n_evaluations:d}",
             "knots": "–" if s is None else vector_text(s.knots, "{:.3g}"),
         }
+
+    def state_label(self) -> str:
+        return "" if self.latest is None else f"rss {self.readout()['rss']}"
 
     def parameters(self) -> dict[str, Any]:
         return {p: getattr(self, p) for p in (

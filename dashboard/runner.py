@@ -213,6 +213,10 @@ class Runner(param.Parameterized):
     def _on_reset(self) -> None:
         """Hook: drop derived caches when the problem changed."""
 
+    def state_label(self) -> str:
+        """How the page names the latest state (what the tab's readout shows), "" if none."""
+        return ""
+
     # -- control ------------------------------------------------------------------------
     @property
     def running(self) -> bool:
@@ -312,6 +316,11 @@ class Runner(param.Parameterized):
         if self.stop_latency is None or w is None:
             return None
         return w.produced - w.paused_at_state
+
+    @property
+    def drained(self) -> bool:
+        """True when every state the worker produced has been drained."""
+        return self._queue.empty()
 
     @property
     def states_produced(self) -> int:

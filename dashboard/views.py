@@ -21,6 +21,7 @@ __all__ = [
     "message_pane",
     "readout_html",
     "show_message",
+    "speed_select",
     "status_badge",
     "text",
     "upload_file",
@@ -181,6 +182,17 @@ def labelled_select(model: param.Parameterized, name: str, label: str,
     widget = pn.widgets.Select(label=label, options=options, value=getattr(model, name),
                                sizing_mode="stretch_width", **kw)
     _link(widget, model, name, lambda v: v, lambda v: v)
+    return widget
+
+
+SPEEDS = {"slow": 0.03, "lecture": 0.01, "fast": 0.002, "full speed": 0.0}
+
+
+def speed_select(model: param.Parameterized) -> pn.widgets.Select:
+    """Animation speed: the Runner's ``delay`` between two states (watch a run unfold)."""
+    widget = pn.widgets.Select(label="Animation speed", options=SPEEDS, value=model.delay,
+                               width=170)
+    widget.link(model, value="delay")
     return widget
 
 

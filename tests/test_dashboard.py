@@ -497,12 +497,8 @@ def test_sweep_stops_between_rows_and_resumes_without_loss():
 
     m = SweepModel(seeds=2)
     m.axes["cooling"], m.axes["bound"] = [0.98, 0.99], [0.25, 0.5]
-    m.start()
-    assert _run_until(m, lambda: m.n_states >= 1)
-    m.stop()
-    assert m.wait(10)
-    m.drain()
-    assert m.status == "paused" and 1 <= m.n_states < 8
+    got = m.step(2)  # two rows, then the worker parks between rows
+    assert len(got) == 2 and m.status == "paused" and len(m.table) == 2
     m.start()
     assert _run_until(m, lambda: m.status == "finished", timeout=60)
     full = sweep(m.grid(), task="fair", seeds=2, workers=0)

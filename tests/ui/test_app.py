@@ -14,6 +14,12 @@ import pytest
 
 pytestmark = pytest.mark.ui
 
+# How long the page may take to show what the server sent: a headless chromium beside other
+# jobs on this 2-core machine has been seen drawing updates seconds late (a deadline for the
+# page, never for the server: the server's own timings are checked in its log).
+UPDATE_DEADLINE = 20.0
+UPDATE_MS = 1000 * UPDATE_DEADLINE
+
 
 def _wait_change(read, old: str, timeout: float, poll: float = 0.1) -> str:
     """Poll (gently: every query walks the page's shadow roots) until ``read()`` changes."""
@@ -59,7 +65,7 @@ def _stop(page) -> None:
     if button.is_enabled():
         button.click()
     status = page.locator(".run-status").first
-    _wait_change(lambda: status.inner_text(), "running", timeout=10.0)
+    _wait_change(lambda: status.inner_text(), "running", timeout=UPDATE_DEADLINE)
 
 
 def test_first_page_has_no_console_errors(app_page, server):
@@ -91,13 +97,13 @@ def test_sliders_found_by_label(app_page):
     assert page.get_by_text("auto: 80 % acceptance").first.is_visible()
     page.get_by_role("checkbox").first.click()  # the first checkbox: auto T0
     t0 = page.get_by_text(re.compile(r"^Initial temperature T0:")).first
-    t0.wait_for(timeout=5000)
+    t0.wait_for(timeout=UPDATE_MS)
     # cooling: 0.999 and 0.9999 display differently (keyboard: 20 steps of 0.05 in -log10(1-r))
     _slow_cooling(page)
     # alpha on the fit tab
     _tab(page, "Free-knot fit").click()
     alpha = page.get_by_text(re.compile(r"^Alpha \(order penalty α\):")).first
-    alpha.wait_for(timeout=10000)
+    alpha.wait_for(timeout=UPDATE_MS)
     assert "1.0e+9" in alpha.inner_text()
     p.shot("fit_idle")
 
@@ -108,7 +114,7 @@ def _slow_cooling(page) -> None:
     handle.focus()
     for _ in range(20):
         handle.press("ArrowRight")
-    page.get_by_text("Cooling rate: 0.99990").first.wait_for(timeout=5000)
+    page.get_by_text("Cooling rate: 0.99990").first.wait_for(timeout=UPDATE_MS)
 
 
 def test_run_changes_energy_stop_freezes(app_page):
@@ -118,16 +124,16 @@ def test_run_changes_energy_stop_freezes(app_page):
     before = p.text(".energy-value")
     t = time.perf_counter()
     _click(p.page, "▶ Run")
-    after = _wait_change(lambda: p.text(".energy-value"), before, timeout=5.0)
+    after = _wait_change(lambda: p.text(".energy-value"), before, timeout=UPDATE_DEADLINE)
     first_change = time.perf_counter() - t
-    assert after != before, "the energy readout did not change within 5 s of Run"
+    assert after != before, "the energy readout did not change after Run"
     # update rate: changes of the readout seen by the page itself in 2 s
     rate = p.page.evaluate(COUNT_UPDATES) / 2.0
     p.shot("fairing_running")
     t_stop = time.perf_counter()
     _click(p.page, "■ Stop")
     status = p.page.locator(".run-status").first
-    _wait_change(lambda: status.inner_text(), "running", timeout=10.0)
+    _wait_change(lambda: status.inner_text(), "running", timeout=UPDATE_DEADLINE)
     confirmed = time.perf_counter() - t_stop
     assert status.inner_text() in ("paused", "finished")
     time.sleep(0.3)  # the last states drained before the worker stopped
@@ -146,18 +152,18 @@ def test_second_session_is_independent(app_page):
     b.open()
     _slow_cooling(a.page)
     _click(a.page, "▶ Run")
-    _wait_change(lambda: a.text(".iteration-value"), "0", timeout=5.0)
+    _wait_change(lambda: a.text(".iteration-value"), "0", timeout=UPDATE_DEADLINE)
     time.sleep(0.5)
     assert a.text(".iteration-value") != "0"
     assert b.text(".iteration-value") == "0"
     assert b.page.locator(".run-status").first.inner_text() == "idle"
     _click(a.page, "■ Stop")
-    _wait_change(lambda: a.text(".run-status"), "running", timeout=10.0)
+    _wait_change(lambda: a.text(".run-status"), "running", timeout=UPDATE_DEADLINE)
     time.sleep(0.3)
     # a change in b leaves a alone
     knots_a, knots_b = a.text(".knots-value"), b.text(".knots-value")
     b.page.get_by_role("combobox").first.select_option(label="Curve: helix")
-    new_b = _wait_change(lambda: b.text(".knots-value"), knots_b, timeout=10.0)
+    new_b = _wait_change(lambda: b.text(".knots-value"), knots_b, timeout=UPDATE_DEADLINE)
     assert new_b.count(",") > knots_b.count(",")  # helix: 13 control points, wave: 9
     assert a.text(".knots-value") == knots_a
     assert a.page.get_by_role("combobox").first.input_value() == "Curve: wave"
@@ -169,16 +175,16 @@ def test_patch_and_fit_and_compare_render(app_page):
     p = app_page()
     p.open()
     p.page.get_by_role("combobox").first.select_option(label="Patch: gauss")
-    p.page.get_by_text("Knot vectors").first.wait_for(timeout=10000)
+    p.page.get_by_text("Knot vectors").first.wait_for(timeout=UPDATE_MS)
     _click(p.page, "▶ Run")
-    _wait_change(lambda: p.text(".iteration-value"), "0", timeout=10.0)
+    _wait_change(lambda: p.text(".iteration-value"), "0", timeout=UPDATE_DEADLINE)
     time.sleep(1.0)
     _stop(p.page)
     p.shot("fairing_patch")
     _tab(p.page, "Free-knot fit").click()
     _click(p.page, "▶ Run")
-    p.page.locator(".rss-value").first.wait_for(timeout=5000)
-    _wait_change(lambda: p.text(".rss-value"), "–", timeout=15.0)
+    p.page.locator(".rss-value").first.wait_for(timeout=UPDATE_MS)
+    _wait_change(lambda: p.text(".rss-value"), "–", timeout=UPDATE_DEADLINE)
     time.sleep(2.0)
     _stop(p.page)
     assert p.text(".rss-value") != "–"
@@ -187,12 +193,12 @@ def test_patch_and_fit_and_compare_render(app_page):
     p.page.get_by_role("combobox").first.select_option(label="upload")
     p.page.locator("input[type=file]").first.set_input_files(files=[{
         "name": "bad.csv", "mimeType": "text/csv", "buffer": b"t,y\n0,1\n1,oops\n"}])
-    p.page.get_by_text("Could not use the file").first.wait_for(timeout=10000)
+    p.page.get_by_text("Could not use the file").first.wait_for(timeout=UPDATE_MS)
     assert "bad.csv" in p.page.get_by_text("Could not use the file").first.inner_text()
     rows = "\n".join(f"{i / 49:.4f},{(i / 49) ** 2:.5f}" for i in range(50))
     p.page.locator("input[type=file]").first.set_input_files(files=[{
         "name": "good.csv", "mimeType": "text/csv", "buffer": f"t,y\n{rows}\n".encode()}])
-    p.page.get_by_text("50 data points").first.wait_for(timeout=10000)
+    p.page.get_by_text("50 data points").first.wait_for(timeout=UPDATE_MS)
     _tab(p.page, "Compare samplers").click()
     _click(p.page, "▶ Compare")
     p.page.get_by_text("evaluations to within").first.wait_for(timeout=60000)
@@ -205,7 +211,7 @@ def test_report_download_opens_offline(app_page, tmp_path: Path, browser):
     p = app_page()
     p.open()
     _click(p.page, "▶ Run")
-    _wait_change(lambda: p.text(".iteration-value"), "0", timeout=5.0)
+    _wait_change(lambda: p.text(".iteration-value"), "0", timeout=UPDATE_DEADLINE)
     time.sleep(0.5)
     _stop(p.page)
     with p.page.expect_download(timeout=60000) as info:
@@ -257,39 +263,31 @@ def _max_sliders(page, which=None) -> None:
         handles.nth(i).press("End")
 
 
-def _settled(read, quiet: float = 1.5, timeout: float = 20.0) -> str:
-    """``read()`` once it has stayed the same for ``quiet`` s (the page drew what it got)."""
-    deadline = time.perf_counter() + timeout
-    value, since = read(), time.perf_counter()
-    while time.perf_counter() - since < quiet and time.perf_counter() < deadline:
-        time.sleep(0.1)
-        new = read()
-        if new != value:
-            value, since = new, time.perf_counter()
-    return value
-
-
-def _stop_and_measure(p, server, tab: str, frozen, expect: str = "paused"):
+def _stop_and_measure(p, server, tab: str, read, expect: str = "paused"):
     """Press Stop; returns the seconds until the page shows ``expect``, and the states the
     run produced in all.
 
-    Then: the server says at most the state in flight at Stop came after it, and the page
-    settles on what the run had produced, and stays there.
+    Then: the server says at most the state in flight at Stop came after it, and names the
+    last state; the page comes to show exactly that state (``read()``, in the server's words)
+    and stays there.
     """
     since = len(_log_lines(server))
     t = time.perf_counter()
     _click(p.page, "■ Stop")
-    shown = _wait_change(lambda: _status(p.page), "running", timeout=5.0, poll=0.02)
+    shown = _wait_change(lambda: _status(p.page), "running", timeout=UPDATE_DEADLINE,
+                         poll=0.02)
     seconds = time.perf_counter() - t
     assert shown == expect, f"{tab}: the page shows {shown!r} after Stop, not {expect!r}"
     line = _log_line(server, f"knotlab {tab}: the run stopped", timeout=10.0, since=since)
-    got = re.search(r"\((\d+) state\(s\) after it, (\d+) in all\)", line)
+    got = re.search(r"\((\d+) state\(s\) after it, (\d+) in all; the last: (.*)\)$", line)
     assert got, f"{tab}: the server did not report the stop: {line!r}"
-    after, total = int(got.group(1)), int(got.group(2))
+    after, total, last = int(got.group(1)), int(got.group(2)), got.group(3)
     assert after <= 1, f"{tab}: {after} states came after Stop (at most the one in flight)"
-    value = _settled(frozen)
-    time.sleep(2.0)
-    assert frozen() == value, f"{tab}: the page kept changing after Stop"
+    if read is not None:
+        _wait_change(lambda: "" if read() == last else read(), "", timeout=UPDATE_DEADLINE)
+        assert read() == last, f"{tab}: the page shows {read()!r}, the run ended at {last!r}"
+        time.sleep(2.0)
+        assert read() == last, f"{tab}: the page kept changing after Stop"
     assert _status(p.page) == expect, f"{tab}: a stopped run changed its status"
     return seconds, total
 
@@ -304,49 +302,50 @@ def test_stop_works_on_every_tab(app_page, server):
     _slow_cooling(page)
     t = time.perf_counter()
     _click(page, "▶ Run")
-    _wait_change(lambda: p.text(".iteration-value"), "0", timeout=10.0, poll=0.02)
+    _wait_change(lambda: p.text(".iteration-value"), "0", timeout=UPDATE_DEADLINE, poll=0.02)
     first = time.perf_counter() - t
     time.sleep(1.0)
-    seen["fairing"], _ = _stop_and_measure(p, server, "fairing",
-                                           lambda: p.text(".iteration-value"))
+    seen["fairing"], _ = _stop_and_measure(
+        p, server, "fairing", lambda: f"iteration {p.text('.iteration-value')}")
 
     _tab(page, "Free-knot fit").click()
-    page.locator(".rss-value").first.wait_for(timeout=10000)
+    page.locator(".rss-value").first.wait_for(timeout=UPDATE_MS)
     page.get_by_role("combobox").first.select_option(label="synthetic")
-    page.get_by_text(re.compile(r"^Samples \(synthetic data\)")).first.wait_for(timeout=10000)
-    _max_sliders(page, which=(1, 2))  # 2000 samples, 30 knots: a fit of about 20 s
-    page.get_by_text("2000 data points").first.wait_for(timeout=10000)
+    page.get_by_text(re.compile(r"^Samples \(synthetic data\)")).first.wait_for(timeout=UPDATE_MS)
+    _max_sliders(page, which=(1, 2))  # 2000 samples, 30 knots
+    page.get_by_text("2000 data points").first.wait_for(timeout=UPDATE_MS)
+    page.get_by_role("combobox").nth(1).select_option(label="slow")  # 30 ms a state: ~5 s
     _click(page, "▶ Run")
-    _wait_change(lambda: p.text(".rss-value"), "–", timeout=15.0)
+    _wait_change(lambda: p.text(".rss-value"), "–", timeout=UPDATE_DEADLINE)
     time.sleep(1.0)
-    seen["fit"], _ = _stop_and_measure(p, server, "fit", lambda: p.text(".rss-value"))
+    seen["fit"], _ = _stop_and_measure(p, server, "fit", lambda: f"rss {p.text('.rss-value')}")
 
     _tab(page, "Compare samplers").click()
-    page.get_by_role("button", name="▶ Compare").first.wait_for(timeout=10000)
+    page.get_by_role("button", name="▶ Compare").first.wait_for(timeout=UPDATE_MS)
     _max_sliders(page)  # 50 000 evaluations x 10 seeds: minutes, unless stopped
-    page.get_by_text("50000").first.wait_for(timeout=5000)
+    page.get_by_text("50000").first.wait_for(timeout=UPDATE_MS)
     _click(page, "▶ Compare")
-    _wait_change(lambda: _status(page), "idle", timeout=5.0)
+    _wait_change(lambda: _status(page), "idle", timeout=UPDATE_DEADLINE)
     time.sleep(1.0)
-    seen["compare"], _ = _stop_and_measure(p, server, "compare", lambda: _status(page),
-                                           "stopped")
+    seen["compare"], _ = _stop_and_measure(p, server, "compare", None, "stopped")
     assert page.get_by_text("evaluations to within").count() == 0
 
     _tab(page, "Sweep explorer").click()
-    page.get_by_role("button", name="▶ Sweep").first.wait_for(timeout=10000)
+    page.get_by_role("button", name="▶ Sweep").first.wait_for(timeout=UPDATE_MS)
     _max_sliders(page)  # 5 seeds per cell: 100 runs
-    page.get_by_text(re.compile(r"^Seeds per cell: 5")).first.wait_for(timeout=5000)
+    page.get_by_text(re.compile(r"^Seeds per cell: 5")).first.wait_for(timeout=UPDATE_MS)
     _click(page, "▶ Sweep")
     done = page.locator(".runs-done").first
     done.wait_for(timeout=20000)
     _wait_change(lambda: done.inner_text(), "0", timeout=20.0)
-    seen["sweep"], total = _stop_and_measure(p, server, "sweep", lambda: done.inner_text())
+    seen["sweep"], total = _stop_and_measure(p, server, "sweep",
+                                             lambda: f"runs {done.inner_text()}")
     assert int(done.inner_text()) == total < 100, "the page shows every row the run made"
     _click(page, "▶ Resume")  # a sweep resumes where it stopped
     n = done.inner_text()
     _wait_change(lambda: done.inner_text(), n, timeout=20.0)
     _click(page, "■ Stop")
-    _wait_change(lambda: _status(page), "running", timeout=5.0)
+    _wait_change(lambda: _status(page), "running", timeout=UPDATE_DEADLINE)
     p.shot("sweep_stopped")
     log = server["log"].read_text(errors="replace")
     in_server = {tab: re.findall(rf"knotlab {tab}: the run stopped ([0-9.]+) s", log)
@@ -365,15 +364,17 @@ def test_closing_the_tab_ends_its_runs(app_page, server):
     page = p.page
     _slow_cooling(page)
     _click(page, "▶ Run")
-    _wait_change(lambda: p.text(".iteration-value"), "0", timeout=5.0)
+    _wait_change(lambda: p.text(".iteration-value"), "0", timeout=UPDATE_DEADLINE)
     _tab(page, "Compare samplers").click()
-    page.get_by_role("button", name="▶ Compare").first.wait_for(timeout=10000)
+    page.get_by_role("button", name="▶ Compare").first.wait_for(timeout=UPDATE_MS)
     _max_sliders(page)
     _click(page, "▶ Compare")
-    _wait_change(lambda: _status(page), "idle", timeout=5.0)
+    _wait_change(lambda: _status(page), "idle", timeout=UPDATE_DEADLINE)
     assert _status(page) == "running"
+    since = len(_log_lines(server))
     p.close()
-    line = _log_line(server, "its page disconnected; paused 2 running run", timeout=10.0)
+    line = _log_line(server, "its page disconnected; paused 2 running run", timeout=10.0,
+                     since=since)
     assert line, "the closed page's runs were not paused within 10 s"
     session = re.search(r"knotlab session (\S+):", line).group(1)
     # Bokeh discards the session after dashboard.serve.SESSION_LIFETIME_MS; then every
@@ -419,17 +420,17 @@ def test_uploads_are_shown_as_text_never_run(app_page):
     page.get_by_role("combobox").first.select_option(label="Own shape (upload)")
     cell = "<img src=y onerror=alert(7)>"
     _upload(page, "shape.csv", f"x,y\n0,{cell}\n".encode())
-    page.get_by_text("Could not use the file").first.wait_for(timeout=10000)
+    page.get_by_text("Could not use the file").first.wait_for(timeout=UPDATE_MS)
     assert cell in message.inner_text()
     # the fit tab: markup in a cell, then in the file name
     _tab(page, "Free-knot fit").click()
     page.get_by_role("combobox").first.select_option(label="upload")
     bold = "<b>bold</b><script>alert(2)</script>"
     _upload(page, "data.csv", f"t,y\n0,1\n1,{bold}\n".encode())
-    page.get_by_text(bold).first.wait_for(timeout=10000)  # literally, tags and all
+    page.get_by_text(bold).first.wait_for(timeout=UPDATE_MS)  # literally, tags and all
     name = "script<img src=x onerror=alert(1)>.csv"
     _upload(page, name, b"t,y\n0,1\n1,oops\n")
-    page.get_by_text(name).first.wait_for(timeout=10000)
+    page.get_by_text(name).first.wait_for(timeout=UPDATE_MS)
     message = page.locator(".message").first
     assert message.locator("b, script, img").count() == 0
     time.sleep(1.0)  # an onerror handler or a script would have run by now
@@ -454,9 +455,9 @@ def test_oversize_upload_is_refused_in_the_browser_and_the_session_lives(app_pag
     # the session is alive: a valid file is taken, and a run streams
     rows = "\n".join(f"{i / 39:.4f},{(i / 39) ** 3:.5f}" for i in range(40))
     _upload(page, "small.csv", f"t,y\n{rows}\n".encode())
-    page.get_by_text("40 data points").first.wait_for(timeout=10000)
+    page.get_by_text("40 data points").first.wait_for(timeout=UPDATE_MS)
     _click(page, "▶ Run")
-    _wait_change(lambda: p.text(".rss-value"), "–", timeout=15.0)
+    _wait_change(lambda: p.text(".rss-value"), "–", timeout=UPDATE_DEADLINE)
     assert p.text(".rss-value") != "–"
     _stop(page)
     log = server["log"].read_text(errors="replace")
