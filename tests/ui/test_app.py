@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
 pytestmark = pytest.mark.ui
 
@@ -51,6 +52,16 @@ COUNT_UPDATES = """() => new Promise(resolve => {
 })"""
 
 
+def _wait_for(predicate, timeout: float, poll: float = 0.1) -> bool:
+    """Poll until ``predicate()`` is true; returns its last value."""
+    deadline = time.perf_counter() + timeout
+    while not predicate():
+        if time.perf_counter() > deadline:
+            return False
+        time.sleep(poll)
+    return True
+
+
 def _tab(page, title: str):
     return page.locator(".bk-tab", has_text=title).first
 
@@ -60,12 +71,16 @@ def _click(page, name: str) -> None:
 
 
 def _stop(page) -> None:
-    """Press Stop unless the run already ended; wait until the page says so."""
+    """Make sure the run is not running: press Stop unless it ended; the page must say so."""
     button = page.get_by_role("button", name="■ Stop").first
     if button.is_enabled():
-        button.click()
+        try:
+            button.click(timeout=5000)
+        except PlaywrightTimeout:  # it ended meanwhile: Stop is disabled when not running
+            pass
     status = page.locator(".run-status").first
     _wait_change(lambda: status.inner_text(), "running", timeout=UPDATE_DEADLINE)
+    assert status.inner_text() in ("paused", "finished")
 
 
 def test_first_page_has_no_console_errors(app_page, server):
@@ -284,7 +299,7 @@ def _stop_and_measure(p, server, tab: str, read, expect: str = "paused"):
     after, total, last = int(got.group(1)), int(got.group(2)), got.group(3)
     assert after <= 1, f"{tab}: {after} states came after Stop (at most the one in flight)"
     if read is not None:
-        _wait_change(lambda: "" if read() == last else read(), "", timeout=UPDATE_DEADLINE)
+        _wait_for(lambda: read() == last, timeout=UPDATE_DEADLINE)
         assert read() == last, f"{tab}: the page shows {read()!r}, the run ended at {last!r}"
         time.sleep(2.0)
         assert read() == last, f"{tab}: the page kept changing after Stop"
