@@ -397,6 +397,8 @@ def test_parameter_input_forms():
     np.testing.assert_array_equal(c.evaluate(float(u[3])), ref[3:4])
     assert c.evaluate([]).shape == (0, 2)
     np.testing.assert_array_equal(c.evaluate(np.arange(4)), c.evaluate([0.0, 1.0, 2.0, 3.0]))
+    with pytest.raises(TypeError, match="u must be real numbers, got complex"):
+        c.evaluate(np.array([0.5 + 1j]))
 
 
 # --------------------------------------------------------------------------------------------
@@ -421,9 +423,13 @@ BAD_CURVES = [
     ({"weights": [1, 1, 1, 1, 1, -2]}, ValueError, r"weights\[5\]=-2\.0"),
     ({"weights": [1, 1, 1, np.nan, 1, 1]}, ValueError, r"weights\[3\]=nan"),
     ({"weights": [1, 1, 1]}, ValueError, r"weights must have shape \(6,\).*got \(3,\)"),
+    ({"weights": np.ones(6) + 0.5j}, TypeError, r"weights must be real numbers, got complex"),
+    ({"knots": np.array([0, 0, 0, 0, 1, 2, 3, 3, 3, 3]) + 0j}, TypeError,
+     r"knots must be real numbers, got complex"),
     ({"degree": 0}, ValueError, r"degree must be >= 1, got 0"),
     ({"degree": -2}, ValueError, r"degree must be >= 1, got -2"),
-    ({"degree": 2.5}, TypeError, r"degree must be an integer, got 2\.5 \(float\)"),
+    ({"degree": 2.5}, TypeError, r"degree must be an integer, got 2\.5"),
+    ({"degree": 2.7}, TypeError, r"degree must be an integer, got 2\.7"),  # never becomes 2
     ({"degree": 3.0}, TypeError, r"degree must be an integer, got 3\.0"),
     ({"degree": True}, TypeError, r"degree must be an integer, got True"),
     ({"degree": "3"}, TypeError, r"degree must be an integer, got '3'"),
@@ -451,6 +457,9 @@ def test_bad_curve_input(kwargs, exc, match):
          r"control_points: need at least degree\+1=4 points for degree 3, got 3"),
         ([[0, 0], [1]], TypeError, r"control_points must be an array of numbers"),
         ([["a", "b"]] * 4, TypeError, r"control_points must be an array of numbers"),
+        # complex values are refused, never silently cut to their real part
+        (np.ones((4, 2)) * (1 + 2j), TypeError, r"control_points must be real numbers, got"),
+        ([[0, 0], [1, 1j], [2, 0], [3, 1]], TypeError, r"control_points must be real numbers"),
     ],
 )
 def test_bad_control_points(points, exc, match):
@@ -475,6 +484,9 @@ def test_bad_control_points(points, exc, match):
          r"knots_v must be non-decreasing; knots_v\[3\]=1\.0 > knots_v\[4\]=0\.5"),
         ((np.zeros((4, 4, 3)),), {"degree_v": 0}, ValueError, r"degree_v must be >= 1, got 0"),
         ((np.zeros((4, 4, 3)),), {"degree_u": 1.5}, TypeError, r"degree_u must be an integer"),
+        ((np.zeros((4, 4, 3)),), {"degree_v": 2.7}, TypeError, r"degree_v must be an integer"),
+        ((np.zeros((4, 4, 3)) + 1j,), {}, TypeError, r"control_points must be real numbers"),
+        ((np.zeros((4, 4, 3)), np.ones((4, 4)) * 1j), {}, TypeError, r"weights must be real"),
         ((np.full((4, 4, 3), np.nan),), {}, ValueError, r"control_points\[0, 0, 0\]=nan"),
     ],
 )

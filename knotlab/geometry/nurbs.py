@@ -19,6 +19,7 @@ from typing import Any, NoReturn
 import numpy as np
 import scipy.sparse as sp
 
+from .. import _checks
 from . import _kernels as K
 
 __all__ = [
@@ -61,11 +62,25 @@ def default_knots(n_basis: int, degree: int) -> np.ndarray:
 
 
 def _check_degree(degree: Any, name: str = "degree") -> int:
-    if isinstance(degree, bool) or not isinstance(degree, int | np.integer):
-        raise TypeError(f"{name} must be an integer, got {degree!r} ({type(degree).__name__})")
-    if degree < 1:
-        raise ValueError(f"{name} must be >= 1, got {degree}")
-    return int(degree)
+    """``degree`` as an ``int >= 1``; a float (even ``3.0``), a bool or a string is a TypeError."""
+    return _checks.integer(name, degree, low=1)
+
+
+def _real_array(value: Any, name: str) -> np.ndarray:
+    """``value`` as a new float array; a ``TypeError`` for complex or non-numeric values.
+
+    NumPy would drop the imaginary part of complex input with only a warning; here it is refused.
+    """
+    try:
+        a = np.asarray(value)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name} must be an array of numbers: {exc}") from None
+    if np.iscomplexobj(a):
+        raise TypeError(f"{name} must be real numbers, got complex values")
+    try:
+        return np.array(a, dtype=float, copy=True)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name} must be an array of numbers: {exc}") from None
 
 
 def validate_knots(knots: Any, n_basis: int, degree: int, name: str = "knots") -> np.ndarray:
@@ -78,7 +93,7 @@ def validate_knots(knots: Any, n_basis: int, degree: int, name: str = "knots") -
         decreases, an interior knot repeats more than ``degree`` times (an end more than
         ``degree + 1`` times), or the domain ``[knots[degree], knots[n_basis]]`` is empty.
     """
-    t = np.array(knots, dtype=float, copy=True)
+    t = _real_array(knots, name)
     if t.ndim != 1:
         raise ValueError(f"{name} must be one-dimensional, got shape {t.shape}")
     want = n_basis + degree + 1
@@ -119,12 +134,17 @@ def validate_knots(knots: Any, n_basis: int, degree: int, name: str = "knots") -
 
 def _as_params(u: Any, name: str = "u") -> np.ndarray:
     """``u`` as a contiguous one-dimensional float array (no copy when it already is one)."""
-    try:
-        a = np.asarray(u, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise TypeError(
-            f"{name} must be a number or an array of numbers, got {u!r}: {exc}"
-        ) from None
+    if isinstance(u, np.ndarray) and u.dtype == np.float64:
+        a = u
+    else:
+        if np.iscomplexobj(u) or isinstance(u, complex):
+            raise TypeError(f"{name} must be real numbers, got complex values: {u!r}")
+        try:
+            a = np.asarray(u, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise TypeError(
+                f"{name} must be a number or an array of numbers, got {u!r}: {exc}"
+            ) from None
     if a.ndim != 1:
         if a.ndim == 0:
             return a.reshape(1)
@@ -196,10 +216,7 @@ def _csr(spans: np.ndarray, vals: np.ndarray, degree: int, n_basis: int) -> sp.c
 # input checks shared by curves and surfaces
 # --------------------------------------------------------------------------------------------
 def _check_points(points: Any, ndim: int | None, name: str) -> np.ndarray:
-    try:
-        p = np.array(points, dtype=float, copy=True)
-    except (TypeError, ValueError) as exc:
-        raise TypeError(f"{name} must be an array of numbers: {exc}") from None
+    p = _real_array(points, name)
     if ndim is not None and p.ndim != ndim:
         raise ValueError(
             f"{name} must have {ndim} dimensions ({'(n, dim)' if ndim == 2 else '(nu, nv, dim)'}),"
@@ -217,7 +234,7 @@ def _check_points(points: Any, ndim: int | None, name: str) -> np.ndarray:
 def _check_weights(weights: Any, shape: tuple[int, ...], name: str = "weights") -> np.ndarray:
     if weights is None:
         return np.ones(shape)
-    w = np.array(weights, dtype=float, copy=True)
+    w = _real_array(weights, name)
     if w.shape != shape:
         raise ValueError(f"{name} must have shape {shape} (one per control point), got {w.shape}")
     bad = ~np.isfinite(w) | (w <= 0)
