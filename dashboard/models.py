@@ -218,11 +218,11 @@ class FairingModel(Runner):
 
     @property
     def current_shape(self) -> Any:
-        return self.shape if self.latest is None else self.shape_at(self.latest.knots)
+        return self.shape if self.latest is None else self.shape_at(self.latest.free_knots)
 
     @property
     def best_shape(self) -> Any:
-        return self.shape if self.latest is None else self.shape_at(self.latest.best_knots)
+        return self.shape if self.latest is None else self.shape_at(self.latest.best_free_knots)
 
     def _on_reset(self) -> None:
         self._shape = None
@@ -325,12 +325,12 @@ class FairingModel(Runner):
         trace = {k: np.asarray(v) for k, v in self.trace.items()}
         for key in ("iteration", "n_evaluations"):
             trace[key] = trace[key].astype(np.int64)
-        best = np.array(self.latest.best_knots)
+        best = np.array(self.latest.best_free_knots)
         return FairingResult(
             shape=p.shape_at(best), energy=float(self.latest.best_energy),
             initial_energy=self.initial_energy, n_iterations=int(self.latest.iteration),
-            n_evaluations=int(self.latest.n_evaluations), trace=trace, knots=best,
-            initial_knots=np.array(p.x0), t0=float(self.t0_used),
+            n_evaluations=int(self.latest.n_evaluations), trace=trace, free_knots=best,
+            initial_free_knots=np.array(p.x0), t0=float(self.t0_used),
             initial_acceptance=float(self.first.acceptance), seconds=self.seconds, problem=p)
 
 

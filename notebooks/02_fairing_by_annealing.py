@@ -112,7 +112,7 @@ ctrl = wave.control_points
 # %%
 a = kl.fair(wave, cooling=0.99, t0=8.0, k=1.0, rng=3)
 b = kl.fair(wave, cooling=0.99, t0=4.0, k=2.0, rng=3)
-print(a.energy, b.energy, "identical knots:", np.array_equal(a.knots, b.knots))
+print(a.energy, b.energy, "identical knots:", np.array_equal(a.free_knots, b.free_knots))
 
 # %% [markdown]
 # $k$ is therefore a knob on the energy's scale: a metric measured in other units (radians

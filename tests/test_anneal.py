@@ -22,9 +22,14 @@ def small_curve() -> kl.NurbsCurve:
     return kl.NurbsCurve(p)
 
 
+def regular(states):
+    """The states at every ``every`` iterations and the last (no time-driven progress states)."""
+    return [s for s in states if not s.progress]
+
+
 def _run(problem, sampler, seed, cooling=0.99, every=50):
     t0 = auto_temperature(problem, seed)
-    return list(sampler.states(problem, GeometricCooling(t0, cooling), seed, every=every))
+    return regular(sampler.states(problem, GeometricCooling(t0, cooling), seed, every=every))
 
 
 # --------------------------------------------------------------------------------------------
@@ -35,7 +40,7 @@ def test_same_seed_same_result_bit_for_bit():
     a = fair(c, rng=42, cooling=0.995)
     b = fair(c, rng=np.random.default_rng(42), cooling=0.995)
     assert a.energy == b.energy
-    assert np.array_equal(a.knots, b.knots)
+    assert np.array_equal(a.free_knots, b.free_knots)
     for key in a.trace:
         assert np.array_equal(a.trace[key], b.trace[key], equal_nan=True), key
     other = fair(c, rng=43, cooling=0.995)
@@ -52,8 +57,13 @@ def test_compiled_loop_equals_python_loop(move, which):
     assert len(fast) == len(slow) > 2
     for a, b in zip(fast, slow, strict=True):
         assert a.iteration == b.iteration and a.n_evaluations == b.n_evaluations
-        assert a.energy == b.energy and a.best_energy == b.best_energy
-        assert np.array_equal(a.knots, b.knots) and np.array_equal(a.best_knots, b.best_knots)
+        # the same decisions; single-knot moves keep a running sum (incremental energies), the
+        # reference loop recomputes every energy: they agree to rounding
+        tol = 0.0 if move == "all" else 1e-12
+        assert a.energy == pytest.approx(b.energy, rel=tol)
+        assert a.best_energy == pytest.approx(b.best_energy, rel=tol)
+        assert np.array_equal(a.free_knots, b.free_knots)
+        assert np.array_equal(a.best_free_knots, b.best_free_knots)
         assert a.acceptance == b.acceptance
 
 
@@ -62,7 +72,7 @@ def test_a_callable_energy_runs_the_same_algorithm():
     compiled = fair(c, rng=3, cooling=0.98)
     user = fair(c, metric=lambda s: kl.energy(s), rng=3, cooling=0.98)
     assert user.energy == compiled.energy
-    assert np.array_equal(user.knots, compiled.knots)
+    assert np.array_equal(user.free_knots, compiled.free_knots)
     assert user.n_evaluations == compiled.n_evaluations
 
 
@@ -79,12 +89,12 @@ def test_knots_stay_ordered_and_in_bounds(bound, move, step, seed, blocks):
     assert np.all(pr.lower >= lo_dom) and np.all(pr.upper <= hi_dom)
     smp = Metropolis(move=move, step=step, blocks=blocks, block_iterations=7)
     for s in smp.states(pr, GeometricCooling(50.0, 0.9), seed, every=10):
-        for x in (s.knots, s.best_knots):
+        for x in (s.free_knots, s.best_free_knots):
             assert np.all(x >= pr.lower) and np.all(x <= pr.upper)
             assert np.all(np.diff(np.concatenate([[lo_dom], x, [hi_dom]])) > 0)
             assert pr.in_bounds(x)
         assert s.best_energy <= s.energy
-        pr.shape_at(s.knots)  # a valid knot vector
+        pr.shape_at(s.free_knots)  # a valid knot vector
 
 
 def test_infeasible_points_and_order_constraint():
@@ -111,16 +121,16 @@ def test_patch_state_is_u_then_v():
 def test_subspace_blocks_move_one_block_at_a_time():
     pr = FairingProblem(shapes.surface("gauss"), tessellation=2)
     smp = Metropolis(blocks="uv", block_iterations=30)
-    states = list(smp.states(pr, GeometricCooling(30.0, 0.99), 0, every=30))
+    states = regular(smp.states(pr, GeometricCooling(30.0, 0.99), 0, every=30))
     first, second = states[0], states[1]
-    assert np.array_equal(first.knots[3:], pr.x0[3:])  # only u moved in the first turn
-    assert not np.array_equal(first.knots[:3], pr.x0[:3])
-    assert np.array_equal(second.knots[:3], first.knots[:3])  # then only v
-    assert not np.array_equal(second.knots[3:], first.knots[3:])
+    assert np.array_equal(first.free_knots[3:], pr.x0[3:])  # only u moved in the first turn
+    assert not np.array_equal(first.free_knots[:3], pr.x0[:3])
+    assert np.array_equal(second.free_knots[:3], first.free_knots[:3])  # then only v
+    assert not np.array_equal(second.free_knots[3:], first.free_knots[3:])
     windows = Metropolis(blocks=[[0], [1, 2]], block_iterations=20)
-    s0 = next(windows.states(FairingProblem(shapes.curve("gauss")), GeometricCooling(5.0), 1,
-                             every=20))
-    assert np.array_equal(s0.knots[1:], [2.0, 3.0])
+    s0 = regular(windows.states(FairingProblem(shapes.curve("gauss")), GeometricCooling(5.0), 1,
+                                every=20))[0]
+    assert np.array_equal(s0.free_knots[1:], [2.0, 3.0])
 
 
 # --------------------------------------------------------------------------------------------
@@ -171,14 +181,14 @@ def test_result_fields_and_best_so_far():
     assert np.all(np.diff(tr["best_energy"]) <= 0)
     assert res.energy == tr["best_energy"][-1] == tr["best_energy"].min()
     assert res.energy <= res.initial_energy
-    assert kl.energy(res.shape) == res.energy
+    assert kl.energy(res.shape) == pytest.approx(res.energy, rel=1e-9)  # the running sum
     assert res.initial_energy == kl.energy(shapes.curve("circle"))
     assert np.all(np.diff(tr["temperature"]) < 0)
 
 
 def test_fair_states_is_a_generator_of_states():
     gen = fair_states(shapes.curve("gauss"), rng=0, cooling=0.95, every=10)
-    states = list(gen)
+    states = regular(gen)
     assert all(isinstance(s, State) for s in states)
     its = [s.iteration for s in states]
     n = GeometricCooling(1.0, 0.95).n_iterations
@@ -223,20 +233,20 @@ def test_default_annealing_reaches_the_grid_search_optimum():
         ({"cooling": 1.0}, "cooling must lie in"),
         ({"cooling": 0.0}, "cooling must lie in"),
         ({"cooling": -0.5}, "cooling must lie in"),
-        ({"t0": 0.0}, "t0 must be finite and > 0"),
-        ({"t0": -1.0}, "t0 must be finite and > 0"),
+        ({"t0": 0.0}, "t0 must be > 0"),
+        ({"t0": -1.0}, "t0 must be > 0"),
         ({"t0": "hot"}, "t0 must be 'auto'"),
         ({"t0": 1.0, "t_min": 1.0}, "t_min must satisfy"),
         ({"t0": 1.0, "t_min": 5.0}, "t_min must satisfy"),
         ({"t_min": 1e9}, "must be below t0"),
-        ({"bound": 0.0}, "bound must be finite and > 0"),
-        ({"bound": -1}, "bound must be finite and > 0"),
+        ({"bound": 0.0}, "bound must be > 0"),
+        ({"bound": -1}, "bound must be > 0"),
         ({"metric": "wobble"}, "valid metrics: curvature, distance"),
         ({"sampler": "gibbs"}, "valid samplers: metropolis, emcee"),
-        ({"move": "some"}, "valid moves: single, all"),
+        ({"move": "some"}, "unknown move 'some'; valid: single, all"),
         ({"sweeps": 0}, "sweeps must be"),
         ({"every": 0}, "every must be"),
-        ({"k": 0.0}, "k must be finite and > 0"),
+        ({"k": 0.0}, "k must be > 0"),
     ],
 )
 def test_bad_input(kwargs, match):
@@ -273,8 +283,8 @@ def test_default_annealing_reaches_the_grid_search_optimum_on_a_patch():
 def test_sweeps_are_metropolis_steps_per_temperature():
     pr = FairingProblem(shapes.curve("gauss"))
     sch = GeometricCooling(5.0, 0.9)
-    one = list(Metropolis(sweeps=1).states(pr, sch, 0, every=1000))[-1]
-    many = list(Metropolis(sweeps=15).states(pr, sch, 0, every=1000))[-1]
+    one = regular(Metropolis(sweeps=1).states(pr, sch, 0, every=1000))[-1]
+    many = regular(Metropolis(sweeps=15).states(pr, sch, 0, every=1000))[-1]
     assert one.iteration == many.iteration == sch.n_iterations
     assert many.n_evaluations > 10 * one.n_evaluations
     assert many.n_evaluations <= 15 * sch.n_iterations + 1

@@ -32,7 +32,7 @@ def test_json_is_one_object_with_the_contract_fields(capsys):
         assert key in d
     res = kl.fair(shapes.curve("gauss"), rng=3, cooling=0.99)
     assert d["energy"] == res.energy and d["initial_energy"] == res.initial_energy
-    assert d["knots"] == res.knots.tolist() and d["iterations"] == res.n_iterations
+    assert d["knots"] == res.free_knots.tolist() and d["iterations"] == res.n_iterations
     assert d["evaluations"] == res.n_evaluations and d["seconds"] > 0
 
 
@@ -56,10 +56,10 @@ def test_readable_output_and_options(capsys):
         (["--metric", "wiggle"], "valid metrics: curvature"),
         (["--sampler", "gibbs"], "valid samplers: metropolis, emcee"),
         (["--cooling", "1.5"], "cooling must lie in (0, 1)"),
-        (["--t0", "-1"], "t0 must be finite and > 0"),
+        (["--t0", "-1"], "t0 must be > 0"),
         (["--t0", "warm"], "--t0 must be 'auto' or a number"),
         (["--t0", "1", "--t-min", "2"], "t_min must satisfy"),
-        (["--bound", "0"], "bound must be finite and > 0"),
+        (["--bound", "0"], "bound must be > 0"),
         (["--metric", "distance"], "needs point"),
         (["--metric", "distance", "--point", "a,b"], "--point must be numbers"),
         (["--cooling", "fast"], "invalid float value"),

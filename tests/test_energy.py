@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import knotlab as kl
 from knotlab import shapes
@@ -302,8 +304,36 @@ def test_callable_metric():
     assert energy(c, lambda s: float(s.knots.sum())) == float(c.knots.sum())
     with pytest.raises(ValueError, match="NaN"):
         energy(c, lambda s: float("nan"))
-    with pytest.raises(ValueError, match="must return a number"):
-        energy(c, lambda s: "x")
+    assert energy(c, lambda s: math.inf) == math.inf  # inf rejects the knots
+    assert energy(c, lambda s: np.float64(2.5)) == 2.5
+
+
+@pytest.mark.parametrize("bad", ["x", "3", True, np.bool_(False), None, [1.0], 1 + 2j],
+                         ids=repr)
+def test_callable_metric_must_return_a_real_number(bad):
+    with pytest.raises(TypeError, match="the value of the metric callable must be a number"):
+        energy(shapes.curve("gauss"), lambda s: bad)
+
+
+def test_callable_metric_minus_inf_is_refused():
+    with pytest.raises(ValueError, match=r"returned -inf .*finite number \(or \+inf to reject"):
+        energy(shapes.curve("gauss"), lambda s: -math.inf)
+    with pytest.raises(ValueError, match="-inf"):
+        kl.fair(shapes.curve("gauss"), metric=lambda s: -math.inf, t0=1.0, cooling=0.5)
+
+
+def test_tessellation_size_limit_is_a_value_error():
+    from knotlab.fairing.energy import MAX_POINTS
+
+    with pytest.raises(ValueError, match=rf"dt=1e-09 gives .* at most MAX_POINTS={MAX_POINTS}"):
+        energy(shapes.curve("wave"), dt=1e-9)
+    with pytest.raises(ValueError, match=rf"tessellation=100000 .* MAX_POINTS={MAX_POINTS}"):
+        energy(shapes.surface("gauss"), tessellation=100000)
+    with pytest.raises(TypeError, match="tessellation must be an integer"):
+        energy(shapes.surface("gauss"), tessellation=1e5)
+    with pytest.raises(ValueError, match="n_gauss must lie in"):
+        energy(shapes.curve("wave"), "length", n_gauss=10**5)
+    assert np.isfinite(energy(shapes.curve("wave"), dt=1e-3))
 
 
 # --------------------------------------------------------------------------------------------
@@ -324,7 +354,7 @@ def test_bad_input():
         energy(c, "distance")
     with pytest.raises(ValueError, match="point must be 2"):
         energy(c, "distance", point=[1, 2, 3])
-    with pytest.raises(ValueError, match="dt must be finite and > 0"):
+    with pytest.raises(ValueError, match="dt must be > 0"):
         energy(c, dt=0.0)
     with pytest.raises(ValueError, match="tessellation"):
         energy(s, tessellation=-1)
@@ -335,3 +365,90 @@ def test_bad_input():
     for surface_metric in SURFACE_METRICS:
         kw = {"point": [0, 0, 0]} if surface_metric == "distance" else {}
         assert np.isfinite(energy(s, surface_metric, **kw))
+
+
+# --------------------------------------------------------------------------------------------
+# invariance under t -> a t + b (issue 12): every metric, curves and patches, non-uniform knots
+# --------------------------------------------------------------------------------------------
+def _remap_curve(c: kl.NurbsCurve, a: float, b: float) -> kl.NurbsCurve:
+    return c.with_knots(a * np.asarray(c.knots) + b)
+
+
+def _remap_surface(s: kl.NurbsSurface, a: float, b: float, c: float, d: float) -> kl.NurbsSurface:
+    return s.with_knots(a * np.asarray(s.knots_u) + b, c * np.asarray(s.knots_v) + d)
+
+
+SCALES = st.floats(-2.0, 2.0).map(lambda e: 10.0**e)  # a in [0.01, 100], log-uniform
+SHIFTS = st.floats(-100.0, 100.0)
+
+
+def _random_curve(seed: int, degree: int, dim: int) -> kl.NurbsCurve:
+    rng = np.random.default_rng(seed)
+    n = degree + 2 + int(rng.integers(1, 6))
+    t = np.cumsum(rng.uniform(0.2, 3.0, n - degree))  # chord-length-like spans
+    knots = np.r_[np.zeros(degree + 1), t[:-1], np.full(degree + 1, t[-1])]
+    return kl.NurbsCurve(rng.normal(size=(n, dim)), rng.uniform(0.5, 2.0, n), knots, degree)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**31), degree=st.integers(1, 5), dim=st.integers(1, 3),
+       metric=st.sampled_from(METRICS), closed=st.booleans(), a=SCALES, b=SHIFTS)
+def test_curve_energies_are_invariant_under_affine_knot_maps(seed, degree, dim, metric, closed,
+                                                             a, b):
+    c = _random_curve(seed, degree, dim)
+    opts = {}
+    if metric == "curvature":
+        opts["closed"] = closed
+    if metric == "distance":
+        opts["point"] = np.random.default_rng(seed + 1).normal(size=dim)
+    e = energy(c, metric, **opts)
+    e2 = energy(_remap_curve(c, a, b), metric, **opts)
+    assert e2 == pytest.approx(e, rel=1e-9, abs=1e-12)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31), degrees=st.sampled_from([(3, 3), (2, 3), (1, 2)]),
+       metric=st.sampled_from(SURFACE_METRICS), a=SCALES, b=SHIFTS, c=SCALES, d=SHIFTS)
+def test_surface_energies_are_invariant_under_affine_knot_maps(seed, degrees, metric, a, b, c,
+                                                               d):
+    rng = np.random.default_rng(seed)
+    du, dv = degrees
+    nu, nv = du + 1 + int(rng.integers(1, 4)), dv + 1 + int(rng.integers(1, 4))
+
+    def kv(n, p):
+        t = np.cumsum(rng.uniform(0.3, 2.0, n - p))
+        return np.r_[np.zeros(p + 1), t[:-1], np.full(p + 1, t[-1])]
+
+    X, Y = np.meshgrid(np.arange(nu, dtype=float), np.arange(nv, dtype=float), indexing="ij")
+    P = np.stack([X, Y, rng.normal(0, 0.7, X.shape)], -1)
+    s = kl.NurbsSurface(P, rng.uniform(0.5, 2.0, (nu, nv)), kv(nu, du), kv(nv, dv), du, dv)
+    centre = np.array([nu / 2, nv / 2, 0.0])
+    opts = {"point": rng.normal(size=3) + centre} if metric == "distance" else {}
+    opts.update({"tessellation": 3} if metric in ("curvature", "distance") else {})
+    e = energy(s, metric, **opts)
+    e2 = energy(_remap_surface(s, a, b, c, d), metric, **opts)
+    assert e2 == pytest.approx(e, rel=1e-9, abs=1e-12)
+
+
+def test_the_issues_remapped_wave():
+    # issue 12's table: on main x0.01 gave 0.0, x100 412.02, /6 271.43, x2.5+7 408.26
+    wave = shapes.curve("wave")
+    e = energy(wave)
+    assert e == pytest.approx(400.5763778715848, rel=1e-12)  # the unit-knot value is kept
+    for a, b in ((0.01, 0.0), (100.0, 0.0), (1 / 6, 0.0), (2.5, 7.0)):
+        assert energy(_remap_curve(wave, a, b)) == pytest.approx(e, rel=1e-9)
+
+
+def test_normalised_integrals_keep_their_unit_knot_values():
+    # on unit-spaced knots h = 1: the normalised integrals are the plain ones
+    c = shapes.curve("wave")
+    assert energy(c, "approx_length") == pytest.approx(ref_curve_integral(c, "approx_length"),
+                                                       rel=1e-12)
+    assert energy(c, "approx_curvature") == pytest.approx(
+        ref_curve_integral(c, "approx_curvature"), rel=1e-12)
+    # and scale as h, h**3 in the raw parameter
+    g = _remap_curve(c, 3.0, 1.0)
+    assert ref_curve_integral(g, "approx_length") * 3.0 == pytest.approx(
+        energy(g, "approx_length"), rel=1e-12)
+    assert ref_curve_integral(g, "approx_curvature") * 27.0 == pytest.approx(
+        energy(g, "approx_curvature"), rel=1e-12)

@@ -51,6 +51,11 @@ class Constant:
         return np.full(max(0, stop - start), self.t)
 
 
+def regular(states):
+    """The states every ``every`` steps and the last (no time-driven progress states)."""
+    return [s for s in states if not s.progress]
+
+
 def _samples(problem, sampler, t, steps, rng, burn=200):
     """Walker positions of every step after ``burn``; (n, ndim)."""
     sched = Constant(t, 10**9)
@@ -109,9 +114,9 @@ def test_same_seed_same_states():
     problem = Quadratic(3, c=0.5, a=1.0, lower=0.0, upper=1.0)
     sched = GeometricCooling(1.0, 0.99, 1e-3)
     s = EnsembleSampler(moves=[("de", 0.8), ("desnooker", 0.2)])
-    a = list(s.states(problem, sched, rng=7, every=10))
-    b = list(s.states(problem, sched, rng=np.random.default_rng(7), every=10))
-    c = list(s.states(problem, sched, rng=8, every=10))
+    a = regular(s.states(problem, sched, rng=7, every=10))
+    b = regular(s.states(problem, sched, rng=np.random.default_rng(7), every=10))
+    c = regular(s.states(problem, sched, rng=8, every=10))
     assert len(a) == len(b)
     for x, y in zip(a, b, strict=True):
         assert np.array_equal(x.walkers, y.walkers)
@@ -132,7 +137,7 @@ def test_counts_schedule_and_best():
     s = EnsembleSampler()
     w = s.walkers_for(4)
     assert w == 8
-    states = list(s.states(problem, sched, rng=0, every=7))
+    states = regular(s.states(problem, sched, rng=0, every=7))
     last = states[-1]
     assert all(isinstance(st, EnsembleState) and isinstance(st, State) for st in states)
     # one iteration = one ensemble step = n_walkers proposals, plus the initial ensemble
@@ -146,7 +151,7 @@ def test_counts_schedule_and_best():
     assert temps[-1] == pytest.approx(sched.temperatures(w * (last.iteration - 1), 10**9)[0])
     best = [st.best_energy for st in states]
     assert best == sorted(best, reverse=True)
-    assert last.best_energy == pytest.approx(problem.energy(last.best_knots), rel=1e-12)
+    assert last.best_energy == pytest.approx(problem.energy(last.best_free_knots), rel=1e-12)
     assert last.best_energy <= last.energy <= last.mean_energy
     assert last.best_energy < 1e-3  # annealed to the minimum
     assert all(0 <= st.acceptance <= 1 for st in states)
@@ -161,7 +166,7 @@ def test_max_evaluations_and_step_unit():
     sched = GeometricCooling(1.0, 0.99, 1e-3)
     states = list(EnsembleSampler(schedule_unit="step").states(problem, sched, rng=0, every=500))
     assert states[-1].iteration == sched.n_iterations
-    assert len(states) == 2
+    assert len([s for s in states if not s.progress]) == 2
 
 
 def test_autocorr_time():
@@ -194,12 +199,12 @@ def test_fairing_problem_bounds_and_order():
     sched = GeometricCooling(5.0, 0.99, 1e-2)
     states = list(EnsembleSampler(init_scale=1.0).states(problem, sched, rng=2, every=5))
     for st in states:
-        for x in np.vstack([st.walkers, st.best_knots]):
+        for x in np.vstack([st.walkers, st.best_free_knots]):
             assert np.all(x >= problem.lower) and np.all(x <= problem.upper)
             assert np.all(np.diff(np.r_[0.0, x, 6.0]) > 0)
             assert problem.in_bounds(x)
     last = states[-1]
-    assert last.best_energy == problem.energy(last.best_knots)
+    assert last.best_energy == problem.energy(last.best_free_knots)
     assert last.best_energy < problem.energy(problem.x0)
 
 
@@ -279,7 +284,7 @@ def test_fair_with_emcee(name):
     assert res.n_evaluations == w * (res.n_iterations + 1)
     # the same seed gives the same result through fair(); a sampler object works too
     again = kl.fair(shape, sampler=EnsembleSampler(), cooling=0.99, rng=11, every=5)
-    assert np.array_equal(again.knots, res.knots) and again.energy == res.energy
+    assert np.array_equal(again.free_knots, res.free_knots) and again.energy == res.energy
 
 
 @pytest.fixture(scope="module")

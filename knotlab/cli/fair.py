@@ -81,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
             "shape": name, "kind": kind, "metric": args.metric,
             "initial_energy": res.initial_energy, "energy": res.energy,
             "iterations": res.n_iterations, "evaluations": res.n_evaluations,
-            "knots": res.knots, "initial_knots": res.initial_knots, "t0": res.t0,
+            "knots": res.free_knots, "initial_knots": res.initial_free_knots, "t0": res.t0,
             "initial_acceptance": res.initial_acceptance, "seconds": res.seconds,
         })
         return 0
@@ -91,8 +91,8 @@ def run(args: argparse.Namespace) -> int:
         ("change", f"{-100 * res.improvement:+.2f} %"), ("iterations", str(res.n_iterations)),
         ("evaluations", str(res.n_evaluations)), ("t0", f"{res.t0:.4g}"),
         ("initial acceptance", f"{res.initial_acceptance:.2f}"),
-        ("initial knots", np.array2string(res.initial_knots, precision=4, separator=", ")),
-        ("knots", np.array2string(res.knots, precision=4, separator=", ")),
+        ("initial knots", np.array2string(res.initial_free_knots, precision=4, separator=", ")),
+        ("knots", np.array2string(res.free_knots, precision=4, separator=", ")),
         ("seconds", f"{res.seconds:.3f}"),
     ]
     width = max(len(k) for k, _ in rows)

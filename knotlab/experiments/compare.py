@@ -146,6 +146,8 @@ def _run(sampler, problem, schedule, seed, every, k, budget):
     states = []
     start = time.perf_counter()
     for st in sampler.states(problem, schedule, rng, every, k):
+        if getattr(st, "progress", False):  # a time-driven extra state: not a trace point
+            continue
         if st.n_evaluations > budget:
             break
         states.append(st)

@@ -1,6 +1,6 @@
 """Metropolis simulated annealing over the free knots (sections 4-5 of the fairing paper).
 
-* :class:`State` -- what the generators yield.
+* :class:`State` -- what the samplers yield.
 * :class:`GeometricCooling` -- the schedule ``T_i = t0 * factor**i`` while ``T_i >= t_min``.
 * :func:`auto_temperature` -- ``t0`` for a target initial acceptance of uphill moves.
 * :class:`Metropolis` -- the sampler; ``states(problem, schedule, rng, every, k)`` is a generator.
@@ -10,31 +10,51 @@ cooling that is enough, as the paper says; its "5-10 times the number of knots" 
 ``sweeps=5 * n``). Only ``k * T`` enters the acceptance ``exp(-dE / (k T))``, so ``k`` and the
 temperature scale are interchangeable; ``k`` is kept for the paper's notation.
 
-Reproducibility
----------------
-The uniforms for each chunk of ``every`` iterations are drawn from the ``numpy`` Generator in
-Python (``rng.random((every * sweeps, n_columns))``) and handed to one compiled call that runs
-the chunk; nothing uses numba's global RNG. The same seed gives the same states bit for bit, and
-a callable energy runs the same algorithm in a Python loop on the same draws.
+Cost
+----
+A single-knot move is evaluated incrementally: only the part of the curve or patch that the
+knot's ``2 * degree`` spans cover is recomputed (:mod:`knotlab.fairing._metric`), so an iteration
+costs about the same on a 7-point and on a 400-point curve. The running energy is
+resynchronised with the stored contributions every :data:`RESYNC` proposals.
+
+Reproducibility and responsiveness
+----------------------------------
+The uniforms for each compiled call are drawn from the ``numpy`` Generator in Python
+(``rng.random((n * sweeps, n_columns))`` for ``n`` iterations) and handed to the compiled
+chunk; nothing uses numba's global RNG. The Generator gives the same numbers whether a block of
+rows is drawn at once or in pieces, and a chunk carries its whole state, so a run does not depend
+on how it is cut into calls: calls are sized by time (about :data:`CHUNK_SECONDS` each), and a
+state is yielded every ``every`` iterations **and** whenever ``yield_seconds`` (default 0.2 s) of
+work passed since the last one (those extra states have ``progress=True``), whatever the size
+of the shape. The same seed gives the same states at every ``every`` iterations and the same
+result, bit for bit, on a fast or a loaded machine. A callable energy runs the same algorithm in
+a Python loop on the same draws.
 """
 
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.optimize import brentq
 
-from . import _kernels as FK
+from .. import _checks
+from ._kernels import Chunk, anneal_all, anneal_single, full_energy
 from .energy import call_user
-from .problem import FairingProblem, private_copy
+from .problem import FairingProblem
 
-__all__ = ["GeometricCooling", "Metropolis", "State", "auto_temperature"]
+__all__ = ["MAX_ITERATIONS", "GeometricCooling", "Metropolis", "State", "auto_temperature"]
 
 MOVES = ("single", "all")
+#: Default maximum length of a cooling schedule (iterations); see :class:`GeometricCooling`.
+MAX_ITERATIONS = 10_000_000
+#: Proposals between two resynchronisations of the running energy (counted over the run).
+RESYNC = 1024
+#: Target wall time of one compiled call (the calls are sized by time, the result is not).
+CHUNK_SECONDS = 0.05
 
 
 @dataclass(frozen=True)
@@ -52,13 +72,17 @@ class State:
     best_energy : float
         Lowest energy seen so far.
     acceptance : float
-        Fraction of proposals accepted since the previous state (NaN if none were made).
-    knots : ndarray, shape (n,)
+        Fraction of proposals accepted since the previous regular state (every ``every``
+        iterations); NaN if none were made.
+    free_knots : ndarray, shape (n,)
         Current free knots.
-    best_knots : ndarray, shape (n,)
+    best_free_knots : ndarray, shape (n,)
         Free knots of ``best_energy``.
     n_evaluations : int
         Energy evaluations so far (including the initial one).
+    progress : bool
+        True for an extra state yielded because ``yield_seconds`` of work passed (its
+        iteration is not a multiple of ``every``); such states are not trace points.
     """
 
     iteration: int
@@ -66,15 +90,10 @@ class State:
     energy: float
     best_energy: float
     acceptance: float
-    knots: np.ndarray
-    best_knots: np.ndarray
+    free_knots: np.ndarray
+    best_free_knots: np.ndarray
     n_evaluations: int
-
-
-def _number(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise TypeError(f"{name} must be a number, got {value!r}")
-    return float(value)
+    progress: bool = False
 
 
 class GeometricCooling:
@@ -89,6 +108,10 @@ class GeometricCooling:
     t_min : float, optional
         Stop once ``T < t_min``; ``0 < t_min < t0``. Default ``t0 * 1e-4`` (about 9200
         iterations at 0.999, the paper's order of magnitude).
+    max_iterations : int, optional
+        Refuse a schedule longer than this (default :data:`MAX_ITERATIONS`, ten million), so
+        that a cooling factor such as ``0.9999999999999999`` (8e16 iterations) is an error
+        rather than a run that never ends.
 
     Attributes
     ----------
@@ -96,18 +119,30 @@ class GeometricCooling:
         Number of temperature steps.
     """
 
-    def __init__(self, t0: float, factor: float = 0.999, t_min: float | None = None) -> None:
-        t0 = _number("t0", t0)
-        if not np.isfinite(t0) or t0 <= 0:
-            raise ValueError(f"t0 must be finite and > 0, got {t0!r}")
-        factor = _number("cooling factor", factor)
-        if not 0.0 < factor < 1.0:
-            raise ValueError(f"cooling factor must lie in (0, 1), got {factor!r}")
-        t_min = t0 * 1e-4 if t_min is None else _number("t_min", t_min)
+    def __init__(self, t0: float, factor: float = 0.999, t_min: float | None = None,
+                 max_iterations: int = MAX_ITERATIONS) -> None:
+        t0 = _checks.positive("t0", t0)
+        factor = _checks.unit_interval("cooling factor", factor)
+        max_iterations = _checks.positive_integer("max_iterations", max_iterations)
+        if t_min is None:
+            t_min = t0 * 1e-4
+            if t_min == 0.0:
+                raise ValueError(f"t0={t0!r} is too small: the default t_min = t0 * 1e-4 "
+                                 "underflows to 0; pass a larger t0")
+        else:
+            t_min = _checks.number("t_min", t_min)
         if not 0.0 < t_min < t0:
             raise ValueError(f"t_min must satisfy 0 < t_min < t0={t0!r}, got t_min={t_min!r}")
+        planned = (math.log(t_min) - math.log(t0)) / math.log(factor) + 1.0
+        if planned > max_iterations:
+            raise ValueError(
+                f"the schedule from t0={t0:g} to t_min={t_min:g} at cooling {factor!r} has "
+                f"{planned:.3g} iterations, more than max_iterations={max_iterations} (the "
+                f"default is {MAX_ITERATIONS}); cool faster, raise t_min or max_iterations"
+            )
         self.t0, self.factor, self.t_min = t0, factor, t_min
-        n = math.floor(math.log(t_min / t0) / math.log(factor)) + 1
+        self.max_iterations = max_iterations
+        n = max(1, math.floor(planned))
         while n > 1 and self._t(n - 1) < t_min:
             n -= 1
         while self._t(n) >= t_min:
@@ -127,8 +162,46 @@ class GeometricCooling:
                 f"t_min={self.t_min!r}, n_iterations={self.n_iterations})")
 
 
-def _default_step(problem: FairingProblem, step: float | None) -> float:
-    return 0.5 * problem.bound if step is None else step
+def _steps(problem: FairingProblem, step: float | None) -> np.ndarray:
+    """Per free knot the half-width of a move: ``step`` (default ``bound / 2``) times the mean
+    of its neighbouring spans (``problem.spans``, 1 on unit-spaced knots)."""
+    s = 0.5 * problem.bound if step is None else step
+    return np.ascontiguousarray(s * np.asarray(problem.spans, dtype=float))
+
+
+def _start(problem: FairingProblem) -> tuple[Any, float]:
+    """The private record with its caches filled (None for Python energies) and the energy of
+    ``x0``; a ``ValueError`` if that energy is not finite."""
+    if problem.compiled:
+        M = problem.record()
+        e = float(full_energy(M))
+    else:
+        M = None
+        e = problem.energy(problem.x0)
+    if not math.isfinite(e):
+        raise ValueError(f"the energy at the starting knots {problem.x0.tolist()} is {e}; it "
+                         "must be finite there (inf marks rejected knots)")
+    return M, e
+
+
+def _single_deltas(problem: FairingProblem, M: Any, e0: float, idx: np.ndarray,
+                   vs: np.ndarray) -> np.ndarray:
+    """Energy changes of the single-knot moves ``x0[idx[r]] -> vs[r]`` (``inf`` where
+    infeasible), by full evaluations of the record ``M`` of ``x0`` (no kernel beyond
+    :func:`full_energy` is compiled for them)."""
+    x0 = problem.x0
+    vector, index = problem.knot_slot(M)
+    out = np.empty(idx.shape[0])
+    for r, (j, v) in enumerate(zip(idx.tolist(), vs.tolist(), strict=True)):
+        x = x0.copy()
+        x[j] = v
+        if not problem.in_bounds(x):
+            out[r] = math.inf
+            continue
+        vector(j)[index(j)] = v
+        out[r] = float(full_energy(M)) - e0
+        vector(j)[index(j)] = x0[j]
+    return out
 
 
 def auto_temperature(problem: FairingProblem, rng: Any = None, target: float = 0.8,
@@ -144,25 +217,35 @@ def auto_temperature(problem: FairingProblem, rng: Any = None, target: float = 0
     -------
     float
         ``t0``; if no proposal goes uphill, ``1.0 / k``.
+
+    Raises
+    ------
+    ValueError
+        If the energy at ``x0`` is not finite, or NaN for a proposal.
     """
+    from scipy.optimize import brentq
+
     rng = np.random.default_rng(rng)
-    target = _number("target", target)
-    if not 0.0 < target < 1.0:
-        raise ValueError(f"target must lie in (0, 1), got {target!r}")
-    k = _check_k(k)
-    if move not in MOVES:
-        raise ValueError(f"unknown move {move!r}; valid moves: {', '.join(MOVES)}")
-    step = _default_step(problem, step)
+    target = _checks.unit_interval("target", target)
+    k = _checks.positive("k", k)
+    move = _checks.choice("move", move, MOVES)
+    n_samples = _checks.positive_integer("n_samples", n_samples)
+    steps = _steps(problem, step)
     n = problem.ndim
     x0 = np.array(problem.x0)
-    X = np.repeat(x0[None, :], n_samples, axis=0)
+    M, e0 = _start(problem)
     if move == "single":
         idx = rng.integers(0, n, n_samples)
-        X[np.arange(n_samples), idx] += step * (2.0 * rng.random(n_samples) - 1.0)
+        vs = x0[idx] + steps[idx] * (2.0 * rng.random(n_samples) - 1.0)
+        if M is not None:  # full evaluations on one record, one knot moved and put back
+            de = _single_deltas(problem, M, e0, idx, vs)
+        else:
+            X = np.repeat(x0[None, :], n_samples, axis=0)
+            X[np.arange(n_samples), idx] = vs
+            de = problem.energy_batch(X) - e0
     else:
-        X += step * (2.0 * rng.random((n_samples, n)) - 1.0)
-    e0 = problem.energy(x0)
-    de = problem.energy_batch(X) - e0
+        X = x0 + steps * (2.0 * rng.random((n_samples, n)) - 1.0)
+        de = problem.energy_batch(X) - e0
     if np.isnan(de).any():
         raise ValueError("the energy returned NaN while choosing t0")
     up = de[np.isfinite(de) & (de > 0)]
@@ -176,13 +259,6 @@ def auto_temperature(problem: FairingProblem, rng: Any = None, target: float = 0
     return float(math.exp(brentq(gap, lo, hi, xtol=1e-10)))
 
 
-def _check_k(k: Any) -> float:
-    k = _number("k", k)
-    if not np.isfinite(k) or k <= 0:
-        raise ValueError(f"k must be finite and > 0, got {k!r}")
-    return k
-
-
 class Metropolis:
     """Metropolis sampling with a cooling schedule: the paper's simulated annealing.
 
@@ -190,11 +266,14 @@ class Metropolis:
     ----------
     move : {"single", "all"}, optional
         ``"single"`` (default, the paper's): each step perturbs one knot chosen uniformly at
-        random; ``"all"``: each step perturbs every knot (of the active block) at once.
+        random (evaluated incrementally); ``"all"``: each step perturbs every knot (of the
+        active block) at once (a full evaluation).
     sweeps : int, optional
         Metropolis steps per temperature (default 1).
     step : float, optional
-        A perturbation is uniform in ``[-step, step]`` (knot units); default ``bound / 2``.
+        A perturbation of knot ``i`` is uniform in ``[-step * s_i, step * s_i]`` with ``s_i``
+        the mean of its two neighbouring knot spans (``FairingProblem.spans``, 1 on unit-spaced
+        knots, where ``step`` is in knot units as in the paper); default ``bound / 2``.
         Proposals outside the feasible set are rejected without an energy evaluation.
     blocks : None, "uv", int or sequence of index sequences, optional
         Subspace annealing (the paper's future work): only one block of knots moves at a
@@ -207,27 +286,22 @@ class Metropolis:
     compiled : bool, optional
         False runs the reference Python loop on the same draws even for a built-in metric
         (slow; for tests). A callable metric always runs in Python.
+    yield_seconds : float, optional
+        Besides every ``every`` iterations, yield a state whenever this much work passed since
+        the previous one (default 0.2 s), so a consumer can stop a run on any shape quickly;
+        0 yields after every compiled call. The results do not depend on it.
     """
 
     def __init__(self, move: str = "single", sweeps: int = 1, step: float | None = None,
-                 blocks: Any = None, block_iterations: int = 50, compiled: bool = True) -> None:
-        if move not in MOVES:
-            raise ValueError(f"unknown move {move!r}; valid moves: {', '.join(MOVES)}")
-        if isinstance(sweeps, bool) or not isinstance(sweeps, int | np.integer) or sweeps < 1:
-            raise ValueError(f"sweeps must be an integer >= 1, got {sweeps!r}")
-        if step is not None:
-            step = _number("step", step)
-            if not np.isfinite(step) or step <= 0:
-                raise ValueError(f"step must be finite and > 0, got {step!r}")
-        if (isinstance(block_iterations, bool) or not isinstance(block_iterations, int | np.integer)
-                or block_iterations < 1):
-            raise ValueError(f"block_iterations must be an integer >= 1, got {block_iterations!r}")
-        self.move = move
-        self.sweeps = int(sweeps)
-        self.step = step
+                 blocks: Any = None, block_iterations: int = 50, compiled: bool = True,
+                 yield_seconds: float = 0.2) -> None:
+        self.move = _checks.choice("move", move, MOVES)
+        self.sweeps = _checks.positive_integer("sweeps", sweeps)
+        self.step = None if step is None else _checks.positive("step", step)
         self.blocks = blocks
-        self.block_iterations = int(block_iterations)
-        self.compiled = bool(compiled)
+        self.block_iterations = _checks.positive_integer("block_iterations", block_iterations)
+        self.compiled = _checks.boolean("compiled", compiled)
+        self.yield_seconds = _checks.number("yield_seconds", yield_seconds, low=0.0)
 
     def __repr__(self) -> str:
         return (f"Metropolis(move={self.move!r}, sweeps={self.sweeps}, step={self.step!r}, "
@@ -245,12 +319,13 @@ class Metropolis:
             nu = problem.n_free_u
             groups = [range(nu), range(nu, n)] if 0 < nu < n else [range(n)]
         elif isinstance(b, int | np.integer) and not isinstance(b, bool):
-            if b < 1:
-                raise ValueError(f"blocks (window width) must be >= 1, got {b!r}")
-            groups = [range(i, min(i + int(b), n)) for i in range(0, n, int(b))]
+            w = _checks.positive_integer("blocks (window width)", b)
+            groups = [range(i, min(i + w, n)) for i in range(0, n, w)]
         else:
             groups = [list(g) for g in b]
-            flat = [int(i) for g in groups for i in g]
+            flat = [i for g in groups for i in g]
+            if any(not isinstance(i, int | np.integer) or isinstance(i, bool) for i in flat):
+                raise TypeError(f"blocks must hold integer indices, got {b!r}")
             if (not groups or any(len(g) == 0 for g in groups)
                     or any(not 0 <= i < n for i in flat)):
                 raise ValueError(
@@ -262,7 +337,9 @@ class Metropolis:
     def states(self, problem: FairingProblem, schedule: GeometricCooling, rng: Any = None,
                every: int = 100, k: float = 1.0) -> Iterator[State]:
         """Anneal ``problem`` along ``schedule``; yield a :class:`State` every ``every``
-        iterations and once at the end.
+        iterations, once at the end, and whenever ``yield_seconds`` of work passed.
+
+        The arguments are checked here, before the first ``next``.
 
         Parameters
         ----------
@@ -271,74 +348,96 @@ class Metropolis:
             Any object with ``n_iterations`` and ``temperatures(start, stop)``.
         rng : numpy.random.Generator, int or None
         every : int, optional
-            Iterations per yielded state (and per compiled chunk), default 100.
+            Iterations per regular state (a trace point), default 100.
         k : float, optional
             Boltzmann constant; only ``k * T`` matters.
 
         Raises
         ------
         ValueError
-            If the energy is NaN at the start or for a proposal.
+            If the energy is not finite at the start, or NaN for a proposal (at ``next``).
         """
         rng = np.random.default_rng(rng)
-        if isinstance(every, bool) or not isinstance(every, int | np.integer) or every < 1:
-            raise ValueError(f"every must be an integer >= 1, got {every!r}")
-        k = _check_k(k)
-        step = _default_step(problem, self.step)
-        members, offsets = self._blocks(problem)
-        n = problem.ndim
+        every = _checks.positive_integer("every", every)
+        k = _checks.positive("k", k)
+        blocks = self._blocks(problem)
         x = np.array(problem.x0, dtype=float)
         if not problem.in_bounds(x):
             raise ValueError(
                 "the starting knots must be strictly increasing inside the domain, "
                 f"got {x.tolist()}"
             )
-        e = problem.energy(x)
-        if math.isnan(e):
-            raise ValueError(f"the energy is NaN at the starting knots {x.tolist()}")
+        M, e = _start(problem)
+        return self._run(problem, schedule, rng, every, k, blocks, M, x, e)
+
+    def _run(self, problem, schedule, rng, every, k, blocks, M, x, e) -> Iterator[State]:
+        members, offsets = blocks
+        steps = _steps(problem, self.step)
         best_x = x.copy()
         best_e = e
         n_eval = 1
         move_all = self.move == "all"
-        ncol = (n + 1) if move_all else 3
-        P = private_copy(problem._P)
+        ncol = (problem.ndim + 1) if move_all else 3
+        compiled = M is not None and self.compiled
+        args = problem.kernel_args()
         total = schedule.n_iterations
+        target = min(CHUNK_SECONDS, self.yield_seconds / 4)
+        chunk = 1
         done = 0
+        n_acc = n_prop = 0
+        resumed = time.perf_counter()
         while done < total:
-            temps = np.ascontiguousarray(schedule.temperatures(done, done + every), dtype=float)
-            draws = rng.random((temps.shape[0] * self.sweeps, ncol))
-            if problem.compiled and self.compiled:
-                e, best_e, n_acc, n_prop, ne, status = FK.anneal_chunk(
-                    P, x, e, best_x, best_e, problem.lower, problem.upper, temps, k, draws,
-                    self.sweeps, move_all, step, members, offsets, done, self.block_iterations)
-                if status:
-                    raise ValueError("the energy returned NaN during annealing")
+            stop = min(total, (done // every + 1) * every)
+            n = min(chunk, stop - done)
+            temps = np.ascontiguousarray(schedule.temperatures(done, done + n), dtype=float)
+            n = temps.shape[0]
+            draws = rng.random((n * self.sweeps, ncol))
+            t = time.perf_counter()
+            if compiled and move_all:
+                r = anneal_all(M, x, e, best_x, best_e, *args, temps, k, draws, self.sweeps,
+                               steps, members, offsets, done, self.block_iterations)
+            elif compiled:
+                r = anneal_single(M, x, e, best_x, best_e, *args, temps, k, draws, self.sweeps,
+                                  steps, members, offsets, done, self.block_iterations, RESYNC)
             else:
-                e, best_e, n_acc, n_prop, ne = _python_chunk(
-                    problem, P, x, e, best_x, best_e, temps, k, draws, self.sweeps, move_all,
-                    step, members, offsets, done, self.block_iterations)
-            n_eval += int(ne)
-            done += temps.shape[0]
-            yield State(
-                iteration=done,
-                temperature=float(temps[-1]),
-                energy=float(e),
-                best_energy=float(best_e),
-                acceptance=float(n_acc / n_prop) if n_prop else float("nan"),
-                knots=x.copy(),
-                best_knots=best_x.copy(),
-                n_evaluations=n_eval,
-            )
+                r = _python_chunk(problem, x, e, best_x, best_e, temps, k, draws, self.sweeps,
+                                  move_all, steps, members, offsets, done,
+                                  self.block_iterations)
+            elapsed = time.perf_counter() - t
+            if r.status:
+                raise ValueError("the energy returned NaN during annealing")
+            e, best_e = float(r.energy), float(r.best_energy)
+            n_acc += int(r.n_accepted)
+            n_prop += int(r.n_proposed)
+            n_eval += int(r.n_evaluations)
+            done += n
+            rate = elapsed / n
+            chunk = max(1, min(2 * chunk, int(target / rate) if rate > 0 else 2 * chunk))
+            regular = done == stop
+            if regular or time.perf_counter() - resumed >= self.yield_seconds:
+                yield State(
+                    iteration=done,
+                    temperature=float(temps[-1]),
+                    energy=e,
+                    best_energy=best_e,
+                    acceptance=n_acc / n_prop if n_prop else math.nan,
+                    free_knots=x.copy(),
+                    best_free_knots=best_x.copy(),
+                    n_evaluations=n_eval,
+                    progress=not regular,
+                )
+                if regular:
+                    n_acc = n_prop = 0
+                resumed = time.perf_counter()
 
 
-def _python_chunk(problem, P, x, e, best_x, best_e, temps, kb, draws, sweeps, move_all, step,
+def _python_chunk(problem, x, e, best_x, best_e, temps, kb, draws, sweeps, move_all, steps,
                   members, offsets, it0, block_iterations):
-    """The reference implementation of :func:`knotlab.fairing._kernels.anneal_chunk` in Python.
+    """The reference implementation of the compiled chunks in Python, on the same draws.
 
-    Same draws, same decisions; the energy is ``problem.metric`` on :meth:`shape_at`.
+    The energy is a full evaluation (``problem.energy``, or the user's metric on
+    :meth:`~knotlab.fairing.problem.FairingProblem.shape_at`).
     """
-    n = x.shape[0]
-    xn = np.empty(n)
     n_blocks = offsets.shape[0] - 1
     acc_col = draws.shape[1] - 1
     n_acc = n_prop = n_eval = 0
@@ -346,20 +445,28 @@ def _python_chunk(problem, P, x, e, best_x, best_e, temps, kb, draws, sweeps, mo
     for it in range(temps.shape[0]):
         kt = kb * temps[it]
         blk = ((it0 + it) // block_iterations) % n_blocks
+        lo, hi = offsets[blk], offsets[blk + 1]
         for _ in range(sweeps):
             d = draws[row]
             row += 1
             n_prop += 1
-            FK.propose.py_func(x, xn, d, move_all, step, members, offsets, blk)
-            if not FK.feasible(P, xn, problem.lower, problem.upper):
+            xn = x.copy()
+            if move_all:
+                for q in range(lo, hi):
+                    j = members[q]
+                    xn[j] = x[j] + steps[j] * (2.0 * d[j] - 1.0)
+            else:
+                j = members[lo + min(int(d[0] * (hi - lo)), hi - lo - 1)]
+                xn[j] = x[j] + steps[j] * (2.0 * d[1] - 1.0)
+            if not problem.in_bounds(xn):
                 continue
             if problem.compiled:
                 en = problem.energy(xn)
             else:
                 en = call_user(problem.metric, problem.shape_at(xn))
             n_eval += 1
-            if math.isnan(en):  # as anneal_chunk (a user metric's NaN raised in call_user)
-                raise ValueError("the energy returned NaN during annealing")
+            if math.isnan(en):
+                return Chunk(e, best_e, n_acc, n_prop, n_eval, 1)
             de = en - e
             if de <= 0.0 or d[acc_col] < math.exp(-de / kt):
                 x[:] = xn
@@ -368,4 +475,4 @@ def _python_chunk(problem, P, x, e, best_x, best_e, temps, kb, draws, sweeps, mo
                 if en < best_e:
                     best_e = en
                     best_x[:] = xn
-    return e, best_e, n_acc, n_prop, n_eval
+    return Chunk(e, best_e, n_acc, n_prop, n_eval, 0)

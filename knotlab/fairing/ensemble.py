@@ -35,16 +35,20 @@ choice for the comparison.
 
 Reported values
 ---------------
-``energy`` / ``knots`` in each yielded :class:`EnsembleState` are the lowest-energy walker of the
-current ensemble; ``best_energy`` / ``best_knots`` the lowest energy of every point evaluated so
-far (for Metropolis these coincide with the best accepted state, since a downhill proposal is
-always accepted; an ensemble move may reject a downhill proposal, and its energy still counts).
-``acceptance`` is emcee's acceptance fraction over the steps since the previous yield,
+``energy`` / ``free_knots`` in each yielded :class:`EnsembleState` are the lowest-energy walker of
+the current ensemble; ``best_energy`` / ``best_free_knots`` the lowest energy of every point
+evaluated so far (for Metropolis these coincide with the best accepted state, since a downhill
+proposal is always accepted; an ensemble move may reject a downhill proposal, and its energy
+still counts).
+``acceptance`` is emcee's acceptance fraction over the steps since the previous regular state,
 ``autocorr_time`` the integrated autocorrelation time (in steps, maximum over the knots) of the
 walkers over the same steps, computed as :func:`emcee.autocorr.integrated_time` does but without
 its chain-length warning. Under annealing the chain is not stationary and a block of ``every``
 steps is short, so read it as a mixing indicator; it is ``nan`` for blocks shorter than
-10 steps or when the walkers do not move. ``every`` counts ensemble steps.
+10 steps or when the walkers do not move. ``every`` counts ensemble steps. Besides every
+``every`` steps, a state is yielded whenever ``yield_seconds`` (default 0.2 s) of work passed
+since the last one (``progress=True``, between two stages; one ensemble step is the smallest
+piece of work, so on a huge shape the wait is one step); such states change nothing in the run.
 
 Moves and cost
 --------------
@@ -62,6 +66,7 @@ same states bit for bit.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -69,6 +74,7 @@ from typing import Any
 import emcee
 import numpy as np
 
+from .. import _checks
 from .anneal import State
 
 __all__ = [
@@ -293,6 +299,8 @@ class EnsembleSampler:
         What one tick of the cooling schedule is; see the module notes.
     max_evaluations : int, optional
         Stop before exceeding this many energy evaluations.
+    yield_seconds : float, optional
+        Also yield a state whenever this much work passed since the last one (default 0.2 s).
     """
 
     def __init__(
@@ -305,28 +313,25 @@ class EnsembleSampler:
         vectorize: bool = True,
         schedule_unit: str = "evaluation",
         max_evaluations: int | None = None,
+        yield_seconds: float = 0.2,
     ) -> None:
         if n_walkers is not None:
-            n_walkers = _positive_int(n_walkers, "n_walkers")
+            n_walkers = _checks.positive_integer("n_walkers", n_walkers)
             if n_walkers < 2 or n_walkers % 2:
                 raise ValueError(f"n_walkers must be an even number >= 2; got {n_walkers}")
         make_moves(moves)  # validate now, build fresh objects per run
-        init_scale = float(init_scale)
-        if not (0 < init_scale <= 1):
-            raise ValueError(f"init_scale must be in (0, 1]; got {init_scale}")
-        if schedule_unit not in _SCHEDULE_UNITS:
-            raise ValueError(
-                f"schedule_unit must be one of {_SCHEDULE_UNITS}; got {schedule_unit!r}"
-            )
         self.n_walkers = n_walkers
         self.moves = moves
-        self.init_scale = init_scale
-        self.stage_steps = _positive_int(stage_steps, "stage_steps")
-        self.vectorize = bool(vectorize)
-        self.schedule_unit = schedule_unit
+        self.init_scale = _checks.number("init_scale", init_scale, low=0.0, high=1.0,
+                                         low_open=True)
+        self.stage_steps = _checks.positive_integer("stage_steps", stage_steps)
+        self.vectorize = _checks.boolean("vectorize", vectorize)
+        self.schedule_unit = _checks.choice("schedule_unit", schedule_unit, _SCHEDULE_UNITS)
         self.max_evaluations = (
-            None if max_evaluations is None else _positive_int(max_evaluations, "max_evaluations")
+            None if max_evaluations is None
+            else _checks.positive_integer("max_evaluations", max_evaluations)
         )
+        self.yield_seconds = _checks.number("yield_seconds", yield_seconds, low=0.0)
 
     def __repr__(self) -> str:
         return (
@@ -395,23 +400,25 @@ class EnsembleSampler:
         Yields
         ------
         EnsembleState
+
+        The arguments are checked here, before the first ``next``.
         """
         rng = np.random.default_rng(rng)
-        every = _positive_int(every, "every")
-        k = float(k)
-        if not (math.isfinite(k) and k > 0):
-            raise ValueError(f"k must be positive and finite; got {k}")
+        every = _checks.positive_integer("every", every)
+        k = _checks.positive("k", k)
         ndim = int(problem.ndim)
         if ndim < 1:
             raise ValueError(f"problem has no free knots (ndim={ndim})")
         n_walkers = self.walkers_for(ndim)
-        tick_per_step = n_walkers if self.schedule_unit == "evaluation" else 1
+        if _temperature(schedule, 0) is None:
+            raise ValueError(f"schedule has no iterations: {schedule!r}")
+        return self._run(problem, schedule, rng, every, k, ndim, n_walkers)
 
+    def _run(self, problem, schedule, rng, every, k, ndim, n_walkers) -> Iterator[EnsembleState]:
+        tick_per_step = n_walkers if self.schedule_unit == "evaluation" else 1
         p0 = self.initial_walkers(problem, n_walkers, rng)
         seed = int(rng.integers(2**32, dtype=np.uint64))
         temperature = _temperature(schedule, 0)
-        if temperature is None:
-            raise ValueError(f"schedule has no iterations: {schedule!r}")
         lp = _LogProb(problem, 1.0 / (k * temperature), self.vectorize)
         sampler = emcee.EnsembleSampler(
             n_walkers,
@@ -429,6 +436,7 @@ class EnsembleSampler:
         state = emcee.State(p0, log_prob=lp.log_prob(energies), blobs=energies)
 
         iteration = 0
+        resumed = time.perf_counter()
         while True:
             n = min(self.stage_steps, every - iteration % every)
             if self.max_evaluations is not None:
@@ -446,6 +454,10 @@ class EnsembleSampler:
             if iteration % every == 0 or temperature_next is None:
                 yield self._state(sampler, state, lp, iteration, temperature)
                 sampler.reset()
+                resumed = time.perf_counter()
+            elif time.perf_counter() - resumed >= self.yield_seconds:
+                yield self._state(sampler, state, lp, iteration, temperature, progress=True)
+                resumed = time.perf_counter()
             if temperature_next is None:
                 return
             if temperature_next != temperature:
@@ -456,7 +468,8 @@ class EnsembleSampler:
                 )
 
     @staticmethod
-    def _state(sampler: Any, state: Any, lp: _LogProb, iteration: int, temperature: float):
+    def _state(sampler: Any, state: Any, lp: _LogProb, iteration: int, temperature: float,
+               progress: bool = False):
         E = np.asarray(state.blobs, dtype=float).copy()
         coords = np.asarray(state.coords, dtype=float).copy()
         i = int(np.argmin(E))
@@ -472,19 +485,12 @@ class EnsembleSampler:
             energy=float(E[i]),
             best_energy=lp.best_energy,
             acceptance=acceptance,
-            knots=coords[i].copy(),
-            best_knots=lp.best_x.copy(),
+            free_knots=coords[i].copy(),
+            best_free_knots=lp.best_x.copy(),
             n_evaluations=lp.n_evaluations,
+            progress=progress,
             autocorr_time=tau,
             mean_energy=float(np.mean(E)),
             walkers=coords,
             walker_energies=E,
         )
-
-
-def _positive_int(value: Any, name: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise TypeError(f"{name} must be an integer; got {value!r}")
-    if value < 1:
-        raise ValueError(f"{name} must be >= 1; got {value}")
-    return int(value)

@@ -1,13 +1,20 @@
 """A fairing problem: an energy over the free (interior) knots of a curve or patch.
 
 The control points and weights are fixed; the state ``x`` holds the interior knots (for a patch:
-u-interior then v-interior, concatenated). Each knot stays within ``bound`` of its starting
-value (the shape's own interior knots, by default the unit-spaced default knot vector).
+u-interior then v-interior, concatenated), starting from the shape's own interior knots ``x0``
+(for the paper's curves the unit-spaced default knots; for a CAD curve its chord-length knots).
+
+The bound
+---------
+``bound`` is a fraction of the neighbouring knot spans: knot ``i`` stays in
+``[x0_i - bound * (x0_i - x0_{i-1}), x0_i + bound * (x0_{i+1} - x0_i)]`` (neighbours in the full
+knot vector of its direction, the domain's ends included), intersected with the domain. On
+unit-spaced knots that is the paper's ``x0 +- bound`` (default 0.5); it maps with the knots under
+``t -> a t + b``, so a remapped shape is faired exactly like the original.
 
 Knot order
 ----------
-The box is ``x0 - bound <= x <= x0 + bound``, intersected with the domain. With unit-spaced
-knots and ``bound <= 0.5`` (the paper's setting) the box alone keeps the knots in order; a
+With ``bound <= 0.5`` the boxes do not overlap and the box alone keeps the knots in order; a
 larger ``bound`` lets boxes overlap, and then **states whose knots are not strictly increasing
 (within each direction, ends included) are infeasible**: :meth:`FairingProblem.in_bounds` is
 False, :meth:`FairingProblem.energy` returns ``inf`` and the samplers reject such proposals
@@ -21,29 +28,26 @@ from typing import Any
 
 import numpy as np
 
+from .. import _checks
 from ..geometry.nurbs import NurbsCurve, NurbsSurface
-from . import _kernels as FK
-from .energy import _check_shape, call_user, check_metric, compile_problem, free_knots
+from ._kernels import energy_rows, full_energy
+from .energy import (
+    _check_shape,
+    build_record,
+    call_user,
+    check_metric,
+    copy_record,
+    domain_ends,
+    free_knots,
+)
 
 __all__ = ["FairingProblem"]
 
 
-def private_copy(P: tuple) -> tuple:
-    """The problem tuple with its own working knot vectors.
-
-    The kernels write the free knots into ``P[7]``/``P[8]`` in place; every call and every run
-    works on its own copy, so threads sharing a problem do not race.
-    """
-    return (*P[:7], P[7].copy(), P[8].copy(), *P[9:])
-
-
-def check_bound(bound: Any) -> float:
-    """``bound`` as a float; a ``TypeError``/``ValueError`` unless it is a finite number > 0."""
-    if isinstance(bound, bool) or not isinstance(bound, int | float | np.integer | np.floating):
-        raise TypeError(f"bound must be a number, got {bound!r}")
-    if not np.isfinite(bound) or bound <= 0:
-        raise ValueError(f"bound must be finite and > 0, got {bound!r}")
-    return float(bound)
+def _neighbours(knots: np.ndarray, degree: int, n_basis: int) -> tuple[np.ndarray, np.ndarray]:
+    """The knots left and right of each interior knot in the full vector (ends included)."""
+    t = np.asarray(knots, dtype=float)
+    return t[degree: n_basis - 1], t[degree + 2: n_basis + 1]
 
 
 class FairingProblem:
@@ -57,7 +61,8 @@ class FairingProblem:
         A metric of :mod:`knotlab.fairing.energy` (default ``"curvature"``) or ``f(shape) ->
         float``.
     bound : float, optional
-        Each knot stays within ``bound`` of ``x0`` (default 0.5, the paper's); ``> 0``.
+        Each knot stays within ``bound`` times its neighbouring spans of ``x0`` (default 0.5,
+        the paper's; see the module docstring); ``> 0``.
     **metric_options
         Passed to the metric (``dt``, ``tessellation``, ``point``, ...).
 
@@ -69,10 +74,15 @@ class FairingProblem:
     x0 : ndarray, shape (n,)
     lower, upper : ndarray, shape (n,)
         The box (see the module docstring for the order constraint).
+    spans : ndarray, shape (n,)
+        The mean of the two knot spans beside each free knot of ``x0``, the unit of the
+        samplers' steps (1 on unit-spaced knots).
     ndim : int
         ``n``, the number of free knots.
     n_free_u : int
         How many of the free knots belong to u (all of them for a curve).
+    ends : ndarray, shape (4,)
+        The domain ``(u0, u1, v0, v1)`` (a curve repeats ``u0, u1``).
     compiled : bool
         Whether the energy runs in compiled code (False for a callable metric).
     """
@@ -81,26 +91,31 @@ class FairingProblem:
                  bound: float = 0.5, **metric_options: Any) -> None:
         self.shape = _check_shape(shape)
         self.metric = check_metric(metric, shape)
-        self.bound = check_bound(bound)
+        self.bound = _checks.positive("bound", bound)
         self.metric_options = dict(metric_options)
         x0 = free_knots(shape)
         if x0.shape[0] == 0:
             raise ValueError(f"shape has no interior knots to move: {shape!r}")
         self.x0 = x0
+        self.ends = domain_ends(shape)
         if isinstance(shape, NurbsCurve):
             self.n_free_u = x0.shape[0]
-            lo, hi = shape.domain
-            dom_lo = np.full(x0.shape[0], lo)
-            dom_hi = np.full(x0.shape[0], hi)
+            left, right = _neighbours(shape.knots, shape.degree, shape.n_basis)
+            dom_lo = np.full(x0.shape[0], self.ends[0])
+            dom_hi = np.full(x0.shape[0], self.ends[1])
         else:
-            self.n_free_u = shape.interior_knots[0].shape[0]
-            (u0, u1), (v0, v1) = shape.domain
-            nu = self.n_free_u
-            dom_lo = np.where(np.arange(x0.shape[0]) < nu, u0, v0)
-            dom_hi = np.where(np.arange(x0.shape[0]) < nu, u1, v1)
-        self.lower = np.maximum(x0 - self.bound, dom_lo)
-        self.upper = np.minimum(x0 + self.bound, dom_hi)
-        for a in (self.x0, self.lower, self.upper):
+            nu, nv = shape.shape
+            self.n_free_u = nu - shape.degree_u - 1
+            lu, ru = _neighbours(shape.knots_u, shape.degree_u, nu)
+            lv, rv = _neighbours(shape.knots_v, shape.degree_v, nv)
+            left, right = np.concatenate([lu, lv]), np.concatenate([ru, rv])
+            is_u = np.arange(x0.shape[0]) < self.n_free_u
+            dom_lo = np.where(is_u, self.ends[0], self.ends[2])
+            dom_hi = np.where(is_u, self.ends[1], self.ends[3])
+        self.lower = np.maximum(x0 - self.bound * (x0 - left), dom_lo)
+        self.upper = np.minimum(x0 + self.bound * (right - x0), dom_hi)
+        self.spans = 0.5 * (right - left)
+        for a in (self.x0, self.lower, self.upper, self.spans, self.ends):
             a.setflags(write=False)
         self.ndim = int(x0.shape[0])
         if callable(self.metric):
@@ -109,13 +124,44 @@ class FairingProblem:
                     f"a callable metric takes no options, got {sorted(metric_options)}"
                 )
             self.compiled = False
-            # a problem tuple for the order checks only (the metric code is never used)
-            self._P = compile_problem(shape, "length", {})
+            self._record = None
         else:
             self.compiled = True
-            self._P = compile_problem(shape, self.metric, self.metric_options)
+            self._record = build_record(shape, self.metric, self.metric_options)
 
     # ------------------------------------------------------------------------------------
+    def record(self, x: np.ndarray | None = None) -> tuple:
+        """A private copy of the compiled metric's record (caches not filled), for one run;
+        with the free knots ``x`` ``(n,)`` written into it (default ``x0``).
+
+        Raises
+        ------
+        TypeError
+            For a callable metric (nothing compiled).
+        """
+        if self._record is None:
+            raise TypeError("a callable metric has no compiled record")
+        M = copy_record(self._record)
+        if x is not None:
+            vector, index = self.knot_slot(M)
+            for j, v in enumerate(np.asarray(x, dtype=float).tolist()):
+                vector(j)[index(j)] = v
+        return M
+
+    def knot_slot(self, M: tuple) -> tuple[Callable, Callable]:
+        """Where free knot ``j`` lives in the record ``M``: ``(vector(j), index(j))``, the
+        working knot vector and the position in it."""
+        nu = self.n_free_u
+        if isinstance(self.shape, NurbsCurve):
+            return (lambda j: M.knots), (lambda j: M.degree + 1 + j)
+        return ((lambda j: M.knots_u if j < nu else M.knots_v),
+                (lambda j: M.degree_u + 1 + j if j < nu else M.degree_v + 1 + j - nu))
+
+    def kernel_args(self) -> tuple:
+        """``(lower, upper, n_free_u, ends)`` as the compiled kernels take them."""
+        return (np.ascontiguousarray(self.lower), np.ascontiguousarray(self.upper),
+                self.n_free_u, np.ascontiguousarray(self.ends))
+
     def _as_x(self, x: Any, name: str = "x") -> np.ndarray:
         a = np.ascontiguousarray(np.asarray(x, dtype=float))
         if a.shape != (self.ndim,):
@@ -125,9 +171,14 @@ class FairingProblem:
     def in_bounds(self, x: Any) -> bool:
         """Whether ``x`` is in the box and its knots are strictly increasing."""
         a = self._as_x(x)
-        if not np.isfinite(a).all():
+        if not np.isfinite(a).all() or np.any(a < self.lower) or np.any(a > self.upper):
             return False
-        return bool(FK.feasible(self._P, a, self.lower, self.upper))
+        u0, u1, v0, v1 = self.ends
+        nu = self.n_free_u
+        if np.any(np.diff(np.concatenate([[u0], a[:nu], [u1]])) <= 0):
+            return False
+        return not (a.shape[0] > nu and np.any(np.diff(np.concatenate([[v0], a[nu:], [v1]]))
+                                               <= 0))
 
     def energy(self, x: Any) -> float:
         """The energy at ``x`` ``(n,)``; ``inf`` outside the feasible set."""
@@ -135,8 +186,7 @@ class FairingProblem:
         if not self.in_bounds(a):
             return float("inf")
         if self.compiled:
-            return float(FK.energy_batch(private_copy(self._P), a[None, :], self.lower,
-                                         self.upper)[0])
+            return float(full_energy(self.record(a)))
         return call_user(self.metric, self.shape_at(a))
 
     def energy_batch(self, X: Any) -> np.ndarray:
@@ -149,7 +199,7 @@ class FairingProblem:
             raise ValueError(f"X must have shape (m, {self.ndim}), got {A.shape}")
         if self.compiled:
             A = np.where(np.isfinite(A), A, np.nan)  # NaN fails every comparison: infeasible
-            return FK.energy_batch(private_copy(self._P), A, self.lower, self.upper)
+            return energy_rows(self.record(), A, *self.kernel_args())
         return np.array([self.energy(row) for row in A])
 
     def shape_at(self, x: Any) -> NurbsCurve | NurbsSurface:

@@ -15,7 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from ..fairing.ensemble import EnsembleSampler, _positive_int, integrated_time
+from .._checks import positive_integer
+from ..fairing.ensemble import EnsembleSampler, integrated_time
 from .curve import fixed_knot_fit
 
 __all__ = ["KnotPosterior", "sample_knot_posterior"]
@@ -167,7 +168,7 @@ def sample_knot_posterior(
     p = p.reshape(len(p), -1)
     if t.shape != (len(p),):
         raise ValueError(f"params must have shape ({len(p)},) like points; got {t.shape}")
-    n_steps = _positive_int(n_steps, "n_steps")
+    n_steps = positive_integer("n_steps", n_steps)
     if isinstance(burn, bool) or not isinstance(burn, int | np.integer) or not 0 <= burn < n_steps:
         raise ValueError(f"burn must be an integer in [0, n_steps={n_steps}); got {burn!r}")
     degree = curve.degree if degree is None else degree

@@ -497,7 +497,7 @@ def _state_section(doc: _Doc, state: Mapping[str, Any]) -> None:
                        "Dashboard fairing run", table_id="state-fairing"))
         before = state.get("shape")
         if before is None:
-            before = res.problem.shape_at(res.initial_knots)
+            before = res.problem.shape_at(res.initial_free_knots)
         if hasattr(res.shape, "knots_u"):
             doc.fig(F.surface_wireframe(before, res.shape, "dashboard patch"))
         else:
