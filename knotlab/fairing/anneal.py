@@ -150,12 +150,22 @@ class GeometricCooling:
         self.n_iterations = n
 
     def _t(self, i: int) -> float:
-        return float(self.t0 * self.factor ** float(i))
+        return float(self._at(np.array([float(i)]))[0])
+
+    def _at(self, i: np.ndarray) -> np.ndarray:
+        """``t0 * factor**i``; where ``factor**i`` would underflow (``t_min / t0`` below about
+        1e-300), ``exp(log t0 + i log factor)`` instead."""
+        out = self.t0 * np.power(self.factor, i)
+        log_f = math.log(self.factor)
+        deep = i * log_f < -700.0
+        if deep.any():
+            out[deep] = np.exp(math.log(self.t0) + i[deep] * log_f)
+        return out
 
     def temperatures(self, start: int, stop: int) -> np.ndarray:
         """Temperatures of iterations ``start <= i < stop`` (clipped to ``n_iterations``)."""
         stop = min(stop, self.n_iterations)
-        return self.t0 * np.power(self.factor, np.arange(start, max(start, stop), dtype=float))
+        return self._at(np.arange(start, max(start, stop), dtype=float))
 
     def __repr__(self) -> str:
         return (f"GeometricCooling(t0={self.t0!r}, factor={self.factor!r}, "
