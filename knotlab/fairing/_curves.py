@@ -197,13 +197,20 @@ def _turns(M, i0, i1, c0, out):
         c -= 1
     old = 0.0
     new = 0.0
+    if c0 >= i0:  # the point the chords start from
+        qx, qy, qz = newp[c0, 0], newp[c0, 1], newp[c0, 2]
+    else:
+        qx, qy, qz = pts[c0, 0], pts[c0, 1], pts[c0, 2]
     c = c0
     while c <= last:
-        a = newp if i0 <= c <= i1 else pts
-        b = newp if i0 <= c + 1 <= i1 else pts
-        dx = b[c + 1, 0] - a[c, 0]
-        dy = b[c + 1, 1] - a[c, 1]
-        dz = b[c + 1, 2] - a[c, 2]
+        if c < i1:
+            x, y, z = newp[c + 1, 0], newp[c + 1, 1], newp[c + 1, 2]
+        else:
+            x, y, z = pts[c + 1, 0], pts[c + 1, 1], pts[c + 1, 2]
+        dx = x - qx
+        dy = y - qy
+        dz = z - qz
+        qx, qy, qz = x, y, z
         t = 0.0
         nonzero = dx * dx + dy * dy + dz * dz != 0.0
         if nonzero:

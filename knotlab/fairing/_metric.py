@@ -125,13 +125,18 @@ def _ov_set_free(M, x):
 # --------------------------------------------------------------------------------------------
 @njit(cache=True, nogil=True)
 def window(grid, lo, hi):
-    """Indices ``i0, i1`` of the points of the sorted ``grid`` in ``[lo, hi]`` (``i0 > i1`` if
-    there are none), by bisection."""
+    """Indices ``i0, i1`` of the points of the sorted ``grid`` strictly inside ``(lo, hi)``
+    (``i0 > i1`` if there are none), by bisection.
+
+    A knot ``t_K`` changes a curve on the open interval ``(t_{K-p}, t_{K+p})`` only; at its ends
+    the curve is continuous, so a point there moves by rounding at most (it is recomputed with
+    its next move) and is left out.
+    """
     a = np.int64(0)
     b = np.int64(grid.shape[0])
     while a < b:
         mid = (a + b) // 2
-        if grid[mid] < lo:
+        if grid[mid] <= lo:
             a = mid + 1
         else:
             b = mid
@@ -139,7 +144,7 @@ def window(grid, lo, hi):
     b = np.int64(grid.shape[0])
     while a < b:
         mid = (a + b) // 2
-        if grid[mid] <= hi:
+        if grid[mid] < hi:
             a = mid + 1
         else:
             b = mid
