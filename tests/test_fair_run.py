@@ -248,3 +248,19 @@ def test_a_user_metric_may_reject_knots_with_inf():
 
     res = fair(shapes.curve("gauss"), metric=no_first_knot_above_1, rng=0, cooling=0.98)
     assert res.free_knots[0] <= 1.0 and np.isfinite(res.energy)
+
+
+def test_auto_sweeps_grow_with_the_free_knots():
+    g = np.random.default_rng(0)
+    big = kl.NurbsCurve(np.c_[np.arange(100.0), g.normal(0, 1, 100)])
+    assert Metropolis(sweeps="auto").sweeps_for(FairingProblem(big)) == 6  # 96 free knots
+    wave = shapes.curve("wave")
+    assert Metropolis(sweeps="auto").sweeps_for(FairingProblem(wave)) == 1
+    _same_result(fair(wave, rng=0, cooling=0.99, sweeps="auto"), fair(wave, rng=0, cooling=0.99))
+    a = fair(big, rng=0, cooling=0.99, sweeps="auto")
+    b = fair(big, rng=0, cooling=0.99, sweeps=6)
+    _same_result(a, b)
+    with pytest.raises(ValueError, match="sweeps must be >= 1"):
+        Metropolis(sweeps=0)
+    with pytest.raises(TypeError, match="sweeps must be an integer"):
+        Metropolis(sweeps="many")

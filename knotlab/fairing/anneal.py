@@ -7,7 +7,9 @@
 
 One *iteration* is one temperature step with ``sweeps`` Metropolis steps (1 by default: with slow
 cooling that is enough, as the paper says; its "5-10 times the number of knots" is
-``sweeps=5 * n``). Only ``k * T`` enters the acceptance ``exp(-dE / (k T))``, so ``k`` and the
+``sweeps=5 * n``; ``sweeps="auto"`` is ``ceil(n / AUTO_SWEEP_KNOTS)``, one step per 16 free
+knots, so each knot is moved about as often as on the paper's shapes). Only ``k * T`` enters
+the acceptance ``exp(-dE / (k T))``, so ``k`` and the
 temperature scale are interchangeable; ``k`` is kept for the paper's notation.
 
 Cost
@@ -55,6 +57,8 @@ MAX_ITERATIONS = 10_000_000
 RESYNC = 1024
 #: Target wall time of one compiled call (the calls are sized by time, the result is not).
 CHUNK_SECONDS = 0.05
+#: ``sweeps="auto"``: one Metropolis step per this many free knots and temperature.
+AUTO_SWEEP_KNOTS = 16
 
 
 @dataclass(frozen=True)
@@ -278,8 +282,11 @@ class Metropolis:
         ``"single"`` (default, the paper's): each step perturbs one knot chosen uniformly at
         random (evaluated incrementally); ``"all"``: each step perturbs every knot (of the
         active block) at once (a full evaluation).
-    sweeps : int, optional
-        Metropolis steps per temperature (default 1).
+    sweeps : int or "auto", optional
+        Metropolis steps per temperature (default 1, the paper's); ``"auto"``:
+        ``ceil(n_free_knots / 16)`` (1 for the paper's shapes; 6 for 100 free knots, where it
+        reaches the result of a 10x longer one-step schedule in about half its time,
+        ``bench/bench_fair.py``).
     step : float, optional
         A perturbation of knot ``i`` is uniform in ``[-step * s_i, step * s_i]`` with ``s_i``
         the mean of its two neighbouring knot spans (``FairingProblem.spans``, 1 on unit-spaced
@@ -306,7 +313,8 @@ class Metropolis:
                  blocks: Any = None, block_iterations: int = 50, compiled: bool = True,
                  yield_seconds: float = 0.2) -> None:
         self.move = _checks.choice("move", move, MOVES)
-        self.sweeps = _checks.positive_integer("sweeps", sweeps)
+        self.sweeps = sweeps if isinstance(sweeps, str) and sweeps == "auto" else \
+            _checks.positive_integer("sweeps", sweeps)
         self.step = None if step is None else _checks.positive("step", step)
         self.blocks = blocks
         self.block_iterations = _checks.positive_integer("block_iterations", block_iterations)
@@ -314,8 +322,14 @@ class Metropolis:
         self.yield_seconds = _checks.number("yield_seconds", yield_seconds, low=0.0)
 
     def __repr__(self) -> str:
-        return (f"Metropolis(move={self.move!r}, sweeps={self.sweeps}, step={self.step!r}, "
+        return (f"Metropolis(move={self.move!r}, sweeps={self.sweeps!r}, step={self.step!r}, "
                 f"blocks={self.blocks!r})")
+
+    def sweeps_for(self, problem: FairingProblem) -> int:
+        """Metropolis steps per temperature on ``problem`` (``"auto"`` resolved)."""
+        if self.sweeps == "auto":
+            return max(1, math.ceil(problem.ndim / AUTO_SWEEP_KNOTS))
+        return self.sweeps
 
     # ------------------------------------------------------------------------------------
     def _blocks(self, problem: FairingProblem) -> tuple[np.ndarray, np.ndarray]:
@@ -383,6 +397,7 @@ class Metropolis:
     def _run(self, problem, schedule, rng, every, k, blocks, M, x, e) -> Iterator[State]:
         members, offsets = blocks
         steps = _steps(problem, self.step)
+        sweeps = self.sweeps_for(problem)
         best_x = x.copy()
         best_e = e
         n_eval = 1
@@ -401,16 +416,16 @@ class Metropolis:
             n = min(chunk, stop - done)
             temps = np.ascontiguousarray(schedule.temperatures(done, done + n), dtype=float)
             n = temps.shape[0]
-            draws = rng.random((n * self.sweeps, ncol))
+            draws = rng.random((n * sweeps, ncol))
             t = time.perf_counter()
             if compiled and move_all:
-                r = anneal_all(M, x, e, best_x, best_e, *args, temps, k, draws, self.sweeps,
+                r = anneal_all(M, x, e, best_x, best_e, *args, temps, k, draws, sweeps,
                                steps, members, offsets, done, self.block_iterations)
             elif compiled:
-                r = anneal_single(M, x, e, best_x, best_e, *args, temps, k, draws, self.sweeps,
+                r = anneal_single(M, x, e, best_x, best_e, *args, temps, k, draws, sweeps,
                                   steps, members, offsets, done, self.block_iterations, RESYNC)
             else:
-                r = _python_chunk(problem, x, e, best_x, best_e, temps, k, draws, self.sweeps,
+                r = _python_chunk(problem, x, e, best_x, best_e, temps, k, draws, sweeps,
                                   move_all, steps, members, offsets, done,
                                   self.block_iterations)
             elapsed = time.perf_counter() - t
