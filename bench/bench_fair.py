@@ -1,11 +1,18 @@
-"""Fairing benchmarks: compiled annealing vs a geomdl loop, patch speed, dual_annealing,
-subspace annealing. Prints figures; asserts nothing.
+"""Fairing benchmarks. Prints figures; asserts nothing.
 
-    .venv/bin/python bench/bench_fair.py [--quick]
+    .venv/bin/python bench/bench_fair.py [--quick] [--only 1,5,6,7]
 
-Goals (issue 3): <= 3 us per iteration for a 7-point planar cubic at dt = 0.1 and >= 100x the
-same Metropolis loop on geomdl; <= 0.25 s per 1000 iterations on the 7x7 Gauss patch at
-tessellation 5.
+1. compiled annealing vs the same loop on geomdl (7-point cubic);  2. the 7x7 Gauss patch;
+3. Metropolis vs scipy.optimize.dual_annealing;  4. subspace annealing;
+5. scaling with the shape's size (issue 12): curves of 7, 25, 100 and 400 control points, patches
+   of 7x7, 15x15 and 30x30, the incremental single-knot loop against the full-recomputation loop
+   timed in the same run (goals: 400 points <= 3x the 7-point curve, 30x30 <= 8x the 7x7 patch);
+6. the schedule on 100-point curves: the default call against a 10x longer schedule;
+7. cold start: first calls in a fresh NUMBA_CACHE_DIR each (goal: ``knotlab fair --shape wave``
+   <= 6 s).
+
+Times are the minimum of several repeats; CPU time (``time.process_time``) is printed next to
+wall time because the machine is shared.
 """
 
 from __future__ import annotations
@@ -13,6 +20,10 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import resource
+import subprocess
+import sys
+import tempfile
 import time
 
 import numpy as np
@@ -89,14 +100,145 @@ def mean_sd(a) -> str:
     return f"{a.mean():9.2f} +- {a.std(ddof=1):6.2f}"
 
 
+def random_curve(n: int, seed: int = 0) -> kl.NurbsCurve:
+    """A random planar cubic with ``n`` control points (unit-spaced default knots)."""
+    g = np.random.default_rng(seed)
+    return kl.NurbsCurve(np.c_[np.arange(n, dtype=float), g.normal(0.0, 1.0, n)])
+
+
+def random_patch(n: int, seed: int = 0) -> kl.NurbsSurface:
+    """A random bicubic ``n x n`` height field over the unit grid."""
+    g = np.random.default_rng(seed)
+    X, Y = np.meshgrid(np.arange(n, dtype=float), np.arange(n, dtype=float), indexing="ij")
+    return kl.NurbsSurface(np.stack([X, Y, g.normal(0.0, 0.5, X.shape)], -1))
+
+
+def wave_curve(n: int) -> kl.NurbsCurve:
+    """The paper's wave with ``n`` control points (as :func:`knotlab.shapes.curve`)."""
+    g = np.random.default_rng(2004)
+    y = np.where(np.arange(n) % 2 == 0, -1.0, 1.0)
+    y[0] = y[-1] = 0.0
+    return kl.NurbsCurve(np.c_[np.arange(n, dtype=float), 0.6 * y] + g.normal(0, 0.06, (n, 2)))
+
+
+def loop_cost(problem: FairingProblem, sampler: Metropolis, n_iter: int,
+              repeat: int = 3) -> tuple[float, float]:
+    """(wall, CPU) seconds per iteration of ``sampler`` on ``problem``, min of ``repeat``."""
+    factor = math.exp(math.log(0.5) / n_iter)
+    sch = GeometricCooling(1.0, factor, 0.5)
+    list(sampler.states(problem, GeometricCooling(1.0, 0.5, 0.4), 0, every=10))  # warm up
+    walls, cpus = [], []
+    for _ in range(repeat):
+        w, c = time.perf_counter(), time.process_time()
+        for _ in sampler.states(problem, sch, 0, every=10**7):
+            pass
+        walls.append((time.perf_counter() - w) / sch.n_iterations)
+        cpus.append((time.process_time() - c) / sch.n_iterations)
+    return min(walls), min(cpus)
+
+
+def scaling(quick: bool) -> None:
+    print("== 5. Cost per iteration against the size of the shape (curvature, single-knot moves)")
+    print("   incremental: the default loop; full: the same knot moves with a full recomputation")
+    print("   per proposal (Metropolis(move='all', blocks=1, block_iterations=1): one knot each)")
+    full = Metropolis(move="all", blocks=1, block_iterations=1)
+    rep = 2 if quick else 3
+    for kind, sizes, make, n_iter in (("curve", (7, 25, 100, 400), random_curve, 20000),
+                                      ("patch", (7, 15, 30), random_patch, 1500)):
+        unit = 1e6 if kind == "curve" else 1e3
+        label = "us" if kind == "curve" else "ms"
+        print(f"   {kind:5s}  {'size':>7s} {'incremental ' + label + '/it':>22s} "
+              f"{'full ' + label + '/it':>22s} {'x smallest (CPU)':>17s} {'speed-up':>9s}")
+        first = None
+        for n in sizes:
+            pr = FairingProblem(make(n))
+            iw, ic = loop_cost(pr, Metropolis(), n_iter, rep)
+            fw, fc = loop_cost(pr, full, max(50, n_iter // (n * n if kind == "patch" else n)),
+                               rep)
+            first = ic if first is None else first
+            size = f"{n}" if kind == "curve" else f"{n}x{n}"
+            print(f"          {size:>7s} {iw * unit:9.3f} wall {ic * unit:7.3f} CPU "
+                  f"{fw * unit:9.3f} wall {fc * unit:7.3f} CPU {ic / first:12.2f}x "
+                  f"{fc / ic:8.1f}x")
+    print(f"   load average now: {os.getloadavg()[0]:.2f}")
+
+
+def schedule(quick: bool) -> None:
+    print("\n== 6. The schedule on 100-point curves: default call vs a 10x longer schedule")
+    seeds = range(4 if quick else 8)
+    for name, c in (("wave, 100 points", wave_curve(100)), ("random, 100 points",
+                                                            random_curve(100))):
+        for sweeps in (1, "auto"):
+            gaps, t_def, t_long = [], 0.0, 0.0
+            for seed in seeds:
+                t = time.process_time()
+                a = kl.fair(c, rng=seed, sweeps=sweeps).energy
+                t_def += time.process_time() - t
+                t = time.process_time()
+                b = kl.fair(c, rng=seed, sweeps=sweeps, cooling=0.9999).energy
+                t_long += time.process_time() - t
+                gaps.append(100.0 * (a - b) / b)
+            within = sum(g <= 1.0 for g in gaps)
+            print(f"   {name:18s} sweeps={sweeps!s:4s}: default {t_def / len(gaps):5.2f} s, 10x "
+                  f"{t_long / len(gaps):5.2f} s CPU per run; default above the 10x run by "
+                  + " ".join(f"{g:.2f}%" for g in gaps) + f"  ({within}/{len(gaps)} within 1 %)")
+
+
+def _fresh_run(code: list[str]) -> tuple[float, float]:
+    """Wall and CPU seconds of a subprocess with an empty numba cache."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        start = time.perf_counter()
+        subprocess.run(code, env=env, check=True, stdout=subprocess.DEVNULL)
+        wall = time.perf_counter() - start
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def cold_start() -> None:
+    print("\n== 7. Cold start: each command in a fresh NUMBA_CACHE_DIR (wall / CPU seconds)")
+    knotlab = [sys.executable, "-m", "knotlab"]
+    cases = [
+        ("python -c 'import knotlab'", [sys.executable, "-c", "import knotlab"]),
+        ("kl.energy(wave)", [sys.executable, "-c", "import knotlab as kl; "
+                                                   "kl.energy(kl.shapes.curve('wave'))"]),
+        ("knotlab fair --shape wave", [*knotlab, "fair", "--shape", "wave"]),
+        ("knotlab fair --shape gauss --kind surface",
+         [*knotlab, "fair", "--shape", "gauss", "--kind", "surface"]),
+        ("knotlab fair --shape wave --sampler emcee",
+         [*knotlab, "fair", "--shape", "wave", "--sampler", "emcee", "--cooling", "0.99"]),
+    ]
+    for label, code in cases:
+        wall, cpu = _fresh_run(code)
+        print(f"   {label:44s} {wall:6.2f} s wall {cpu:6.2f} s CPU   "
+              f"(load {os.getloadavg()[0]:.1f})")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="fewer seeds")
+    ap.add_argument("--only", default="1,2,3,4,5,6,7", help="sections to run, e.g. 5,7")
     args = ap.parse_args()
+    only = {int(x) for x in args.only.split(",")}
     seeds = range(3 if args.quick else 8)
     print(f"load average at start: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores "
           "(timings scale with contention)")
+    if only & {1, 2}:
+        papers_shapes()
+    if 3 in only:
+        versus_dual_annealing(seeds)
+    if 4 in only:
+        subspaces(seeds)
+    if 5 in only:
+        scaling(args.quick)
+    if 6 in only:
+        schedule(args.quick)
+    if 7 in only:
+        cold_start()
 
+
+def papers_shapes() -> None:
     print("== 1. 7-point planar cubic, curvature at dt = 0.1 (41 points), single-knot moves")
     c = seven_point_cubic()
     pr = FairingProblem(c)
@@ -135,6 +277,8 @@ def main() -> None:
 
     print(f"   load average now: {os.getloadavg()[0]:.2f}")
 
+
+def versus_dual_annealing(seeds) -> None:
     print("\n== 3. Metropolis annealing vs scipy.optimize.dual_annealing, same evaluations")
     from scipy.optimize import dual_annealing
 
@@ -168,6 +312,8 @@ def main() -> None:
         print(f"      dual_annealing     : {mean_sd(theirs)}   ({t_theirs:6.2f} s)")
         print(f"      lower mean energy  : {winner}")
 
+
+def subspaces(seeds) -> None:
     print("\n== 4. Subspace annealing (blocks of knots in turn), same iterations, mean +- sd")
     cases = [
         ("curve wave", shapes.curve("wave"), 0.999,

@@ -237,8 +237,6 @@ def auto_temperature(problem: FairingProblem, rng: Any = None, target: float = 0
     ValueError
         If the energy at ``x0`` is not finite, or NaN for a proposal.
     """
-    from scipy.optimize import brentq
-
     rng = np.random.default_rng(rng)
     target = _checks.unit_interval("target", target)
     k = _checks.positive("k", k)
@@ -269,8 +267,14 @@ def auto_temperature(problem: FairingProblem, rng: Any = None, target: float = 0
     def gap(log_t: float) -> float:
         return float(np.mean(np.exp(-up / (k * math.exp(log_t))))) - target
 
+    # the mean acceptance rises with t: bisection in log t (no scipy.optimize import, 0.4 s)
     lo, hi = math.log(up.min() * 1e-6 + 1e-300), math.log(up.max() * 1e6)
-    return float(math.exp(brentq(gap, lo, hi, xtol=1e-10)))
+    while hi - lo > 1e-12 * max(1.0, abs(lo), abs(hi)):
+        mid = 0.5 * (lo + hi)
+        if mid in (lo, hi):
+            break
+        lo, hi = (mid, hi) if gap(mid) < 0.0 else (lo, mid)
+    return float(math.exp(0.5 * (lo + hi)))
 
 
 class Metropolis:
