@@ -135,25 +135,21 @@ def _reject(M, j, v_old):
 
 
 @njit(cache=True, nogil=True)
-def _points(M, i0, i1, out):
+def _points(knots, p, cpw, dim, grid, nb, work, i0, i1, out):
     """The curve at ``grid[i0..i1]`` (inclusive) into ``out[i0..i1]``, padded to 3 coordinates.
 
     The span walks along the sorted grid from the one :func:`find_span` gives at ``grid[i0]``,
     so every point gets the same span (and the same bits) in a full and in a partial pass.
+    (The helpers take arrays, not records: a function taking a record passes all of its
+    fields, which costs compile time.)
     """
-    knots = M.knots
-    p = M.degree
-    cpw = M.cpw
-    dim = M.dim
-    grid = M.grid
-    nb = M.nb
     n_basis = knots.shape[0] - p - 1
     s = find_span(knots, p, grid[i0])
     for i in range(i0, i1 + 1):
         u = grid[i]
         while s < n_basis - 1 and u >= knots[s + 1]:
             s += 1
-        basis_funs(knots, p, s, u, nb, M.work)
+        basis_funs(knots, p, s, u, nb, work)
         ax = ay = az = aw = 0.0
         for j in range(p + 1):
             b = nb[j]
@@ -174,15 +170,12 @@ def _points(M, i0, i1, out):
 # the curvature integral
 # --------------------------------------------------------------------------------------------
 @njit(cache=True, nogil=True)
-def _turns(M, i0, i1, c0, out):
+def _turns(pts, newp, turns, planar, i0, i1, c0, out):
     """Angles of the chords from ``c0`` on, points ``i0..i1`` read from ``new_points``.
 
     Writes ``out[c]`` for ``c = c0 .. c1`` where ``c1`` is the first non-zero chord after
     ``i1`` (or the last chord) and returns ``(c1, old sum, new sum)`` over that range.
     """
-    pts = M.points
-    newp = M.new_points
-    planar = M.dim < 3
     last = pts.shape[0] - 2
     have = False
     px = py = pz = 0.0
@@ -218,7 +211,7 @@ def _turns(M, i0, i1, c0, out):
                 t = chord_angle(px, py, pz, dx, dy, dz, planar)
             have = True
             px, py, pz = dx, dy, dz
-        old += M.turns[c]
+        old += turns[c]
         new += t
         out[c] = t
         if c > i1 and nonzero:
@@ -228,11 +221,9 @@ def _turns(M, i0, i1, c0, out):
 
 
 @njit(cache=True, nogil=True)
-def _closing(M, i0, i1):
+def _closing(pts, newp, planar, i0, i1):
     """The angle at the joint of the last and the first non-zero chord (points ``i0..i1`` from
-    ``new_points``); 0 when every chord is zero."""
-    pts = M.points
-    newp = M.new_points
+    ``newp``); 0 when every chord is zero."""
     m = pts.shape[0]
     fx = fy = fz = 0.0
     found = False
@@ -254,7 +245,7 @@ def _closing(M, i0, i1):
         ly = b[c + 1, 1] - a[c, 1]
         lz = b[c + 1, 2] - a[c, 2]
         if lx * lx + ly * ly + lz * lz != 0.0:
-            return chord_angle(lx, ly, lz, fx, fy, fz, M.dim < 3)
+            return chord_angle(lx, ly, lz, fx, fy, fz, planar)
     return 0.0
 
 
@@ -272,13 +263,13 @@ def _turning_resum(M):
 def _turning_full(M):
     m = M.grid.shape[0]
     z = np.int64(0)
-    _points(M, z, m - 1, M.new_points)
-    _turns(M, z, m - 1, z, M.turns)
+    _points(M.knots, M.degree, M.cpw, M.dim, M.grid, M.nb, M.work, z, m - 1, M.new_points)
+    _turns(M.points, M.new_points, M.turns, M.dim < 3, z, m - 1, z, M.turns)
     for i in range(m):
         for c in range(3):
             M.points[i, c] = M.new_points[i, c]
     if M.closed:
-        M.closing[0] = _closing(M, z, z - 1)
+        M.closing[0] = _closing(M.points, M.new_points, M.dim < 3, z, z - 1)
     return _turning_resum(M)
 
 
@@ -296,16 +287,16 @@ def _turning_delta(M, j, v):
         pend[3] = 0
         M.closing[1] = M.closing[0]
         return 0.0
-    _points(M, i0, i1, M.new_points)
+    _points(M.knots, M.degree, M.cpw, M.dim, M.grid, M.nb, M.work, i0, i1, M.new_points)
     c0 = max(i0 - 1, 0)
-    c1, old, new = _turns(M, i0, i1, c0, M.new_turns)
+    c1, old, new = _turns(M.points, M.new_points, M.turns, M.dim < 3, i0, i1, c0, M.new_turns)
     pend[0] = i0
     pend[1] = i1
     pend[2] = c0
     pend[3] = c1
     d = new - old
     if M.closed:
-        M.closing[1] = _closing(M, i0, i1)
+        M.closing[1] = _closing(M.points, M.new_points, M.dim < 3, i0, i1)
         d += M.closing[1] - M.closing[0]
     return d * DEG
 
@@ -466,7 +457,7 @@ def _distance_now(M):
     m = grid.shape[0]
     pts = M.points
     point = M.point
-    _points(M, np.int64(0), m - 1, pts)
+    _points(M.knots, M.degree, M.cpw, M.dim, grid, M.nb, M.work, np.int64(0), m - 1, pts)
     best = 0
     bd = np.inf
     for i in range(m):

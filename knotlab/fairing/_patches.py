@@ -184,34 +184,32 @@ def _reject(M, j, v_old):
 
 
 @njit(cache=True, nogil=True)
-def _move(M, j, v):
+def _move(knots_u, pu, knots_v, pv, n_free_u, j, v):
     """Write free knot ``j`` and return ``(direction, knot index)``."""
-    if j < M.n_free_u:
-        k = M.degree_u + 1 + j
-        M.knots_u[k] = v
+    if j < n_free_u:
+        k = pu + 1 + j
+        knots_u[k] = v
         return 0, k
-    k = M.degree_v + 1 + j - M.n_free_u
-    M.knots_v[k] = v
+    k = pv + 1 + j - n_free_u
+    knots_v[k] = v
     return 1, k
 
 
 @njit(cache=True, nogil=True)
-def _basis_at(M, knots, p, grid, i0, i1, spans, basis):
+def _basis_at(knots, p, grid, i0, i1, spans, basis, buf, ndu, sa, left, right):
     """Spans and basis values at ``grid[i0..i1]`` (as :func:`basis_ders_batch` gives them)."""
     z = np.int64(0)
     for a in range(i0, i1 + 1):
         s = find_span(knots, p, grid[a])
         spans[a] = s
-        basis_ders_work(knots, p, s, grid[a], z, M.buf, M.ndu, M.sa, M.left, M.right)
+        basis_ders_work(knots, p, s, grid[a], z, buf, ndu, sa, left, right)
         for i in range(p + 1):
-            basis[a, i] = M.buf[0, i]
+            basis[a, i] = buf[0, i]
 
 
 @njit(cache=True, nogil=True)
-def _contract(M, span_v, basis_v, b0, b1, q):
+def _contract(cpw, pv, span_v, basis_v, b0, b1, q):
     """``q[r, c, b] = sum_j N_j(v_b) cpw[r, span - p + j, c]`` for the columns ``b0..b1``."""
-    cpw = M.cpw
-    pv = M.degree_v
     for r in range(cpw.shape[0]):
         for b in range(b0, b1 + 1):
             rv = span_v[b] - pv
@@ -223,10 +221,8 @@ def _contract(M, span_v, basis_v, b0, b1, q):
 
 
 @njit(cache=True, nogil=True)
-def _grid_points(M, span_u, basis_u, q, a0, a1, b0, b1, out):
+def _grid_points(dim, pu, span_u, basis_u, q, a0, a1, b0, b1, out):
     """Points at the grid rows ``a0..a1`` and columns ``b0..b1`` into ``out``."""
-    dim = M.dim
-    pu = M.degree_u
     for a in range(a0, a1 + 1):
         ru = span_u[a] - pu
         for b in range(b0, b1 + 1):
@@ -245,33 +241,54 @@ def _grid_points(M, span_u, basis_u, q, a0, a1, b0, b1, out):
 
 
 @njit(cache=True, nogil=True)
-def _all_points(M):
-    """Basis, contraction and points of the whole grid into the current caches."""
-    mu = M.grid_u.shape[0]
-    mv = M.grid_v.shape[0]
+def _all_points(knots_u, pu, grid_u, span_u, basis_u, knots_v, pv, grid_v, span_v, basis_v,
+                cpw, dim, q, points, buf, ndu, sa, left, right):
+    """Basis, contraction and points of the whole grid (into the given caches)."""
+    mu = grid_u.shape[0]
+    mv = grid_v.shape[0]
     z = np.int64(0)
-    _basis_at(M, M.knots_u, M.degree_u, M.grid_u, z, mu - 1, M.span_u, M.basis_u)
-    _basis_at(M, M.knots_v, M.degree_v, M.grid_v, z, mv - 1, M.span_v, M.basis_v)
-    _contract(M, M.span_v, M.basis_v, z, mv - 1, M.q)
-    _grid_points(M, M.span_u, M.basis_u, M.q, z, mu - 1, z, mv - 1, M.points)
+    _basis_at(knots_u, pu, grid_u, z, mu - 1, span_u, basis_u, buf, ndu, sa, left, right)
+    _basis_at(knots_v, pv, grid_v, z, mv - 1, span_v, basis_v, buf, ndu, sa, left, right)
+    _contract(cpw, pv, span_v, basis_v, z, mv - 1, q)
+    _grid_points(dim, pu, span_u, basis_u, q, z, mu - 1, z, mv - 1, points)
 
 
 # --------------------------------------------------------------------------------------------
 # the curvature integral
 # --------------------------------------------------------------------------------------------
 @njit(cache=True, nogil=True)
-def _strip(P, N, TA, TB, newP, newN, newTA, newTB, p0, p1, swap):
-    """Normals and angles after the grid lines ``p0..p1`` (first axis) of ``P`` changed.
+def _g3(X, d, a, b, c):
+    """``X[a, b, c]`` along u (``d == 0``), ``X[b, a, c]`` along v."""
+    return X[a, b, c] if d == 0 else X[b, a, c]
 
-    ``P`` ``(A, B, 3)`` points, ``N`` ``(A - 1, B - 1, 3)`` normals, ``TA`` the angles along the
-    first axis, ``TB`` along the second; lines ``p0..p1`` of the points are read from ``newP``;
-    new normals of the facet lines ``f0..f1`` go to ``newN``, new angles to ``newTA`` (lines
-    ``t0..t1``) and ``newTB`` (``f0..f1``). ``swap`` takes the cross product of the diagonals
-    the other way round (a transposed view flips the normal). Returns
-    ``(f0, f1, t0, t1, old, new)``, the sums of the replaced and the new angles.
+
+@njit(cache=True, nogil=True)
+def _g2(X, d, a, b):
+    return X[a, b] if d == 0 else X[b, a]
+
+
+@njit(cache=True, nogil=True)
+def _s2(X, d, a, b, v):
+    if d == 0:
+        X[a, b] = v
+    else:
+        X[b, a] = v
+
+
+@njit(cache=True, nogil=True)
+def _strip(P, N, TA, TB, newP, newN, newTA, newTB, p0, p1, d):
+    """Normals and angles after the grid lines ``p0..p1`` along direction ``d`` changed.
+
+    Indices ``(a, b)`` run along ``d`` and across it (``d == 1`` reads every array transposed).
+    ``P`` ``(mu, mv, 3)`` points, ``N`` the facet normals, ``TA`` the angles along ``d`` (the
+    ``turn_u`` of a u-move, ``turn_v`` of a v-move), ``TB`` across it; lines ``p0..p1`` of the
+    points are read from ``newP``; new normals of the facet lines ``f0..f1`` go to ``newN``,
+    new angles to ``newTA`` (lines ``t0..t1``) and ``newTB`` (``f0..f1``). Along v the
+    diagonals' cross product is taken the other way round, so a normal keeps its orientation.
+    Returns ``(f0, f1, t0, t1, old, new)``, the sums of the replaced and the new angles.
     """
-    fa = N.shape[0]
-    fb = N.shape[1]
+    fa = N.shape[d]
+    fb = N.shape[1 - d]
     f0 = max(p0 - 1, 0)
     f1 = min(p1, fa - 1)
     t0 = max(p0 - 2, 0)
@@ -280,54 +297,39 @@ def _strip(P, N, TA, TB, newP, newN, newTA, newTB, p0, p1, swap):
         g0 = newP if p0 <= a <= p1 else P
         g1 = newP if p0 <= a + 1 <= p1 else P
         for b in range(fb):
-            dx = g1[a + 1, b + 1, 0] - g0[a, b, 0]
-            dy = g1[a + 1, b + 1, 1] - g0[a, b, 1]
-            dz = g1[a + 1, b + 1, 2] - g0[a, b, 2]
-            ex = g0[a, b + 1, 0] - g1[a + 1, b, 0]
-            ey = g0[a, b + 1, 1] - g1[a + 1, b, 1]
-            ez = g0[a, b + 1, 2] - g1[a + 1, b, 2]
-            if swap:
+            dx = _g3(g1, d, a + 1, b + 1, 0) - _g3(g0, d, a, b, 0)
+            dy = _g3(g1, d, a + 1, b + 1, 1) - _g3(g0, d, a, b, 1)
+            dz = _g3(g1, d, a + 1, b + 1, 2) - _g3(g0, d, a, b, 2)
+            ex = _g3(g0, d, a, b + 1, 0) - _g3(g1, d, a + 1, b, 0)
+            ey = _g3(g0, d, a, b + 1, 1) - _g3(g1, d, a + 1, b, 1)
+            ez = _g3(g0, d, a, b + 1, 2) - _g3(g1, d, a + 1, b, 2)
+            if d == 1:
                 dx, dy, dz, ex, ey, ez = ex, ey, ez, dx, dy, dz
-            newN[a, b, 0] = dy * ez - dz * ey
-            newN[a, b, 1] = dz * ex - dx * ez
-            newN[a, b, 2] = dx * ey - dy * ex
+            i, j = (a, b) if d == 0 else (b, a)
+            newN[i, j, 0] = dy * ez - dz * ey
+            newN[i, j, 1] = dz * ex - dx * ez
+            newN[i, j, 2] = dx * ey - dy * ex
     old = 0.0
     new = 0.0
     for a in range(t0, t1 + 1):
         n0 = newN if f0 <= a <= f1 else N
         n1 = newN if f0 <= a + 1 <= f1 else N
         for b in range(fb):
-            t = angle_deg(n0[a, b, 0], n0[a, b, 1], n0[a, b, 2],
-                          n1[a + 1, b, 0], n1[a + 1, b, 1], n1[a + 1, b, 2])
-            old += TA[a, b]
+            t = angle_deg(_g3(n0, d, a, b, 0), _g3(n0, d, a, b, 1), _g3(n0, d, a, b, 2),
+                          _g3(n1, d, a + 1, b, 0), _g3(n1, d, a + 1, b, 1),
+                          _g3(n1, d, a + 1, b, 2))
+            old += _g2(TA, d, a, b)
             new += t
-            newTA[a, b] = t
+            _s2(newTA, d, a, b, t)
     for a in range(f0, f1 + 1):
         for b in range(fb - 1):
-            t = angle_deg(newN[a, b, 0], newN[a, b, 1], newN[a, b, 2],
-                          newN[a, b + 1, 0], newN[a, b + 1, 1], newN[a, b + 1, 2])
-            old += TB[a, b]
+            t = angle_deg(_g3(newN, d, a, b, 0), _g3(newN, d, a, b, 1), _g3(newN, d, a, b, 2),
+                          _g3(newN, d, a, b + 1, 0), _g3(newN, d, a, b + 1, 1),
+                          _g3(newN, d, a, b + 1, 2))
+            old += _g2(TB, d, a, b)
             new += t
-            newTB[a, b] = t
+            _s2(newTB, d, a, b, t)
     return f0, f1, t0, t1, old, new
-
-
-@njit(cache=True, nogil=True)
-def _strip_dir(M, d, p0, p1, in_place):
-    """:func:`_strip` for grid lines ``p0..p1`` along direction ``d`` (1: on transposed
-    views), writing into the current caches (``in_place`` 1) or the pending buffers (0)."""
-    if d == 0:
-        P, N, TA, TB = M.points, M.normals, M.turn_u, M.turn_v
-        if in_place:
-            nP, nN, nTA, nTB = P, N, TA, TB
-        else:
-            nP, nN, nTA, nTB = M.new_points, M.new_normals, M.new_turn_u, M.new_turn_v
-    else:
-        P, N = M.points.transpose(1, 0, 2), M.normals.transpose(1, 0, 2)
-        TA, TB = M.turn_v.T, M.turn_u.T
-        nP, nN = M.new_points.transpose(1, 0, 2), M.new_normals.transpose(1, 0, 2)
-        nTA, nTB = M.new_turn_v.T, M.new_turn_u.T
-    return _strip(P, N, TA, TB, nP, nN, nTA, nTB, p0, p1, d == 1)
 
 
 @njit(cache=True, nogil=True)
@@ -346,15 +348,18 @@ def _turning_resum(M):
 
 @njit(cache=True, nogil=True)
 def _turning_full(M):
-    _all_points(M)
+    _all_points(M.knots_u, M.degree_u, M.grid_u, M.span_u, M.basis_u, M.knots_v, M.degree_v,
+                M.grid_v, M.span_v, M.basis_v, M.cpw, M.dim, M.q, M.points, M.buf, M.ndu, M.sa,
+                M.left, M.right)
     z = np.int64(0)
-    _strip_dir(M, z, z, M.points.shape[0] - 1, z + 1)
+    _strip(M.points, M.normals, M.turn_u, M.turn_v, M.points, M.normals, M.turn_u, M.turn_v,
+           z, M.points.shape[0] - 1, z)
     return _turning_resum(M)
 
 
 @njit(cache=True, nogil=True)
 def _turning_delta(M, j, v):
-    d, k = _move(M, j, v)
+    d, k = _move(M.knots_u, M.degree_u, M.knots_v, M.degree_v, M.n_free_u, j, v)
     pend = M.pending
     pend[0] = d
     if d == 0:
@@ -371,13 +376,21 @@ def _turning_delta(M, j, v):
     mv = M.grid_v.shape[0]
     z = np.int64(0)
     if d == 0:
-        _basis_at(M, M.knots_u, p, M.grid_u, p0, p1, M.new_span_u, M.new_basis_u)
-        _grid_points(M, M.new_span_u, M.new_basis_u, M.q, p0, p1, z, mv - 1, M.new_points)
+        _basis_at(M.knots_u, p, M.grid_u, p0, p1, M.new_span_u, M.new_basis_u, M.buf, M.ndu, M.sa,
+                  M.left, M.right)
+        _grid_points(M.dim, M.degree_u, M.new_span_u, M.new_basis_u, M.q, p0, p1, z, mv - 1,
+                     M.new_points)
     else:
-        _basis_at(M, M.knots_v, p, M.grid_v, p0, p1, M.new_span_v, M.new_basis_v)
-        _contract(M, M.new_span_v, M.new_basis_v, p0, p1, M.new_q)
-        _grid_points(M, M.span_u, M.basis_u, M.new_q, z, mu - 1, p0, p1, M.new_points)
-    f0, f1, t0, t1, old, new = _strip_dir(M, d, p0, p1, z)
+        _basis_at(M.knots_v, p, M.grid_v, p0, p1, M.new_span_v, M.new_basis_v, M.buf, M.ndu, M.sa,
+                  M.left, M.right)
+        _contract(M.cpw, M.degree_v, M.new_span_v, M.new_basis_v, p0, p1, M.new_q)
+        _grid_points(M.dim, M.degree_u, M.span_u, M.basis_u, M.new_q, z, mu - 1, p0, p1,
+                     M.new_points)
+    f0, f1, t0, t1, old, new = _strip(
+        M.points, M.normals, M.turn_u if d == 0 else M.turn_v,
+        M.turn_v if d == 0 else M.turn_u, M.new_points, M.new_normals,
+        M.new_turn_u if d == 0 else M.new_turn_v, M.new_turn_v if d == 0 else M.new_turn_u,
+        p0, p1, d)
     pend[3] = f0
     pend[4] = f1
     pend[5] = t0
@@ -546,7 +559,7 @@ def _integral_full(M):
 
 @njit(cache=True, nogil=True)
 def _integral_delta(M, j, v):
-    d, k = _move(M, j, v)
+    d, k = _move(M.knots_u, M.degree_u, M.knots_v, M.degree_v, M.n_free_u, j, v)
     nu, nv = M.cells.shape
     pu = M.degree_u
     pv = M.degree_v
@@ -629,7 +642,9 @@ def _point_at(M, u, v, out, bu):
 
 @njit(cache=True, nogil=True)
 def _distance_now(M):
-    _all_points(M)
+    _all_points(M.knots_u, M.degree_u, M.grid_u, M.span_u, M.basis_u, M.knots_v, M.degree_v,
+                M.grid_v, M.span_v, M.basis_v, M.cpw, M.dim, M.q, M.points, M.buf, M.ndu, M.sa,
+                M.left, M.right)
     ug = M.grid_u
     vg = M.grid_v
     g = M.points
@@ -692,7 +707,7 @@ def _distance_resum(M):
 @njit(cache=True, nogil=True)
 def _distance_delta(M, j, v):
     """A full evaluation: the minimum has no per-cell contributions."""
-    _move(M, j, v)
+    _move(M.knots_u, M.degree_u, M.knots_v, M.degree_v, M.n_free_u, j, v)
     M.value[1] = _distance_now(M)
     return M.value[1] - M.value[0]
 
