@@ -219,7 +219,7 @@ def test_unknown_names_fail_before_running(grid, task, match):
 @pytest.mark.parametrize(
     ("grid", "match"),
     [({"shape": "wave", "cooling": [0.99, 2.0]}, r"cooling must lie in \(0, 1\), got 2.0"),
-     ({"shape": "wave", "bound": [0.5, 0.0]}, "bound must be finite and > 0"),
+     ({"shape": "wave", "bound": [0.5, 0.0]}, "bound must be > 0"),
      ({"shape": "wave", "t0": [1.0], "t_min": [5.0]}, "t_min"),
      ({"shape": "wave", "sampler": "emcee", "sweeps": [1, 3]}, "sweeps=3 applies")],
 )
@@ -253,7 +253,7 @@ def test_bad_input(kwargs, match):
     ("grid", "task", "exc", "match"),
     [
         ({"cooling": ["fast"]}, "fair", TypeError, "cooling must be a number, got 'fast'"),
-        ({"t0": [-1.0]}, "fair", ValueError, "t0 must be finite and > 0"),
+        ({"t0": [-1.0]}, "fair", ValueError, "t0 must be > 0"),
         ({"t0": ["hot"]}, "fair", ValueError, "t0 must be 'auto' or a number"),
         ({"n_knots": [3, 2.5]}, "fit", TypeError, "n_knots must be an integer"),
         ({"n_knots": ["many"]}, "fit", ValueError, "n_knots must be an integer"),
