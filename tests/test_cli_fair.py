@@ -93,7 +93,7 @@ def test_table_json_rows_are_direct_fair_calls(capsys):
         res = kl.fair(make(r["name"]), rng=4, cooling=0.9)
         assert r["energy"] == res.energy and r["initial_energy"] == res.initial_energy
         assert r["iterations"] == res.n_iterations and r["evaluations"] == res.n_evaluations
-        assert r["knots"] == res.knots.tolist()
+        assert r["knots"] == res.free_knots.tolist()
 
 
 @pytest.mark.parametrize(("argv", "needle"), [
