@@ -97,6 +97,14 @@ def energy_rows(M, X, lower, upper, n_free_u, ends):
 
 
 @njit(cache=True, nogil=True)
+def _best_from_log(best_x, x, log_j, log_v, n_log):
+    """``best_x`` = ``x`` with the logged moves since the best undone (newest first)."""
+    _copy(best_x, x)
+    for q in range(n_log - 1, -1, -1):
+        best_x[log_j[q]] = log_v[q]
+
+
+@njit(cache=True, nogil=True)
 def anneal_single(M, x, e, best_x, best_e, lower, upper, n_free_u, ends, temps, kb, draws,
                   sweeps, steps, members, offsets, it0, block_iterations, resync):
     """``len(temps)`` iterations of ``sweeps`` single-knot Metropolis steps each, in place.
@@ -104,8 +112,17 @@ def anneal_single(M, x, e, best_x, best_e, lower, upper, n_free_u, ends, temps, 
     ``draws`` ``(len(temps) * sweeps, 3)``: which knot, the displacement (uniform in
     ``[-steps[j], steps[j]]``) and the acceptance test. ``M`` holds the caches of ``x``;
     iterations ``it0, it0 + 1, ...`` of the run (for the blocks and the resynchronisation).
+
+    The best knots are tracked lazily (a new best costs O(1), not a copy of all ``n`` knots):
+    after a new best the accepted moves are logged, and ``best_x`` is rebuilt from ``x`` and
+    the log when the log is full or the chunk ends.
     """
+    n = x.shape[0]
     n_blocks = offsets.shape[0] - 1
+    log_j = np.empty(n, dtype=np.int64)
+    log_v = np.empty(n)
+    n_log = 0
+    tracking = False  # True: the best is x with the logged moves undone
     n_acc = 0
     n_prop = 0
     n_eval = 0
@@ -126,19 +143,32 @@ def anneal_single(M, x, e, best_x, best_e, lower, upper, n_free_u, ends, temps, 
                 n_eval += 1
                 if math.isnan(de):
                     reject(M, j, x[j])
+                    if tracking:
+                        _best_from_log(best_x, x, log_j, log_v, n_log)
                     return Chunk(e, best_e, n_acc, n_prop, n_eval, 1)
                 if de <= 0.0 or d[2] < math.exp(-de / kt):
                     accept(M)
+                    if tracking:
+                        if n_log == n:
+                            _best_from_log(best_x, x, log_j, log_v, n_log)
+                            tracking = False
+                        else:
+                            log_j[n_log] = j
+                            log_v[n_log] = x[j]
+                            n_log += 1
                     x[j] = v
                     e = e + de
                     n_acc += 1
                     if e < best_e:
                         best_e = e
-                        _copy(best_x, x)
+                        tracking = True
+                        n_log = 0
                 else:
                     reject(M, j, x[j])
             if ((it0 + it) * sweeps + sw + 1) % resync == 0:
                 e = resum(M)
+    if tracking:
+        _best_from_log(best_x, x, log_j, log_v, n_log)
     return Chunk(e, best_e, n_acc, n_prop, n_eval, 0)
 
 
