@@ -14,8 +14,9 @@
 # %% [markdown]
 # # 2. Fairing by annealing: temperature, k, cooling, acceptance
 #
-# *Fairing* keeps a curve's control points and weights and moves its interior knots (each at
-# most `bound` = 0.5 from its default, never reordering) to make the curve *fairer*: a smaller
+# *Fairing* keeps a curve's control points and weights and moves its interior knots (each by at
+# most `bound` = 0.5 of its neighbouring knot spans, i.e. $\pm 0.5$ on the default unit-spaced
+# knots, never reordering) to make the curve *fairer*: a smaller
 # curvature integral, here the total turning of the tessellated curve in degrees. The energy
 # over the knots is bumpy, so the fairing paper searches it by **simulated annealing** with
 # Metropolis sampling: propose a move of one knot; always accept it if the energy falls;
@@ -61,17 +62,22 @@ hv.Curve((xs, E), "knot 3", "curvature integral (degrees)").opts(width=600, heig
 # %% [markdown]
 # ## One annealing run, streamed
 #
-# `kl.fair_states` is a generator of `State`s (iteration, temperature, energy, best energy,
-# acceptance, knots); `kl.fair` runs it to the end. `t0="auto"` picks the start temperature
-# so that about 80 % of uphill proposals are accepted at first; the temperature is multiplied
-# by `cooling` each iteration down to `t_min` (default `t0 * 1e-4`).
+# `kl.fair_states` returns a *run*: an iterator of `State`s (iteration, temperature, energy,
+# best energy, acceptance, free knots) that can build the `FairingResult` of the states seen so
+# far at any time (`run.result()`); `kl.fair` runs it to the end and returns that result.
+# `t0="auto"` picks the start temperature so that about 80 % of uphill proposals are accepted at
+# first; the temperature is multiplied by `cooling` each iteration down to `t_min` (default
+# `t0 * 1e-4`). A state comes every `every` iterations (and, on big shapes, whenever 0.2 s of
+# work passed: `progress=True`, not a trace point).
 
 # %%
-states = list(kl.fair_states(wave, cooling=0.995, rng=1, every=25))
+run = kl.fair_states(wave, cooling=0.995, rng=1, every=25)
+states = [s for s in run if not s.progress]
 trace = pd.DataFrame([{k: getattr(s, k) for k in ("iteration", "temperature", "energy",
                                                   "best_energy", "acceptance")}
                       for s in states])
-print(len(states), "states; final best energy", trace.best_energy.iloc[-1])
+print(len(states), "states; final best energy", trace.best_energy.iloc[-1],
+      "=", run.result().energy)
 trace.head()
 
 # %%
@@ -87,7 +93,7 @@ opts = dict(width=420, height=240)
 # kept.
 
 # %%
-result = kl.fair(wave, cooling=0.995, rng=1)
+result = kl.fair(wave, cooling=0.995, rng=1)  # the same run, to its end: run.result()
 print(f"original {result.initial_energy:.2f} -> improved {result.energy:.2f} "
       f"({result.n_iterations} iterations, {result.n_evaluations} evaluations)")
 
