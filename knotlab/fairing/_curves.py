@@ -32,7 +32,7 @@ from numba import njit
 
 from ..geometry._kernels import basis_ders_work, basis_funs, find_span
 from . import _metric
-from ._metric import DEG, chord_angle, window
+from ._metric import DEG, chord_angle, value_accept, value_resum, window
 
 LENGTH = 0
 APPROX_LENGTH = 1
@@ -495,11 +495,6 @@ def _distance_full(M):
 
 
 @njit(cache=True, nogil=True)
-def _distance_resum(M):
-    return M.value[0]
-
-
-@njit(cache=True, nogil=True)
 def _distance_delta(M, j, v):
     """A full evaluation: the minimum has no per-span contributions."""
     M.knots[M.degree + 1 + j] = v
@@ -507,10 +502,5 @@ def _distance_delta(M, j, v):
     return M.value[1] - M.value[0]
 
 
-@njit(cache=True, nogil=True)
-def _distance_accept(M):
-    M.value[0] = M.value[1]
-
-
-_metric.register(CurveDistance, full=_distance_full, resum=_distance_resum, delta=_distance_delta,
-                 accept=_distance_accept, reject=_reject, set_free=_set_free)
+_metric.register(CurveDistance, full=_distance_full, resum=value_resum, delta=_distance_delta,
+                 accept=value_accept, reject=_reject, set_free=_set_free)

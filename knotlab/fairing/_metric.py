@@ -38,7 +38,7 @@ from numba import njit
 from numba.extending import overload
 
 __all__ = ["accept", "angle_deg", "chord_angle", "delta", "full", "register", "reject",
-           "resum", "set_free", "window"]
+           "resum", "set_free", "value_accept", "value_resum", "window"]
 
 DEG = 180.0 / math.pi
 
@@ -149,6 +149,20 @@ def window(grid, lo, hi):
         else:
             b = mid
     return i0, a - 1
+
+
+@njit(cache=True, nogil=True)
+def value_resum(M):
+    """``resum`` of a metric without per-span contributions (a minimum): ``M.value[0]`` is the
+    energy now, ``M.value[1]`` the pending one."""
+    return M.value[0]
+
+
+@njit(cache=True, nogil=True)
+def value_accept(M):
+    """``accept`` of a metric without per-span contributions: the pending energy becomes
+    current."""
+    M.value[0] = M.value[1]
 
 
 # --------------------------------------------------------------------------------------------

@@ -33,7 +33,7 @@ from numba import njit
 
 from ..geometry._kernels import basis_ders_work, find_span
 from . import _metric
-from ._metric import angle_deg, window
+from ._metric import angle_deg, value_accept, value_resum, window
 
 LENGTH = 0
 APPROX_LENGTH = 1
@@ -700,11 +700,6 @@ def _distance_full(M):
 
 
 @njit(cache=True, nogil=True)
-def _distance_resum(M):
-    return M.value[0]
-
-
-@njit(cache=True, nogil=True)
 def _distance_delta(M, j, v):
     """A full evaluation: the minimum has no per-cell contributions."""
     _move(M.knots_u, M.degree_u, M.knots_v, M.degree_v, M.n_free_u, j, v)
@@ -712,11 +707,6 @@ def _distance_delta(M, j, v):
     return M.value[1] - M.value[0]
 
 
-@njit(cache=True, nogil=True)
-def _distance_accept(M):
-    M.value[0] = M.value[1]
-
-
-_metric.register(SurfaceDistance, full=_distance_full, resum=_distance_resum,
-                 delta=_distance_delta, accept=_distance_accept, reject=_reject,
+_metric.register(SurfaceDistance, full=_distance_full, resum=value_resum,
+                 delta=_distance_delta, accept=value_accept, reject=_reject,
                  set_free=_set_free)
