@@ -31,6 +31,7 @@ import argparse
 import datetime as dt
 import json
 import os
+import re
 import shlex
 import sys
 import time
@@ -340,7 +341,16 @@ def run_case(case, args, command) -> dict:
 
 
 def merge(old: dict | None, new: dict) -> dict:
-    """The new record, keeping the old best (and its provenance) if it is better."""
+    """The new record, keeping the old best (and its provenance) if it is better.
+
+    ``runs`` lists every run's command, date, seconds, best rss and per-method figures.
+    """
+    def summary(rec):
+        return {**{k: rec[k] for k in ("command", "date", "seconds", "methods")},
+                "best_rss": rec["best"]["rss"]}
+
+    runs = [] if old is None else old.get("runs", [summary(old)])
+    new["runs"] = [*runs, summary(new)]
     if old is not None and old["best"]["rss"] < new["best"]["rss"]:
         new["best"] = old["best"]
         new["top"] = sorted(old["top"] + new["top"], key=lambda c: c["rss"])[:5]
@@ -365,15 +375,21 @@ def table(cases) -> str:
                          "| | | | | |")
             continue
         r, d, f = b.record, b.record["default"], b.record["fitpack"]
-        method = b.method.split(" (")[0].replace("scipy least_squares softmax-gap multistart",
-                                                 "SciPy peer")
-        fp = f"{f['rss']:.6g}" if "rss" in f else f["how"]
+        method = (re.sub(r" \(seed \d+\)", "", b.method)
+                  .replace("scipy least_squares softmax-gap multistart", "SciPy peer")
+                  .replace(", then kl.fit(n_starts=1, knots0=its knots)", " + kl.fit(knots0)"))
+        fp = f"{f['rss']:.6g}" if "rss" in f else "no knot vector with this count"
         if "rss_nurbs_on_fitpack_knots" in f:
             fp += f" (NURBS on its knots {f['rss_nurbs_on_fitpack_knots']:.6g})"
         lines.append(
             f"| {c.name} | {c.degree} | {c.n_knots} | {r['m']} | {c.rational} | {b.rss:.6g} | "
             f"{method} | {d['median'] / b.rss:.3f} | {d['min'] / b.rss:.3f}-"
             f"{d['max'] / b.rss:.3f} | {np.median(d['seconds_min_of_repeats']):.3f} | {fp} |")
+    loads = [c.best_known().record["default"]["load_average"][0] for c in cases
+             if c.best_known() is not None]
+    if loads:
+        lines.append(f"\nDefault calls timed at 1-minute load average {min(loads):.1f}-"
+                     f"{max(loads):.1f} (2 cores); seconds: min of repeats, median over rng=0..4.")
     return "\n".join(lines)
 
 
@@ -389,6 +405,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=3, help="timing repeats of a default call")
     ap.add_argument("--table", action="store_true",
                     help="print the recorded figures as a Markdown table; no search")
+    ap.add_argument("--refresh-default", action="store_true",
+                    help="re-measure only the default calls of the recorded cases; no search")
     args = ap.parse_args(argv)
     names = [s for s in args.cases.split(",") if s]
     try:
@@ -404,6 +422,17 @@ def main(argv: list[str] | None = None) -> int:
     x, yt = kl.data.titanium()  # compile / load the numba kernels before any timing
     kl.fit(x, yt, n_knots=5, rational=False, rng=0)
     kl.fit(x, yt, n_knots=5, rational=True, rng=0)
+    if args.refresh_default:
+        for case in cases:
+            rec = json.loads(case.record_path.read_text(encoding="utf-8"))
+            t, y = case.load()
+            rec["default"] = default_calls(t, y, case, args.repeats)
+            rec["default"]["command"] = command
+            write_json(case.record_path, rec)
+            d = rec["default"]
+            log(f"{case.name}: default median {d['median']:.7g}, "
+                f"{np.median(d['seconds_min_of_repeats']):.3f} s/fit, load {d['load_average']}")
+        return 0
     fc.RECORDS.mkdir(exist_ok=True)
     t_all = time.perf_counter()
     for case in cases:

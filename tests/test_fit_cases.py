@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.interpolate import make_lsq_spline
 
 import knotlab as kl
 from bench import fit_cases as fc
@@ -80,6 +81,10 @@ def test_best_known_reproduces(name):
     pts = y[:, None] if y.ndim == 1 else y
     rss = float(np.sum((curve.evaluate(t) - pts) ** 2))
     assert rss == pytest.approx(best.rss, rel=1e-9)
+    if not c.rational:  # and it is the least-squares rss on these knots (SciPy agrees)
+        full = np.r_[[t[0]] * (c.degree + 1), kn, [t[-1]] * (c.degree + 1)]
+        spl = make_lsq_spline(t, y, full, c.degree)
+        assert float(np.sum((spl(t) - y) ** 2)) == pytest.approx(best.rss, rel=1e-9)
     # the record is consistent: nothing it lists did better than its best
     assert best.rss <= min(r["rss"] for r in rec["top"])
     assert best.command.startswith(".venv/bin/python bench/find_best_known.py")

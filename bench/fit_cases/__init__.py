@@ -143,11 +143,12 @@ class BestKnown:
     method : str
         Which search found it.
     command : str
-        The command line that ran the search.
+        The command line of the run that found it.
     date : str
-        ISO date and time of the run.
+        ISO date and time of that run.
     record : dict
-        The whole JSON record (the default call's figures, FITPACK's, the search log).
+        The whole JSON record: the latest run's default-call and FITPACK figures, and
+        ``runs``, every run's command, date, seconds, best rss and per-method figures.
     """
 
     rss: float
@@ -194,7 +195,7 @@ class Case:
         rec = json.loads(self.record_path.read_text(encoding="utf-8"))
         best = rec["best"]
         return BestKnown(float(best["rss"]), np.array(best["interior_knots"], dtype=float),
-                         best["method"], rec["command"], rec["date"], rec)
+                         best["method"], best["command"], best["date"], rec)
 
 
 _TITANIUM = ("de Boor's titanium heat data (pppack titand.f), 49 points, via kl.data.titanium()")
