@@ -20,8 +20,8 @@ For every case it runs, within a time budget:
 Every candidate is re-scored with ``kl.fixed_knot_fit`` on its interior knots; the best is the
 record. It also measures the default call ``kl.fit(t, y, n_knots=n, degree=d, rational=r,
 rng=s)`` for ``s = 0..4`` (rss; seconds: min of repeats) and FITPACK at the same count
-(``scipy.interpolate.generate_knots``, or ``splrep``/``splprep`` with the smoothing bisected to
-give that count, then the least-squares fit on those knots). Writes ``bench/fit_cases/
+(``knotlab.fitting.fitpack.fitpack_reference``: ``splrep``/``splprep`` with the smoothing
+bisected to give that count, then the least-squares fit on those knots). Writes ``bench/fit_cases/
 best_known/<case>.json`` atomically; a rerun never replaces a better best with a worse one.
 """
 
@@ -38,10 +38,11 @@ import time
 from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import BSpline, generate_knots, splprep, splrep
+from scipy.interpolate import BSpline
 from scipy.optimize import least_squares
 
 import knotlab as kl
+from knotlab.fitting.fitpack import fitpack_reference
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import fit_cases as fc
@@ -187,38 +188,18 @@ def peer_search(peer: Peer, budget: float, rng: np.random.Generator,
 # --------------------------------------------------------------------------------------------
 # FITPACK at the same count
 # --------------------------------------------------------------------------------------------
-def fitpack_knots(t, y, degree, n) -> tuple[np.ndarray | None, str]:
-    """FITPACK's interior knots with exactly ``n`` knots, and how they were found."""
-    y2 = as2d(y)
-    if y2.shape[1] == 1:  # as bench_fit.py: s tiny, the knot vector with this count
-        try:
-            for kn in generate_knots(t, y2[:, 0], k=degree, s=1e-12 * np.sum(y2**2)):
-                if kn.size - 2 * (degree + 1) == n:
-                    return kn[degree + 1: -degree - 1], "generate_knots(s=1e-12 sum y^2)"
-                if kn.size - 2 * (degree + 1) > n:
-                    break
-        except ValueError:
-            pass
-
-    def count(s):
-        if y2.shape[1] == 1:
-            tk = splrep(t, y2[:, 0], k=degree, s=s)[0]
-        else:
-            tk = splprep(list(y2.T), u=t, k=degree, s=s)[0][0]
-        return tk.size - 2 * (degree + 1), tk
-
-    lo, hi = 0.0, float(np.sum((y2 - y2.mean(axis=0)) ** 2))  # count(lo) large, count(hi) 0
-    for _ in range(80):
-        mid = np.sqrt(max(lo, 1e-12 * hi) * hi) if lo > 0 else hi * 1e-6
-        c, tk = count(mid)
-        if c == n:
-            how = "splrep" if y2.shape[1] == 1 else "splprep"
-            return tk[degree + 1: -degree - 1], f"{how}(s={mid:.6g}) bisected"
-        if c > n:
-            lo = mid
-        else:
-            hi = mid
-    return None, "no smoothing gave this count"
+def fitpack(t, y, case) -> dict:
+    """FITPACK's knots for the count (knotlab.fitting.fitpack) and the fits on them."""
+    try:
+        ref = fitpack_reference(t, y, case.n_knots, degree=case.degree)
+    except ValueError as exc:
+        return {"how": f"fitpack_reference refused: {exc}"}
+    out = {"how": "knotlab.fitting.fitpack.fitpack_reference (splrep/splprep, s bisected)",
+           "n_knots": int(ref["n_knots"]), "s": float(ref["s"]),
+           "interior_knots": np.asarray(ref["knots"]).tolist(), "rss": float(ref["rss"])}
+    if case.rational and ref["n_knots"] == case.n_knots:
+        out["rss_nurbs_on_fitpack_knots"] = rss_fixed(t, y, ref["knots"], case.degree, True)
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -260,13 +241,14 @@ def run_case(case, args, command) -> dict:
     log(f"  default: median {default['median']:.7g} [{default['min']:.7g}, {default['max']:.7g}]"
         f" {np.median(default['seconds_min_of_repeats']):.3f} s/fit")
 
-    fk, how = fitpack_knots(t, y, d, n)
-    fitpack = {"how": how}
-    if fk is not None:
-        fitpack.update(interior_knots=fk.tolist(), rss=rss_fixed(t, y, fk, d, False))
+    fp = fitpack(t, y, case)
+    fk = None
+    if fp.get("n_knots") == n:
+        fk = np.asarray(fp["interior_knots"])
         if rat:
-            fitpack["rss_nurbs_on_fitpack_knots"] = add(fk, "kl.fixed_knot_fit on FITPACK knots")
-        log(f"  FITPACK ({how}): rss {fitpack['rss']:.7g}")
+            cands.append((fp["rss_nurbs_on_fitpack_knots"], fk,
+                          "kl.fixed_knot_fit on FITPACK knots"))
+    log(f"  FITPACK: {fp.get('n_knots')} knots, rss {fp.get('rss')}")
 
     # 1. kl.fit with many starts
     t_kl = time.perf_counter()
@@ -330,7 +312,7 @@ def run_case(case, args, command) -> dict:
                  "min_gap": float(gaps.min()), "command": command, "date": now},
         "top": [{"rss": c[0], "interior_knots": c[1].tolist(), "method": c[2]}
                 for c in _distinct_top(finite, 5)],
-        "methods": methods, "default": default, "fitpack": fitpack,
+        "methods": methods, "default": default, "fitpack": fp,
         "command": command, "date": now, "seconds": time.perf_counter() - t_case,
         "load_average_end": list(os.getloadavg()),
     }
@@ -378,7 +360,9 @@ def table(cases) -> str:
         method = (re.sub(r" \(seed \d+\)", "", b.method)
                   .replace("scipy least_squares softmax-gap multistart", "SciPy peer")
                   .replace(", then kl.fit(n_starts=1, knots0=its knots)", " + kl.fit(knots0)"))
-        fp = f"{f['rss']:.6g}" if "rss" in f else "no knot vector with this count"
+        fp = f"{f['rss']:.6g}" if "rss" in f else f["how"]
+        if f.get("n_knots", c.n_knots) != c.n_knots:
+            fp += f" ({f['n_knots']} knots: FITPACK skips {c.n_knots})"
         if "rss_nurbs_on_fitpack_knots" in f:
             fp += f" (NURBS on its knots {f['rss_nurbs_on_fitpack_knots']:.6g})"
         lines.append(
@@ -405,8 +389,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=3, help="timing repeats of a default call")
     ap.add_argument("--table", action="store_true",
                     help="print the recorded figures as a Markdown table; no search")
-    ap.add_argument("--refresh-default", action="store_true",
-                    help="re-measure only the default calls of the recorded cases; no search")
+    ap.add_argument("--refresh", action="store_true",
+                    help="re-measure only the default calls and FITPACK of the recorded cases; "
+                         "no search")
     args = ap.parse_args(argv)
     names = [s for s in args.cases.split(",") if s]
     try:
@@ -422,16 +407,19 @@ def main(argv: list[str] | None = None) -> int:
     x, yt = kl.data.titanium()  # compile / load the numba kernels before any timing
     kl.fit(x, yt, n_knots=5, rational=False, rng=0)
     kl.fit(x, yt, n_knots=5, rational=True, rng=0)
-    if args.refresh_default:
+    if args.refresh:
         for case in cases:
             rec = json.loads(case.record_path.read_text(encoding="utf-8"))
             t, y = case.load()
             rec["default"] = default_calls(t, y, case, args.repeats)
             rec["default"]["command"] = command
+            rec["fitpack"] = fitpack(t, y, case)
+            rec["fitpack"]["command"] = command
             write_json(case.record_path, rec)
             d = rec["default"]
             log(f"{case.name}: default median {d['median']:.7g}, "
-                f"{np.median(d['seconds_min_of_repeats']):.3f} s/fit, load {d['load_average']}")
+                f"{np.median(d['seconds_min_of_repeats']):.3f} s/fit, load {d['load_average']}; "
+                f"FITPACK {rec['fitpack'].get('n_knots')} knots, rss {rec['fitpack'].get('rss')}")
         return 0
     fc.RECORDS.mkdir(exist_ok=True)
     t_all = time.perf_counter()

@@ -77,6 +77,9 @@ def test_best_known_reproduces(name):
     kn = best.interior_knots
     assert kn.shape == (c.n_knots,)
     assert np.all(np.diff(kn) > 0) and t.min() < kn[0] and kn[-1] < t.max()
+    # within kl.fit's default feasible set: gaps (ends included) >= eps of the domain
+    gaps = np.diff(np.concatenate([[t.min()], kn, [t.max()]])) / np.ptp(t)
+    assert gaps.min() >= fc.EPS
     curve = kl.fixed_knot_fit(t, y, kn, degree=c.degree, rational=c.rational)
     pts = y[:, None] if y.ndim == 1 else y
     rss = float(np.sum((curve.evaluate(t) - pts) ** 2))
