@@ -328,7 +328,7 @@ def _state_section(doc: Doc, state: Mapping[str, Any]) -> None:
                       "Dashboard fairing run", table_id="state-fairing"))
         before = state.get("shape")
         if before is None:
-            before = res.problem.shape_at(res.initial_knots)
+            before = res.problem.shape_at(res.initial_free_knots)
         if hasattr(res.shape, "knots_u"):
             _cad_patches(doc, [("the dashboard patch", before, res)], "Dashboard")
         else:
