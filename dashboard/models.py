@@ -235,7 +235,8 @@ class FairingModel(Runner):
             "original": f"{self.initial_energy:.2f}",
             "iteration": "0" if s is None else f"{s.iteration:d}",
             "temperature": "–" if s is None else f"{s.temperature:.4g}",
-            "acceptance": "–" if s is None else f"{100 * s.acceptance:.0f} %",
+            "acceptance": ("–" if s is None or not np.isfinite(s.acceptance)
+                           else f"{100 * s.acceptance:.0f} %"),
             "evaluations": "0" if s is None else f"{s.n_evaluations:d}",
         }
 
@@ -246,27 +247,6 @@ class FairingModel(Runner):
         return {p: getattr(self, p) for p in (
             "problem", "metric", "sampler", "cooling", "t0_auto", "t0", "t0_used", "k",
             "t_min_ratio", "bound", "sweeps", "move", "seed")}
-
-    def result(self) -> Any:
-        """The streamed run so far as a :class:`knotlab.fairing.fair.FairingResult` (None if empty).
-
-        The same fields :func:`knotlab.fair` fills, taken from the states received.
-        """
-        from knotlab.fairing.fair import FairingResult
-
-        if self.latest is None:
-            return None
-        p = self.fairing_problem
-        trace = {k: np.asarray(v) for k, v in self.trace.items()}
-        for key in ("iteration", "n_evaluations"):
-            trace[key] = trace[key].astype(np.int64)
-        best = np.array(self.latest.best_free_knots)
-        return FairingResult(
-            shape=p.shape_at(best), energy=float(self.latest.best_energy),
-            initial_energy=self.initial_energy, n_iterations=int(self.latest.iteration),
-            n_evaluations=int(self.latest.n_evaluations), trace=trace, free_knots=best,
-            initial_free_knots=np.array(p.x0), t0=float(self.t0_used),
-            initial_acceptance=float(self.first.acceptance), seconds=self.seconds, problem=p)
 
 
 # ------------------------------------------------------------------------------------------

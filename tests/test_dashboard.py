@@ -40,8 +40,19 @@ def test_fairing_step_grows_trace():
     assert m.latest is got[-1] or m.latest.iteration > got[-1].iteration
 
 
+def _same_result(a, b) -> None:
+    """Two FairingResults of the same run, field by field."""
+    assert (a.energy, a.initial_energy, a.n_iterations, a.n_evaluations, a.t0) == \
+        (b.energy, b.initial_energy, b.n_iterations, b.n_evaluations, b.t0)
+    np.testing.assert_array_equal(a.free_knots, b.free_knots)
+    np.testing.assert_array_equal(a.initial_free_knots, b.initial_free_knots)
+    assert a.trace.keys() == b.trace.keys()
+    for key in a.trace:
+        np.testing.assert_array_equal(a.trace[key], b.trace[key])
+
+
 def test_fairing_matches_kl_fair():
-    """The dashboard streams exactly the run of kl.fair with the same settings."""
+    """The dashboard's result is the run's own ``run.result()``: exactly kl.fair's."""
     m = _fast(seed=7)
     for _ in range(100):
         m.step(50)
@@ -49,9 +60,8 @@ def test_fairing_matches_kl_fair():
             break
     assert m.status == "finished"
     res = kl.fair(m.shape, cooling=0.99, t0="auto", t_min=m.t0_used * 1e-2, rng=7, every=10)
-    assert res.t0 == pytest.approx(m.t0_used, rel=1e-12)
-    np.testing.assert_array_equal(np.asarray(m.trace["energy"]), res.trace["energy"])
-    assert m.latest.best_energy == pytest.approx(res.energy, rel=1e-12)
+    assert res.t0 == m.t0_used
+    _same_result(m.result(), res)
 
 
 def test_auto_t0_preview_is_the_t0_used():
@@ -378,9 +388,10 @@ def test_step_right_after_stop_continues_the_same_run():
     m.start()
     assert _run_until(m, lambda: m.status == "finished", timeout=60)
     res = kl.fair(m.shape, cooling=0.999, t0="auto", t_min=m.t0_used * 1e-4, rng=4, every=10)
-    # start, stop, step, resume: exactly the states of one uninterrupted run
-    np.testing.assert_array_equal(np.asarray(m.trace["energy"]), res.trace["energy"])
-    np.testing.assert_array_equal(np.asarray(m.trace["iteration"]), res.trace["iteration"])
+    # start, stop, step, resume: exactly the result of one uninterrupted run
+    _same_result(m.result(), res)
+    regular = [s for s in m.states if not s.progress]
+    assert [s.iteration for s in regular][-1] == res.n_iterations
 
 
 class _Gated(_Ints):
