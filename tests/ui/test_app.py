@@ -279,8 +279,8 @@ def _max_sliders(page, which=None) -> None:
 
 
 def _stop_and_measure(p, server, tab: str, read, expect: str = "paused"):
-    """Press Stop; returns the seconds until the page shows ``expect``, and the states the
-    run produced in all.
+    """Press Stop; returns the seconds until the page shows ``expect``, the states the run
+    produced in all, and the seconds the server's run took to stop (its log).
 
     Then: the server says at most the state in flight at Stop came after it, and names the
     last state; the page comes to show exactly that state (``read()``, in the server's words)
@@ -294,9 +294,11 @@ def _stop_and_measure(p, server, tab: str, read, expect: str = "paused"):
     seconds = time.perf_counter() - t
     assert shown == expect, f"{tab}: the page shows {shown!r} after Stop, not {expect!r}"
     line = _log_line(server, f"knotlab {tab}: the run stopped", timeout=10.0, since=since)
-    got = re.search(r"\((\d+) state\(s\) after it, (\d+) in all; the last: (.*)\)$", line)
+    got = re.search(r"stopped ([0-9.]+) s after Stop \((\d+) state\(s\) after it, (\d+) in "
+                    r"all; the last: (.*)\)$", line)
     assert got, f"{tab}: the server did not report the stop: {line!r}"
-    after, total, last = int(got.group(1)), int(got.group(2)), got.group(3)
+    latency, after, total, last = (float(got.group(1)), int(got.group(2)), int(got.group(3)),
+                                   got.group(4))
     assert after <= 1, f"{tab}: {after} states came after Stop (at most the one in flight)"
     if read is not None:
         _wait_for(lambda: read() == last, timeout=UPDATE_DEADLINE)
@@ -304,7 +306,7 @@ def _stop_and_measure(p, server, tab: str, read, expect: str = "paused"):
         time.sleep(2.0)
         assert read() == last, f"{tab}: the page kept changing after Stop"
     assert _status(p.page) == expect, f"{tab}: a stopped run changed its status"
-    return seconds, total
+    return seconds, total, latency
 
 
 def test_stop_works_on_every_tab(app_page, server):
@@ -320,7 +322,7 @@ def test_stop_works_on_every_tab(app_page, server):
     _wait_change(lambda: p.text(".iteration-value"), "0", timeout=UPDATE_DEADLINE, poll=0.02)
     first = time.perf_counter() - t
     time.sleep(1.0)
-    seen["fairing"], _ = _stop_and_measure(
+    seen["fairing"], _, _ = _stop_and_measure(
         p, server, "fairing", lambda: f"iteration {p.text('.iteration-value')}")
 
     _tab(page, "Free-knot fit").click()
@@ -333,7 +335,7 @@ def test_stop_works_on_every_tab(app_page, server):
     _click(page, "▶ Run")
     _wait_change(lambda: p.text(".rss-value"), "–", timeout=UPDATE_DEADLINE)
     time.sleep(1.0)
-    seen["fit"], _ = _stop_and_measure(p, server, "fit", lambda: f"rss {p.text('.rss-value')}")
+    seen["fit"], _, _ = _stop_and_measure(p, server, "fit", lambda: f"rss {p.text('.rss-value')}")
 
     _tab(page, "Compare samplers").click()
     page.get_by_role("button", name="▶ Compare").first.wait_for(timeout=UPDATE_MS)
@@ -342,7 +344,7 @@ def test_stop_works_on_every_tab(app_page, server):
     _click(page, "▶ Compare")
     _wait_change(lambda: _status(page), "idle", timeout=UPDATE_DEADLINE)
     time.sleep(1.0)
-    seen["compare"], _ = _stop_and_measure(p, server, "compare", None, "stopped")
+    seen["compare"], _, _ = _stop_and_measure(p, server, "compare", None, "stopped")
     assert page.get_by_text("evaluations to within").count() == 0
 
     _tab(page, "Sweep explorer").click()
@@ -353,7 +355,7 @@ def test_stop_works_on_every_tab(app_page, server):
     done = page.locator(".runs-done").first
     done.wait_for(timeout=20000)
     _wait_change(lambda: done.inner_text(), "0", timeout=20.0)
-    seen["sweep"], total = _stop_and_measure(p, server, "sweep",
+    seen["sweep"], total, _ = _stop_and_measure(p, server, "sweep",
                                              lambda: f"runs {done.inner_text()}")
     assert int(done.inner_text()) == total < 100, "the page shows every row the run made"
     _click(page, "▶ Resume")  # a sweep resumes where it stopped
