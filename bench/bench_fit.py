@@ -69,9 +69,9 @@ def gauss_newton_equidistant(x, y, n_knots):
 
 
 def _sub():
-    from knotlab.fitting.curve import _SUBSAMPLE
+    from knotlab.fitting._search import SUBSAMPLE
 
-    return _SUBSAMPLE
+    return SUBSAMPLE
 
 
 def smooth_data(m, rng):
@@ -113,7 +113,7 @@ def main(quick=False):
         s_i = "" if sec_i is None else f"{sec_i:.4f}"
         e_i = "" if ev is None else str(ev)
         print(f"| {name} | {rss_i:.6f} | {s_i} | {e_i} |")
-    print(f"\nknotlab B-spline knots: {np.round(res.knots, 1)}; best known rss 0.007653")
+    print(f"\nknotlab B-spline knots: {np.round(res.free_knots, 1)}; best known rss 0.007653")
     print(f"knotlab vs SciPy FITPACK knots: rss ratio {res.rss / r_fp:.3f}, "
           f"time ratio {sec / sec_fp:.1f}x")
     print(f"knotlab vs Gauss-Newton from equidistant: rss ratio {res.rss / r_gn:.3f}, "

@@ -429,7 +429,7 @@ class FitModel(Runner):
     def _record(self, state: Any) -> dict[str, float]:
         if self.best is None or state.rss <= self.best.rss:
             self.best = state
-        self.chosen_n_knots = len(state.knots) if self.auto_knots else None
+        self.chosen_n_knots = len(state.free_knots) if self.auto_knots else None
         return {k: float(getattr(state, k)) for k in self.TRACE_KEYS}
 
     def readout(self) -> dict[str, str]:
@@ -440,7 +440,7 @@ class FitModel(Runner):
             "start": "–" if s is None else f"{s.start + 1:d}",
             "iteration": "0" if s is None else f"{s.iteration:d}",
             "evaluations": "0" if s is None else f"{s.n_evaluations:d}",
-            "knots": "–" if s is None else "[" + ", ".join(f"{v:.3g}" for v in s.knots) + "]",
+            "knots": "–" if s is None else "[" + ", ".join(f"{v:.3g}" for v in s.free_knots) + "]",
         }
 
     def parameters(self) -> dict[str, Any]:

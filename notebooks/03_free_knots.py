@@ -109,7 +109,7 @@ states = list(fit_states(x, y, n_knots=5, strategy="equidistant", rng=0))
 path = pd.DataFrame({"iteration": [s.iteration for s in states],
                      "rss": [s.rss for s in states]})
 print(len(states), "iterates; final rss", states[-1].rss)
-print("final knots:", np.round(states[-1].knots, 1))
+print("final knots:", np.round(states[-1].free_knots, 1))
 hv.Curve(path, "iteration", "rss").opts(logy=True, width=500, height=250,
                                          title="LM from equidistant knots")
 
@@ -123,8 +123,8 @@ hv.Curve(path, "iteration", "rss").opts(logy=True, width=500, height=250,
 # %%
 paper = fit(x, y, n_knots=5, strategy="equidistant", rng=0)
 best = fit(x, y, n_knots=5, rng=0)
-print(f"equidistant start : rss {paper.rss:.5f}  knots {np.round(paper.knots, 1)}")
-print(f"multi-start       : rss {best.rss:.5f}  knots {np.round(best.knots, 1)}  "
+print(f"equidistant start : rss {paper.rss:.5f}  knots {np.round(paper.free_knots, 1)}")
+print(f"multi-start       : rss {best.rss:.5f}  knots {np.round(best.free_knots, 1)}  "
       f"({best.n_evaluations} linear solves)")
 
 # %%

@@ -11,6 +11,7 @@ from scipy.interpolate import generate_knots, make_lsq_spline
 import knotlab as kl
 from knotlab.fitting import _core as C
 from knotlab.fitting import _kernels as FK
+from knotlab.fitting import _lm as L
 from knotlab.fitting.params import parametrize
 
 FAST = settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -97,7 +98,7 @@ def test_titanium_default_call():
     x, y = kl.data.titanium()
     r = kl.fit(x, y, n_knots=5, rational=False, rng=0)
     assert r.rss <= 0.00773
-    np.testing.assert_allclose(r.knots, [835.5, 876.5, 898.2, 916.3, 974.0], atol=0.3)
+    np.testing.assert_allclose(r.free_knots, [835.5, 876.5, 898.2, 916.3, 974.0], atol=0.3)
     # the fit is the least-squares spline on its knots (variable projection is exact)
     ref = make_lsq_spline(x, y, r.curve.knots, 3)
     assert np.sum((ref(x) - y) ** 2) == pytest.approx(r.rss, rel=1e-9)
@@ -168,7 +169,7 @@ def test_recovers_known_knots_from_noisy_bspline_data():
     t = np.sort(rng.uniform(0, 1, 400))
     y = c.evaluate(t)[:, 0] + rng.normal(0, 0.003, t.size)
     r = kl.fit(t, y, n_knots=3, rational=False, rng=1)
-    np.testing.assert_allclose(r.knots, true, atol=0.01)
+    np.testing.assert_allclose(r.free_knots, true, atol=0.01)
     at_true = kl.fixed_knot_fit(t, y, true, rational=False)
     assert r.rss <= np.sum((at_true.evaluate(t)[:, 0] - y) ** 2)
 
@@ -180,7 +181,7 @@ def test_free_knot_nurbs_reproduces_nurbs_data():
     pts = c.evaluate(t)
     r = kl.fit(t, pts, n_knots=4, rng=0)
     assert r.rss < 1e-24
-    np.testing.assert_allclose(r.knots, c.interior_knots, atol=1e-9)
+    np.testing.assert_allclose(r.free_knots, c.interior_knots, atol=1e-9)
     np.testing.assert_allclose(r.curve.evaluate(t), pts, atol=1e-11)
 
 
@@ -198,7 +199,7 @@ def test_result_trace_and_information_criteria():
     r = kl.fit(t, p, n_knots=3, rng=0)
     tr = r.trace
     lengths = {len(tr[k]) for k in ("iteration", "rss", "n_evaluations", "start", "best_rss",
-                                    "knots")}
+                                    "n_knots", "n_points", "free_knots")}
     assert len(lengths) == 1 and lengths.pop() > 3
     assert np.all(np.diff(tr["n_evaluations"]) >= 0) and tr["n_evaluations"][-1] == \
         r.n_evaluations
@@ -208,7 +209,7 @@ def test_result_trace_and_information_criteria():
     k = n_basis * 2 + n_basis - 1 + 3
     assert r.bic == pytest.approx(n_obs * np.log(r.rss / n_obs) + k * np.log(n_obs))
     assert r.aic == pytest.approx(n_obs * np.log(r.rss / n_obs) + 2 * k)
-    assert r.n_knots == 3 and r.knots.shape == (3,)
+    assert r.n_knots == 3 and r.free_knots.shape == (3,)
 
 
 def test_fit_states_stream_the_search():
@@ -216,13 +217,17 @@ def test_fit_states_stream_the_search():
     states = list(kl.fit_states(x, y, n_knots=5, rational=False, rng=0, n_starts=3))
     r = kl.fit(x, y, n_knots=5, rational=False, rng=0, n_starts=3)
     assert len(states) == len(r.trace["rss"])
-    assert [s.iteration for s in states] == list(range(len(states)))
-    np.testing.assert_allclose([s.rss for s in states], r.trace["rss"])
+    # one state per iterate; the last repeats the best one, which is the fit
+    assert [s.iteration for s in states[:-1]] == list(range(len(states) - 1))
+    assert states[-1].iteration == states[-2].iteration
+    np.testing.assert_array_equal([s.rss for s in states], r.trace["rss"])
     s = states[-1]
     assert isinstance(s, kl.FitState) and isinstance(s.curve, kl.NurbsCurve)
     assert s.rss == pytest.approx(np.sum((s.curve.evaluate(x)[:, 0] - y) ** 2), rel=1e-9)
-    np.testing.assert_allclose(s.knots, s.curve.interior_knots)
-    assert min(st_.rss for st_ in states) == pytest.approx(r.rss, rel=1e-9)
+    np.testing.assert_allclose(s.free_knots, s.curve.interior_knots)
+    assert s.rss == min(st_.rss for st_ in states) == r.rss
+    np.testing.assert_array_equal(s.curve.control_points, r.curve.control_points)
+    assert s.n_evaluations == r.n_evaluations == states[-2].n_evaluations
 
 
 def test_nurbs_free_knots_beat_bspline_free_knots_on_w_form():
@@ -273,7 +278,7 @@ def test_point_cloud_params(method):
 def test_tail_is_zero_iff_ordered_and_eps_apart(raw, eps):
     x = np.array(raw)
     grad = np.empty(x.size)
-    tl = FK.tail(x, eps, grad)
+    tl = L.tail(x, eps, grad)
     gaps = np.diff(np.r_[0.0, x, 1.0]) - eps
     expect = np.sum(np.maximum(-gaps, 0) ** 3)
     assert tl == pytest.approx(expect, rel=1e-12, abs=1e-300)
@@ -286,7 +291,7 @@ def test_tail_is_zero_iff_ordered_and_eps_apart(raw, eps):
         xp, xm = x.copy(), x.copy()
         xp[j] += h
         xm[j] -= h
-        fd = (FK.tail(xp, eps, np.empty(x.size)) - FK.tail(xm, eps, np.empty(x.size))) / (2 * h)
+        fd = (L.tail(xp, eps, np.empty(x.size)) - L.tail(xm, eps, np.empty(x.size))) / (2 * h)
         assert grad[j] == pytest.approx(fd, rel=1e-4, abs=1e-9)
 
 
@@ -301,10 +306,10 @@ def test_penalty_keeps_knots_ordered_and_eps_apart(seed, n_knots, strategy):
     r = kl.fit(t, y, n_knots=n_knots, rational=False, eps=eps, rng=seed, strategy=strategy,
                n_starts=3)
     lo, hi = t.min(), t.max()
-    gaps = np.diff(np.r_[lo, r.knots, hi]) / (hi - lo)
+    gaps = np.diff(np.r_[lo, r.free_knots, hi]) / (hi - lo)
     assert np.all(gaps > 0)
     assert gaps.min() >= 0.9 * eps
-    for k in r.trace["knots"]:
+    for k in r.trace["free_knots"]:
         assert np.all(np.diff(np.r_[lo, k, hi]) > 0)
 
 
@@ -321,8 +326,8 @@ def test_knot_jacobian_matches_central_differences(rational):
 
     def resid(th):
         r = np.empty((m, 2))
-        FK.evaluate(d.full_knots(th, 3), 3, d.u, d.y, prob.z, rational, prob.lam0, 0.0,
-                    spans, vals, coef, r)
+        FK.evaluate(d.full_knots(th, 3), 3, d.u, d.y, prob.z, prob.lam0, 0.0, spans, vals,
+                    coef, r)
         return r.ravel()
 
     jac = np.empty((m * 2, 4))
@@ -330,10 +335,9 @@ def test_knot_jacobian_matches_central_differences(rational):
         e = np.zeros(4)
         e[j] = 1e-6
         jac[:, j] = (resid(theta + e) - resid(theta - e)) / 2e-6
-    lam = FK.evaluate(kn, 3, d.u, d.y, prob.z, rational, prob.lam0, 0.0, spans, vals, coef, res)
-    jtj, jtr, colsum, _ = FK.jacobian_normal(kn, 3, d.u, d.y, prob.z, rational, lam, 0.0,
-                                             np.arange(4, 8), np.full(4, 1e-7), spans, vals,
-                                             coef, res)
+    lam = FK.evaluate(kn, 3, d.u, d.y, prob.z, prob.lam0, 0.0, spans, vals, coef, res)
+    jtj, jtr, colsum, _ = FK.knot_jacobian(kn, 3, d.u, d.y, prob.z, lam, 1e-7, spans, vals,
+                                           coef, res)
     np.testing.assert_allclose(jtj, jac.T @ jac, rtol=2e-4, atol=1e-6 * np.abs(jtj).max())
     np.testing.assert_allclose(jtr, jac.T @ res.ravel(), rtol=2e-3,
                                atol=1e-5 * np.abs(jac.T @ res.ravel()).max() + 1e-10)
@@ -345,9 +349,13 @@ def test_jupp_transform_roundtrip_and_jacobian():
     theta = np.array([0.1, 0.3, 0.35, 0.9])
     z = C.knots_to_jupp(theta)
     np.testing.assert_allclose(C.jupp_to_knots(z), theta, atol=1e-15)
-    out = np.empty(4)
-    g = FK.jupp_to_knots(z, out)
-    jac = FK.jupp_jacobian(g)
+    out, gaps = np.empty(4), np.empty(5)
+    L.jupp_to_knots(z, out, gaps)
+    np.testing.assert_allclose(out, theta, atol=1e-15)
+    jac, tv = np.empty((4, 4)), np.empty(4)
+    tgrad = np.array([1.0, -2.0, 0.5, 3.0])
+    L.jupp_chain(gaps, tgrad, jac, tv)
+    np.testing.assert_allclose(tv, jac.T @ tgrad, atol=1e-15)
     fd = np.empty((4, 4))
     for j in range(4):
         e = np.zeros(4)
@@ -374,11 +382,11 @@ Y = np.sin(4 * T)
         (T, Y, {"n_knots": 2.5}, TypeError, "n_knots must be an integer"),
         (T, Y, {"n_knots": "many"}, ValueError, "n_knots must be an integer >= 0 or 'auto'"),
         (T, Y, {"n_knots": 27}, ValueError, "too few distinct parameters: 30 < n_basis"),
-        (T, Y, {"strategy": "annealing"}, ValueError, "strategy must be one of"),
-        (T, Y, {"eps": 0.7}, ValueError, "eps must be < 0.5"),
-        (T, Y, {"alpha": -1.0}, ValueError, "alpha must be finite and >= 0"),
+        (T, Y, {"strategy": "annealing"}, ValueError, "unknown strategy 'annealing'"),
+        (T, Y, {"eps": 0.7}, ValueError, r"eps must lie in \[0, 0.5\), got 0.7"),
+        (T, Y, {"alpha": -1.0}, ValueError, r"alpha must lie in \[0, 1e\+100\], got -1.0"),
         (T, Y, {"degree": 0}, ValueError, "degree must be >= 1"),
-        (T, Y, {"criterion": "aicc"}, ValueError, "criterion must be one of"),
+        (T, Y, {"criterion": "aicc"}, ValueError, "unknown criterion 'aicc'"),
         (T, Y, {"knots0": [0.5]}, ValueError, "knots0 must have n_knots=3 values"),
         ("arc", np.c_[T, Y], {}, ValueError, "params must be an array or one of"),
         (T, [["a"]] * 30, {}, TypeError, "points must be an array of numbers"),
@@ -415,7 +423,7 @@ def test_large_data_coarse_to_fine_reaches_the_least_squares_knots():
     r = kl.fit(t, y, n_knots=4, rational=False, rng=0)
     at_true = kl.fixed_knot_fit(t, y, true, rational=False)
     assert r.rss <= np.sum((at_true.evaluate(t)[:, 0] - y) ** 2)
-    np.testing.assert_allclose(r.knots, true, atol=2e-3)
+    np.testing.assert_allclose(r.free_knots, true, atol=2e-3)
     assert r.params.shape == (30000,)
 
 
@@ -432,11 +440,17 @@ def test_fit_states_auto_and_knots0():
     rng = np.random.default_rng(2)
     t = np.sort(rng.uniform(0, 1, 120))
     y = np.abs(t - 0.4) + rng.normal(0, 0.002, 120)
-    states = list(kl.fit_states(t, y, n_knots="auto", rational=False, rng=0, max_knots=3,
-                                n_starts=1))
-    assert states and all(s.knots.shape == states[-1].knots.shape for s in states)
+    run = kl.fit_states(t, y, n_knots="auto", rational=False, rng=0, max_knots=3, n_starts=1)
+    states = list(run)
+    res = run.result()
+    # the whole scan is streamed: every count in turn, then the chosen count's fit
+    counts = [s.n_knots for s in states[:-1]]
+    assert counts == sorted(counts) and set(counts) == {0, 1, 2, 3}
+    assert all(s.free_knots.shape == (s.n_knots,) for s in states)
+    assert list(res.criterion["n_knots"]) == [0, 1, 2, 3]
+    assert states[-1].n_knots == res.n_knots and states[-1].rss == res.rss
     s0 = next(kl.fit_states(t, y, n_knots=2, rational=False, knots0=[0.3, 0.6],
                             strategy="equidistant"))
-    np.testing.assert_allclose(s0.knots, [0.3, 0.6], atol=1e-12)
+    np.testing.assert_allclose(s0.free_knots, [0.3, 0.6], atol=1e-12)
     with pytest.raises(AttributeError):
         s0.rss = 0.0  # frozen

@@ -1,20 +1,25 @@
-"""The machinery behind :mod:`knotlab.fitting.curve`: checked data, the variable-projection
-problem
-over the knots, Levenberg-Marquardt, and the polish of a NURBS on the true residual.
+"""The machinery behind :mod:`knotlab.fitting.curve`: checked data, Levenberg-Marquardt runs in
+chunks of bounded work, the fixed-knot fit, the polish and the joint refinement of a NURBS.
 
 Private. Inside, parameters are mapped to the unit interval (the paper's domain, Remark 1) and
 the points to zero mean and unit RMS; ``alpha`` and ``eps`` act in these units.
+
+Every iterative piece is a generator that yields :data:`PROGRESS` after each chunk of at most
+about :data:`CHUNK_WORK` work units (one unit: one data point visited by one linear solve), so a
+caller can stop between two chunks, and returns its result (``y = yield from ...``). The chunks
+never change the computation: a run resumes exactly where it stopped.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
-from typing import Any
+from collections.abc import Callable, Generator
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from ..geometry.nurbs import NurbsCurve
 from . import _kernels as FK
+from . import _lm as L
 
 #: weights must exceed this fraction of the largest weight in Elsässer's solve
 WTOL = 1e-3
@@ -24,11 +29,30 @@ LAMBDA0 = 1e-2
 LOG_WMAX = float(np.log(1e3))
 #: forward-difference step of the knot Jacobian, in unit-interval knot units
 FD_STEP = 1e-7
+#: work units per compiled call: about 0.1 s on a 2020s core, whatever the data size
+CHUNK_WORK = 2_000_000
+#: the largest sum of squared deviations of the points accepted (so every rss is finite)
+MAX_SQUARES = 1e300
+#: what a chunked generator yields between two chunks
+PROGRESS = None
 
 
 # --------------------------------------------------------------------------------------------
 # data
 # --------------------------------------------------------------------------------------------
+def _center_scale(p: np.ndarray) -> tuple[np.ndarray, float]:
+    """Mean and RMS distance to it of the rows of ``p``, without overflow for huge values."""
+    big = float(np.max(np.abs(p)))
+    if big == 0.0:
+        return np.zeros(p.shape[1]), 0.0
+    center = np.mean(p / big, axis=0) * big
+    d = p - center
+    dbig = float(np.max(np.abs(d)))
+    if dbig == 0.0:
+        return center, 0.0
+    return center, dbig * float(np.sqrt(np.mean(np.sum((d / dbig) ** 2, axis=1))))
+
+
 def check_data(params: Any, points: Any) -> tuple[np.ndarray, np.ndarray]:
     """Validated ``(t (m,), points (m, dim))`` as float arrays (copies)."""
     try:
@@ -58,15 +82,31 @@ def check_data(params: Any, points: Any) -> tuple[np.ndarray, np.ndarray]:
             )
     if t.shape[0] < 2:
         raise ValueError(f"need at least 2 data points, got {t.shape[0]}")
-    if not np.ptp(t) > 0:
+    with np.errstate(over="ignore"):
+        width = float(np.max(t) - np.min(t))
+    if not width > 0:
         raise ValueError(f"params are all equal ({t[0]}); they must span an interval")
+    if not np.isfinite(width):
+        raise ValueError(f"params span more than the float range ([{t.min()}, {t.max()}])")
+    _, s = _center_scale(p)
+    with np.errstate(over="ignore"):
+        squares = p.shape[0] * s * s
+    if not squares <= MAX_SQUARES:
+        raise ValueError(
+            f"points are too large for a least-squares fit: their squared distances to the mean "
+            f"add up to {squares:.3g} (more than {MAX_SQUARES:g}), so residual sums of squares "
+            f"would overflow; rescale the points"
+        )
     return t, p
 
 
-def check_schoenberg_whitney(u: np.ndarray, knots: np.ndarray, degree: int) -> None:
-    """Raise ``ValueError`` unless sorted ``u`` has a subsequence with ``u_j`` inside supp N_j."""
+def check_schoenberg_whitney(t: np.ndarray, knots: np.ndarray, degree: int) -> None:
+    """Raise ``ValueError`` unless sorted ``t`` has a subsequence with ``t_j`` inside supp N_j.
+
+    ``t`` and ``knots`` in the caller's units (the message quotes them).
+    """
     n = knots.shape[0] - degree - 1
-    uniq = np.unique(u)
+    uniq = np.unique(t)
     if uniq.shape[0] < n:
         raise ValueError(
             f"too few distinct parameters for the basis: {uniq.shape[0]} < n_basis={n} "
@@ -86,7 +126,7 @@ def check_schoenberg_whitney(u: np.ndarray, knots: np.ndarray, degree: int) -> N
         if i >= uniq.shape[0] or not (uniq[i] < hi or (j == n - 1 and uniq[i] <= hi)):
             raise ValueError(
                 f"the knots violate the Schoenberg-Whitney condition: no data parameter left "
-                f"inside the support [{lo:g}, {hi:g}] of basis function {j}"
+                f"inside the support [{lo:.10g}, {hi:.10g}] of basis function {j}"
             )
         i += 1
 
@@ -101,34 +141,36 @@ class Data:
         a, b = (float(self.t[0]), float(self.t[-1])) if domain is None else domain
         self.a, self.width = a, b - a
         self.u = np.ascontiguousarray(np.clip((self.t - a) / self.width, 0.0, 1.0))
-        self.center = self.p.mean(axis=0)
-        d = self.p - self.center
-        s = float(np.sqrt(np.mean(np.sum(d * d, axis=1))))
+        self.center, s = _center_scale(self.p)
         self.scale = s if s > 0 else 1.0
-        self.y = np.ascontiguousarray(d / self.scale)
+        self.y = np.ascontiguousarray((self.p - self.center) / self.scale)
         self.m, self.dim = self.y.shape
-        self._z: dict[bool, np.ndarray] = {}
+        self._z: dict[bool, np.ndarray | None] = {}
 
     def subsample(self, size: int) -> Data:
         """Every ``m/size``-th point (ends kept), same domain: for a coarse search."""
         idx = np.unique(np.linspace(0, self.m - 1, size).round().astype(np.int64))
         return Data(self.t[idx], self.p[idx], (self.a, self.a + self.width))
 
-    def z(self, rational: bool) -> np.ndarray:
-        """Per-point blocks ``Z_i`` (F and c of the paper, eq. 19), computed once per data set."""
-        if rational not in self._z:
-            if rational:
-                h = np.hstack([self.y, np.ones((self.m, 1))])
-                c = 1.0 / (1.0 + np.sum(self.y**2, axis=1))
-                z = np.eye(self.dim + 1)[None] - c[:, None, None] * h[:, :, None] * h[:, None, :]
-            else:
-                z = np.zeros((self.m, 1, 1))
-            self._z[rational] = np.ascontiguousarray(z)
-        return self._z[rational]
+    def z(self, rational: bool) -> np.ndarray | None:
+        """Elsässer's per-point blocks ``Z_i`` (F and c, eq. 19) once per data set; ``None``
+        for a B-spline."""
+        if not rational:
+            return None
+        if True not in self._z:
+            h = np.hstack([self.y, np.ones((self.m, 1))])
+            c = 1.0 / (1.0 + np.sum(self.y**2, axis=1))
+            z = np.eye(self.dim + 1)[None] - c[:, None, None] * h[:, :, None] * h[:, None, :]
+            self._z[True] = np.ascontiguousarray(z)
+        return self._z[True]
 
     def full_knots(self, theta: np.ndarray, degree: int) -> np.ndarray:
         """Clamped unit-interval knot vector around the interior knots ``theta``."""
         return np.concatenate([np.zeros(degree + 1), theta, np.ones(degree + 1)])
+
+    def knots_units(self, theta: np.ndarray) -> np.ndarray:
+        """Unit-interval knots in the caller's parameter units."""
+        return theta * self.width + self.a
 
     def curve(self, theta: np.ndarray, y: np.ndarray, degree: int, rational: bool) -> NurbsCurve:
         """The fitted curve in the caller's units from unit-interval knots and coefficients."""
@@ -141,12 +183,100 @@ class Data:
         else:
             w = np.ones(c.shape[0])
             pts = c
-        knots = self.full_knots(theta, degree) * self.width + self.a
+        knots = self.knots_units(self.full_knots(theta, degree))
         return NurbsCurve._trusted(pts * self.scale + self.center, w, knots, degree)
 
     def rss_units(self, rss_unit: float) -> float:
         """An rss of the normalised data in the caller's units."""
         return float(rss_unit * self.scale**2)
+
+
+# --------------------------------------------------------------------------------------------
+# Levenberg-Marquardt runs in chunks
+# --------------------------------------------------------------------------------------------
+class Step(NamedTuple):
+    """One accepted iterate of a run: unit-interval knots, coefficients, rss (normalised units),
+    running counts of linear solves and of work."""
+
+    theta: np.ndarray
+    coef: np.ndarray
+    rss: float
+    n_solves: int
+    work: int
+
+
+class LMRun:
+    """One Levenberg-Marquardt run of a compiled pump (:mod:`._lm`), advanced chunk by chunk.
+
+    Parameters
+    ----------
+    pump : callable
+        ``pump(state, budget)``: runs the compiled pump on the :class:`~._lm.LMState` for at
+        most ``budget`` work units (a closure over the problem's arrays).
+    state : LMState
+        From :func:`._lm.lm_state`.
+    records : Records or None
+        The pump's record buffer (``None``: the run records nothing, e.g. the polish).
+    """
+
+    def __init__(self, pump: Callable[[L.LMState, int], None], state: L.LMState,
+                 records: FK.Records | None = None):
+        self._pump, self.state, self._rec = pump, state, records
+
+    @property
+    def done(self) -> bool:
+        """Whether the run has ended (converged, stalled, out of iterations or of budget)."""
+        return int(self.state.i[L.STATUS]) not in (L.NEED_COST, L.NEED_NORMAL)
+
+    @property
+    def failed(self) -> bool:
+        """Whether the start point had no finite cost."""
+        return int(self.state.i[L.STATUS]) == L.FAILED
+
+    @property
+    def cost(self) -> float:
+        """Cost of the current iterate."""
+        return float(self.state.f[L.COST])
+
+    def advance(self, budget: int = CHUNK_WORK) -> list[Step]:
+        """Run for at most about ``budget`` work units; the iterates accepted meanwhile."""
+        rec = self._rec
+        if rec is not None:
+            rec.n[0] = 0
+        self._pump(self.state, budget)
+        if rec is None:
+            return []
+        n = int(rec.n[0])
+        return [Step(rec.theta[r].copy(), rec.coef[r].copy(), float(rec.rss[r]),
+                     int(rec.solves[r]), int(rec.work[r])) for r in range(n)]
+
+    def steps(self, budget: int = CHUNK_WORK) -> Generator[Step | None, None, None]:
+        """Every accepted iterate, and :data:`PROGRESS` after a chunk that accepted none."""
+        while not self.done:
+            got = self.advance(budget)
+            if not got and not self.done:
+                yield PROGRESS
+            yield from got
+
+
+def _workspace(data: Data, n_knots: int, degree: int, n_coef: int, cnt: np.ndarray
+               ) -> FK.Workspace:
+    m = data.m
+    return FK.Workspace(
+        data.full_knots(np.linspace(0, 1, n_knots + 2)[1:-1], degree), np.zeros(m, np.int64),
+        np.zeros((m, degree + 1)), np.zeros(n_coef), np.zeros((m, data.dim)),
+        np.zeros(n_knots), np.zeros(n_knots + 1), np.zeros(n_knots), np.zeros(n_knots),
+        np.zeros((n_knots, n_knots)), np.zeros(3), cnt)
+
+
+def _records(n_knots: int, n_coef: int, size: int) -> FK.Records:
+    return FK.Records(np.zeros((size, n_knots)), np.zeros((size, n_coef)), np.zeros(size),
+                      np.zeros(size, np.int64), np.zeros(size, np.int64), np.zeros(1, np.int64))
+
+
+def counter(n_solves: int = 0) -> np.ndarray:
+    """A running count ``[linear solves, work]`` shared by the runs of one search."""
+    return np.array([n_solves, 0], dtype=np.int64)
 
 
 # --------------------------------------------------------------------------------------------
@@ -161,19 +291,13 @@ def knots_to_jupp(theta: np.ndarray) -> np.ndarray:
 def jupp_to_knots(z: np.ndarray) -> np.ndarray:
     """Inverse of :func:`knots_to_jupp`."""
     out = np.empty(z.shape[0])
-    FK.jupp_to_knots(np.ascontiguousarray(z, dtype=float), out)
+    L.jupp_to_knots(np.ascontiguousarray(z, dtype=float), out, np.empty(z.shape[0] + 1))
     return out
 
 
 def elsasser_lambda0(data: Data, kn: np.ndarray, degree: int) -> float:
     """Starting ``lambda``: ``LAMBDA0 * trace(A) / trace(B)`` at the knot vector ``kn``."""
-    m = data.m
-    spans = np.empty(m, dtype=np.int64)
-    vals = np.empty((m, degree + 1))
-    FK.basis_rows(kn, degree, data.u, spans, vals)
-    a, b, _ = FK.assemble(spans, vals, degree, kn.shape[0] - degree - 1, data.y, data.z(True),
-                          True, data.dim + 1)
-    return LAMBDA0 * float(a[:, 0].sum() / max(b[:, 0].sum(), 1e-300))
+    return float(FK.elsasser_lambda0(kn, degree, data.u, data.z(True), LAMBDA0))
 
 
 class KnotProblem:
@@ -182,24 +306,24 @@ class KnotProblem:
     ``mode="raw"``: the variables are the knots themselves (the paper); the basis uses them
     sorted and clipped to [0, 1] while ``Tail`` sees them as they are. ``mode="jupp"``: the
     variables are Jupp's log gaps, so the knots stay ordered and ``Tail`` keeps them ``eps``
-    apart. ``Tail`` includes the gaps to the domain ends.
+    apart. ``Tail`` includes the gaps to the domain ends. ``cnt``: the search's running count.
     """
 
     def __init__(self, data: Data, n_knots: int, degree: int, rational: bool, alpha: float,
-                 eps: float, mode: str = "jupp"):
-        self.data, self.k, self.degree, self.rational = data, n_knots, degree, rational
+                 eps: float, mode: str = "jupp", cnt: np.ndarray | None = None):
+        self.data, self.n_knots, self.degree, self.rational = data, n_knots, degree, rational
         self.alpha, self.eps, self.mode = float(alpha), float(eps), mode
         self.z = data.z(rational)
-        self.n_solves = 0
+        self.cnt = counter() if cnt is None else cnt
         equi = np.arange(1, n_knots + 1) / (n_knots + 1)
         self.lam0 = elsasser_lambda0(data, data.full_knots(equi, degree), degree) \
             if rational else 0.0
+        self.n_coef = (n_knots + degree + 1) * (data.dim + (1 if rational else 0))
 
-    def knots_of(self, x: np.ndarray) -> np.ndarray:
-        """Interior unit-interval knots (sorted, clipped) for the variables ``x``."""
-        if self.mode == "jupp":
-            return jupp_to_knots(x)
-        return np.sort(np.clip(x, 0.0, 1.0))
+    @property
+    def n_solves(self) -> int:
+        """Linear solves so far (all runs of the search)."""
+        return int(self.cnt[0])
 
     def variables_of(self, theta: np.ndarray) -> np.ndarray:
         """Variables for the interior knots ``theta`` (strictly inside (0, 1), increasing)."""
@@ -207,18 +331,21 @@ class KnotProblem:
             return knots_to_jupp(theta)
         return np.array(theta, dtype=float)
 
-    def run(self, x0: np.ndarray, *, ftol: float = 1e-10, max_iter: int = 200,
-            max_solves: int = 10**9) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Levenberg-Marquardt from ``x0``: accepted iterates ``(xs, costs, rss, n_solves)``."""
+    def run(self, x0: np.ndarray, *, ftol: float, max_iter: int, max_solves: int,
+            records: int = 64) -> LMRun:
+        """Levenberg-Marquardt from ``x0``, stopping after ``max_solves`` solves in all."""
         d = self.data
-        xs, costs, rss, solves = FK.lm(
-            np.ascontiguousarray(x0, dtype=float), self.mode == "jupp", self.degree, d.u, d.y,
-            self.z, self.rational, self.lam0, WTOL, self.alpha, self.eps, FD_STEP, ftol,
-            max_iter, max_solves)
-        solves = solves + self.n_solves
-        if solves.size:
-            self.n_solves = int(solves[-1])
-        return xs, costs, rss, solves
+        ws = _workspace(d, self.n_knots, self.degree, self.n_coef, self.cnt)
+        rec = _records(self.n_knots, self.n_coef, records)
+        st = L.lm_state(x0, ftol=ftol, max_iter=max_iter)
+        jupp = self.mode == "jupp"
+        z, p, alpha, eps, lam0 = self.z, self.degree, self.alpha, self.eps, self.lam0
+
+        def pump(state: L.LMState, budget: int) -> None:
+            FK.run_knots(state, ws, rec, d.u, d.y, z, p, jupp, alpha, eps, lam0, WTOL, FD_STEP,
+                         max_solves, budget)
+
+        return LMRun(pump, st, rec)
 
 
 # --------------------------------------------------------------------------------------------
@@ -226,66 +353,42 @@ class KnotProblem:
 # --------------------------------------------------------------------------------------------
 def solve_fixed(data: Data, kn: np.ndarray, degree: int, rational: bool, lam0: float | None = None
                 ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
-    """Coefficients, rss (normalised) and the basis at the unit-interval knot vector ``kn``."""
+    """Coefficients, rss (normalised) and the basis at the unit-interval knot vector ``kn``.
+
+    Raises ``ValueError`` if the system is singular even with a ridge (Elsässer: no
+    ``lambda`` gives positive weights).
+    """
     m = data.m
     spans = np.empty(m, dtype=np.int64)
     vals = np.empty((m, degree + 1))
     res = np.empty((m, data.dim))
     n = kn.shape[0] - degree - 1
-    q = data.dim + (1 if rational else 0)
-    y = np.empty(n * q)
-    z = data.z(rational)
+    y = np.empty(n * (data.dim + (1 if rational else 0)))
     if rational and lam0 is None:
         lam0 = elsasser_lambda0(data, kn, degree)
-    lam = FK.evaluate(kn, degree, data.u, data.y, z, rational, lam0 or 0.0, WTOL, spans, vals,
-                      y, res)
-    if lam < 0:
+    lam = FK.evaluate(kn, degree, data.u, data.y, data.z(rational), lam0 or 0.0, WTOL, spans,
+                      vals, y, res)
+    rss = float(np.sum(res**2)) if lam >= 0 else np.inf
+    if not np.isfinite(rss):
         raise ValueError("the least-squares system is singular for these knots and parameters")
-    return y, float(np.sum(res**2)), spans, vals
+    return y, rss, spans, vals
 
 
-def _damped_step(v: np.ndarray, cost: float, hmat: np.ndarray, grad: np.ndarray, mu: float,
-                 nu: float, w0: int, trial: Callable[[np.ndarray], tuple]
-                 ) -> tuple[np.ndarray | None, tuple, float, float, int]:
-    """One Levenberg-Marquardt step (Marquardt scaling) that lowers ``cost``, or none.
-
-    The damping ``mu`` grows by ``nu`` (doubling ``nu``) until the step is accepted or
-    ``nu >= 2**30``. The log-weights ``v[w0:]`` of a trial point are centred and clipped to
-    ``+-LOG_WMAX``; ``trial(vn)`` returns a tuple whose first entry is the cost at ``vn``.
-    Returns ``(vn, trial(vn), mu, nu, n_trials)``, with ``vn = None`` if no step was accepted;
-    ``n_trials`` counts the trial points evaluated (finite or not).
-    """
-    diag = np.maximum(np.diag(hmat), 1e-12 * max(np.max(np.diag(hmat)), 1e-300))
-    n_trials = 0
-    while nu < 2.0**30:
-        try:
-            step = np.linalg.solve(hmat + mu * np.diag(diag), -grad)
-        except np.linalg.LinAlgError:
-            mu *= nu
-            nu *= 2.0
-            continue
-        vn = v + step
-        sn = vn[w0:] - vn[w0:].mean()
-        vn[w0:] = np.clip(sn, -LOG_WMAX, LOG_WMAX)
-        n_trials += 1
-        if np.all(np.isfinite(vn)):
-            with np.errstate(all="ignore"):
-                out = trial(vn)
-            if np.isfinite(out[0]) and out[0] < cost:
-                return vn, out, max(mu / 3.0, 1e-12), 2.0, n_trials
-        mu *= nu
-        nu *= 2.0
-    return None, (), mu, nu, n_trials
+def homogeneous(c: np.ndarray, dim: int) -> np.ndarray:
+    """B-spline coefficients ``(n*dim,)`` as homogeneous NURBS coefficients (weights 1)."""
+    pts = c.reshape(-1, dim)
+    return np.hstack([pts, np.ones((pts.shape[0], 1))]).ravel()
 
 
 def polish(data: Data, kn: np.ndarray, degree: int, y0: np.ndarray, spans: np.ndarray,
-           vals: np.ndarray, max_iter: int = 100) -> tuple[np.ndarray, float]:
+           vals: np.ndarray, cnt: np.ndarray, max_iter: int = 100
+           ) -> Generator[None, None, tuple[np.ndarray, float]]:
     """Levenberg-Marquardt on ``(P, log w)`` minimising the true residual ``sum |X(t_i) - M_i|^2``.
 
     ``y0`` are homogeneous coefficients ``(n*(dim+1),)`` with positive weights; the weights stay
-    positive (``w = exp(s)``) and ``|s - mean(s)| <= LOG_WMAX`` (steps are projected there, so
-    no weight degenerates to 0). The cost never increases. Returns the homogeneous coefficients
-    and the rss (normalised units).
+    positive (``w = exp(s)``) and ``|s - mean(s)| <= LOG_WMAX``. The cost never increases.
+    Yields :data:`PROGRESS` between chunks; returns the homogeneous coefficients and the rss
+    (normalised units).
     """
     dim = data.dim
     c = y0.reshape(-1, dim + 1)
@@ -293,25 +396,73 @@ def polish(data: Data, kn: np.ndarray, degree: int, y0: np.ndarray, spans: np.nd
     n = w.shape[0]
     s = np.log(w)
     v = np.concatenate([(c[:, :-1] / w[:, None]).ravel(), s - s.mean()])
+    st = L.lm_state(v, ftol=1e-14, max_iter=max_iter, xtol=0.0, rss_floor=1e-30, mu0=1e-6,
+                    nielsen=False)
+    y = data.y
 
-    v, cost = FK.polish_lm(spans, vals, degree, np.ascontiguousarray(v), n, data.y, LOG_WMAX,
-                           max_iter)
+    def pump(state: L.LMState, budget: int) -> None:
+        FK.run_polish(state, cnt, spans, vals, degree, y, n, LOG_WMAX, budget)
+
+    run = LMRun(pump, st)
+    while not run.done:
+        run.advance()
+        if not run.done:
+            yield PROGRESS
+    v = st.x
     pts = v[: n * dim].reshape(n, dim)
     w = np.exp(v[n * dim:])
     w = w / np.exp(np.mean(np.log(w)))
-    return np.hstack([pts * w[:, None], w[:, None]]).ravel(), float(cost)
+    return np.hstack([pts * w[:, None], w[:, None]]).ravel(), float(st.f[L.RSS])
+
+
+def fixed(data: Data, theta: np.ndarray, degree: int, rational: bool, cnt: np.ndarray,
+          hint: np.ndarray | None = None) -> Generator[None, None, tuple[np.ndarray, float]]:
+    """The least-squares fit on unit-interval interior knots ``theta``: ``(coef, rss)``.
+
+    A B-spline: the Gram solve. A NURBS: the better of Elsässer's solution and the B-spline
+    fit, polished on the true residual (so never worse than the B-spline); ``hint``:
+    homogeneous coefficients on these knots, also polished and kept if better. Yields
+    :data:`PROGRESS` between chunks of the polish. Raises ``ValueError`` if singular.
+    """
+    kn = data.full_knots(theta, degree)
+    yb, rb, spans, vals = solve_fixed(data, kn, degree, False)
+    cnt[0] += 1
+    if not rational:
+        return yb, rb
+    hb = homogeneous(yb, data.dim)
+    try:
+        ye, re, _, _ = solve_fixed(data, kn, degree, True)
+        cnt[0] += 1
+    except ValueError:
+        ye, re = hb, rb
+    y0 = ye if re < rb else hb
+    y, rss = yield from polish(data, kn, degree, y0, spans, vals, cnt)
+    if hint is not None:
+        yh, rh = yield from polish(data, kn, degree, hint, spans, vals, cnt)
+        if rh < rss:
+            y, rss = yh, rh
+    return y, rss
+
+
+def finish(gen: Generator[Any, None, Any]) -> Any:
+    """Run a chunked generator to its end and return its result."""
+    while True:
+        try:
+            next(gen)
+        except StopIteration as stop:
+            return stop.value
 
 
 def joint_refine(data: Data, theta: np.ndarray, y0: np.ndarray, degree: int, alpha: float,
-                 eps: float, max_iter: int = 50, ftol: float = 1e-10
-                 ) -> Iterator[tuple[np.ndarray, np.ndarray, float, int]]:
+                 eps: float, cnt: np.ndarray, max_iter: int = 50, ftol: float = 1e-10
+                 ) -> Generator[Step | None, None, None]:
     """Levenberg-Marquardt on knots (Jupp's log gaps), control points and log-weights together.
 
     The true residual ``S_i = X(t_i) - M_i`` of the NURBS, penalised as in eq. 17:
     ``sum (S_i + alpha Tail)^2``. Starts from unit-interval interior knots ``theta`` and
     homogeneous coefficients ``y0`` (positive weights); log-weights stay within ``LOG_WMAX``
-    of their mean. Yields ``(theta, y, rss, n_evaluations)`` at the start and after every
-    accepted step (the cost never increases).
+    of their mean. Yields a :class:`Step` for the start and for every accepted step (the cost
+    never increases), :data:`PROGRESS` after a chunk without one.
     """
     k, dim = theta.shape[0], data.dim
     c = y0.reshape(-1, dim + 1)
@@ -319,66 +470,14 @@ def joint_refine(data: Data, theta: np.ndarray, y0: np.ndarray, degree: int, alp
     w = c[:, -1]
     s = np.log(w)
     v = np.concatenate([knots_to_jupp(theta), (c[:, :-1] / w[:, None]).ravel(), s - s.mean()])
-    free = np.arange(degree + 1, degree + 1 + k, dtype=np.int64)
-    n_res = data.m * dim
-    spans = np.empty(data.m, dtype=np.int64)
-    vals = np.empty((data.m, degree + 1))
-    tgrad = np.empty(k)
+    n_coef = n * (dim + 1)
+    ws = _workspace(data, k, degree, n_coef, cnt)
+    rec = _records(k, n_coef, 16)
+    st = L.lm_state(v, ftol=ftol, max_iter=max_iter, xtol=0.0,
+                    rss_floor=1e-28 * data.m * dim, mu0=1e-6, nielsen=False)
+    u, y = data.u, data.y
 
-    def split(v):
-        th = np.empty(k)
-        g = FK.jupp_to_knots(v[:k], th)
-        return th, g, v[k: k + n * dim].reshape(n, dim), np.ascontiguousarray(v[k + n * dim:])
+    def pump(state: L.LMState, budget: int) -> None:
+        FK.run_joint(state, ws, rec, u, y, degree, alpha, eps, FD_STEP, LOG_WMAX, budget)
 
-    def penal(th, rss, ssum):
-        tl = float(FK.tail(th, eps, tgrad))
-        return rss + 2 * alpha * tl * ssum + n_res * (alpha * tl) ** 2, tl
-
-    def cost_at(v):
-        th, _, pts, lw = split(v)
-        kn = data.full_knots(th, degree)
-        FK.basis_rows(kn, degree, data.u, spans, vals)
-        rss, _, _, ssum = FK.polish_normal(spans, vals, degree, pts, lw, data.y, False)
-        return penal(th, rss, ssum)[0], rss
-
-    def hom(v):
-        th, _, pts, lw = split(v)
-        ww = np.exp(lw - lw.mean())
-        return th, np.hstack([pts * ww[:, None], ww[:, None]]).ravel()
-
-    def normal(v):
-        th, g, pts, lw = split(v)
-        kn = data.full_knots(th, degree)
-        rss, h, grad, cs, ssum = FK.joint_normal(kn, degree, data.u, free, FD_STEP, pts, lw,
-                                                  data.y)
-        cost, tl = penal(th, rss, ssum)
-        dmat = np.eye(h.shape[0])
-        dmat[:k, :k] = FK.jupp_jacobian(g)
-        h = dmat.T @ h @ dmat
-        grad = dmat.T @ grad
-        cs = dmat.T @ cs
-        tg = np.zeros(h.shape[0])
-        tg[:k] = dmat[:k, :k].T @ tgrad
-        h = h + alpha * (np.outer(cs, tg) + np.outer(tg, cs)) + n_res * alpha**2 * np.outer(tg, tg)
-        grad = grad + alpha * tl * cs + alpha * tg * ssum + n_res * alpha**2 * tl * tg
-        return cost, rss, h, grad
-
-    n_eval = 1
-    cost, rss, hmat, grad = normal(v)
-    if not np.isfinite(cost):
-        return
-    yield (*hom(v), rss, n_eval)
-    mu, nu = 1e-6, 2.0
-    for _ in range(max_iter):
-        vn, out, mu, nu, tries = _damped_step(v, cost, hmat, grad, mu, nu, k + n * dim, cost_at)
-        n_eval += tries
-        if vn is None:
-            return
-        cn, rn = out
-        done = cost - cn <= ftol * cost or rn <= 1e-28 * n_res
-        v = vn
-        cost, rss, hmat, grad = normal(v)
-        n_eval += k
-        yield (*hom(v), rss, n_eval)
-        if done:
-            return
+    yield from LMRun(pump, st, rec).steps()

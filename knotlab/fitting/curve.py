@@ -12,30 +12,26 @@ knots*), completed:
 * **Free knots** (:func:`fit`): variable projection, the knots are the only unknowns; the
   residuals are ``S_i + alpha * Tail(T)`` (eq. 17) with ``Tail = sum R(gap - eps)`` (eq. 18),
   ``R(x) = (-x)^3`` for ``x <= 0``, gaps to the domain ends included. Levenberg-Marquardt
-  (compiled; Marquardt scaling, Nielsen's damping) with a *forward-difference* Jacobian in the
+  (compiled; Marquardt scaling, Nielsen's damping; one engine, :mod:`._lm`, for the knot
+  search, the polish and the joint refinement) with a *forward-difference* Jacobian in the
   knots: step ``1e-7`` of the domain; each column re-solves the band system updated only on the
   support window of the moved knot; ``J^T J`` is accumulated without storing ``J`` (for a
   B-spline through ``J = N Delta + E``, touching only the window entries). The Jacobian agrees
-  with central differences to ~1e-4 (tested). For a NURBS the search uses Elsässer's solution,
-  whose ranking of knot vectors can differ from the true residual's (titanium: the knots it
-  prefers polish to rss 0.0017, FITPACK's evenly spread knots to 0.0012); so the final choice
-  is made on the true residual: the best four ends of the search, the start knots (``knots0``
-  or equidistant) and any seed are each fitted with their knots fixed (Elsässer, then the
-  polish), the best two of these get eight steps of LM on knots, control points and weights
-  together, and the better continues to convergence (above 10 000 points only the best is
-  refined); the fit is the best of all these. A fit
-  is therefore never worse than :func:`fixed_knot_fit` on its start knots (tested), and data
-  sampled from a NURBS with as many knots are reproduced to rounding error.
-* **Global search** (``strategy="multistart"``, the default): LM in Jupp's log-gap variables
-  (knots always ordered) from the equidistant knots and from random starts (Dirichlet gaps),
-  each with a loose tolerance, then the best three to convergence; above 10 000 points the
-  search runs on an evenly thinned copy and three LM steps on all points finish it (cost linear
-  in the points). ``strategy="equidistant"`` is the paper's method (LM on the knots themselves
-  from equidistant knots, the order kept by the penalty alone).
-* ``n_knots="auto"`` picks the number of interior knots by BIC (or GCV) and returns the curve of
-  the criterion. From the second count on, the first start is the previous count's fit with one
-  knot inserted (mid-span where the residual is largest; for a NURBS its coefficients, the same
-  curve, are a candidate too), so the rss never increases with the count.
+  with central differences to ~1e-4 (tested). The global search and the final choice of a
+  NURBS on its true residual are described in :mod:`._search`; the fit is the best iterate of
+  the search (on all the data, knots strictly increasing), so it is never worse than
+  :func:`fixed_knot_fit` on its start knots (tested), and data sampled from a NURBS with as
+  many knots are reproduced to rounding error.
+* ``n_knots="auto"`` scans the number of interior knots and keeps the count with the least
+  BIC (or AIC, GCV). From the second count on, the first start is the previous count's fit with
+  one knot inserted (mid-span where the residual is largest; for a NURBS its coefficients, the
+  same curve, are a candidate too), so the rss never increases with the count.
+
+:func:`fit_states` returns the run as a :class:`FitRun`: an iterator of :class:`FitState` whose
+``result()`` builds the :class:`FitResult` from the states consumed so far; :func:`fit` is that
+run exhausted, so the function, the stream and the dashboard never disagree. A state comes at
+least every :data:`~._core.CHUNK_WORK` work units (about 0.1 s), whatever the data size, and
+the chunking never changes the computation.
 
 Units: ``alpha`` and ``eps`` act on the parameter domain mapped to ``[0, 1]`` (the paper's
 Remark 1) and on the points shifted to zero mean and scaled to unit RMS.
@@ -43,68 +39,84 @@ Remark 1) and on the points shifted to zero mean and scaled to unit RMS.
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass, field, replace
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..geometry.nurbs import NurbsCurve, _check_degree
+from .. import _checks
+from ..geometry.nurbs import NurbsCurve
 from . import _core as C
+from . import _search as S
 from .params import METHODS, parametrize
 
-__all__ = ["FitResult", "FitState", "check_settings", "fit", "fit_states", "fixed_knot_fit"]
+__all__ = ["FitResult", "FitRun", "FitState", "check_settings", "fit", "fit_states",
+           "fixed_knot_fit"]
 
 STRATEGIES = ("multistart", "equidistant")
-_FTOL_SCOUT = 1e-4  # relative cost decrease that ends a scouting start
-_N_REFINE = 3  # best scouting starts refined to convergence
-_MAX_ITER_SCOUT = 60
-_N_CANDIDATES = 4  # best ends of the search compared on the true residual (NURBS)
-_N_JOINT = 2  # best candidates refined jointly (knots, control points, weights) ...
-_JOINT_SCOUT, _JOINT_ITER = 8, 50  # ... for a few steps each, then the best to convergence
-_FTOL = 1e-6  # relative cost decrease that ends a converging run
-_MAX_ITER = 100
-_SUBSAMPLE = 10000  # above this many points the multi-start search runs on a thinned copy
-_FTOL_FINE, _MAX_ITER_FINE = 1e-6, 3  # then LM on all points from its knots
 CRITERIA = ("bic", "aic", "gcv")
+#: the largest ``alpha``: above it the penalised cost ``n (alpha Tail)^2`` can overflow
+ALPHA_MAX = 1e100
+#: ``n_knots="auto"`` stops once the criterion has not improved for this many counts
+AUTO_PATIENCE = 4
 
 
 @dataclass(frozen=True)
 class FitState:
-    """One Levenberg-Marquardt iterate of the free-knot search (the dashboard animates these).
+    """One state of the free-knot fit (the dashboard animates these).
 
     Attributes
     ----------
     iteration : int
-        Running count of iterates over all starts.
+        Running count of iterates over all starts (and counts, for ``n_knots="auto"``); a
+        state that only reports progress (a chunk of work with no new iterate) repeats it.
     rss : float
-        Residual sum of squares of this iterate (caller's units; for a NURBS, of Elsässer's
-        solution, before the final polish).
-    knots : ndarray, shape (n_knots,)
+        Residual sum of squares of :attr:`curve` on the ``n_points`` points searched
+        (caller's units).
+    free_knots : ndarray, shape (n_knots,)
         Interior knots of this iterate (caller's parameter units).
     n_evaluations : int
         Linear solves so far (each Jacobian column is one).
-    curve : NurbsCurve
-        The curve of this iterate.
     start : int
-        Which start of the multi-start search this iterate belongs to.
+        Which start of the multi-start search this iterate belongs to; ``n_starts`` for the
+        final choice of the fit.
     best_rss : float
-        Best rss seen so far.
+        Best rss so far of this count of knots (on the same points).
+    n_knots : int
+        Number of interior knots.
+    n_points : int
+        Points the rss is measured on: all of them, except in the coarse stage of a large fit
+        (more than 10 000 points), which searches an evenly thinned copy.
+    curve : NurbsCurve
+        The curve of this iterate (built on first access).
     """
 
     iteration: int
     rss: float
-    knots: np.ndarray
+    free_knots: np.ndarray
     n_evaluations: int
-    curve: NurbsCurve
     start: int = 0
     best_rss: float = np.inf
+    n_knots: int = 0
+    n_points: int = 0
+    _build: Any = field(default=None, repr=False, compare=False)
+
+    @property
+    def curve(self) -> NurbsCurve:
+        """The curve of this iterate."""
+        c = self.__dict__.get("_curve")
+        if c is None:
+            c = self._build()
+            object.__setattr__(self, "_curve", c)
+        return c
 
 
 @dataclass(frozen=True)
 class FitResult:
-    """The result of :func:`fit`.
+    """The result of :func:`fit` (and of :meth:`FitRun.result`).
 
     Attributes
     ----------
@@ -113,22 +125,23 @@ class FitResult:
     rss : float
         ``sum_i |curve(t_i) - M_i|^2``.
     n_evaluations : int
-        Linear solves done by the search.
+        Linear solves done by the run.
     trace : dict
         Equal-length arrays ``iteration``, ``rss``, ``n_evaluations``, ``start``, ``best_rss``,
-        one entry per LM iterate, and ``knots``, the list of their interior knots.
+        ``n_knots``, ``n_points``, one entry per state, and ``free_knots``, the list of their
+        interior knots.
     aic, bic : float
-        ``N log(rss/N) + 2k`` and ``N log(rss/N) + k log N`` with ``N = m * dim`` observations
-        and ``k`` = control-point coordinates + free weights + free knots.
+        ``N log(rss/N) + 2 p`` and ``N log(rss/N) + p log N`` with ``N = m * dim``
+        observations and ``p`` = control-point coordinates + free weights + free knots.
     params : ndarray, shape (m,)
         The data parameters used (computed ones for ``params="chord"`` etc.).
     n_knots : int
         Number of interior knots.
     criterion : dict or None
         For ``n_knots="auto"``: arrays ``n_knots``, ``rss`` and the criterion's values (key is
-        its name).
+        its name) of every count scanned to its end, and ``name``.
     seconds : float
-        Wall time of the fit.
+        Wall time spent computing the states.
     """
 
     curve: NurbsCurve
@@ -143,7 +156,7 @@ class FitResult:
     seconds: float = 0.0
 
     @property
-    def knots(self) -> np.ndarray:
+    def free_knots(self) -> np.ndarray:
         """Interior knots of the fitted curve."""
         return self.curve.interior_knots
 
@@ -151,6 +164,63 @@ class FitResult:
 # --------------------------------------------------------------------------------------------
 # boundary checks
 # --------------------------------------------------------------------------------------------
+class _Settings(NamedTuple):
+    n_knots: int | str
+    degree: int
+    rational: bool
+    alpha: float
+    eps: float
+    strategy: str
+    n_starts: int | None
+    max_evaluations: int | None
+    criterion: str
+    max_knots: int | None
+
+
+def _optional_count(name: str, value: Any, low: int) -> int | None:
+    return None if value is None else _checks.integer(name, value, low=low)
+
+
+def _settings(n_knots: Any, degree: Any, rational: Any, alpha: Any, eps: Any, strategy: Any,
+              n_starts: Any, max_evaluations: Any, criterion: Any, max_knots: Any) -> _Settings:
+    if isinstance(n_knots, str):
+        if n_knots != "auto":
+            raise ValueError(f"n_knots must be an integer >= 0 or 'auto', got {n_knots!r}")
+    else:
+        n_knots = _checks.integer("n_knots", n_knots, low=0)
+    return _Settings(
+        n_knots,
+        _checks.integer("degree", degree, low=1),
+        _checks.boolean("rational", rational),
+        _checks.number("alpha", alpha, low=0.0, high=ALPHA_MAX),
+        _checks.number("eps", eps, low=0.0, high=0.5, high_open=True),
+        _checks.choice("strategy", strategy, STRATEGIES),
+        _optional_count("n_starts", n_starts, 1),
+        _optional_count("max_evaluations", max_evaluations, 1),
+        _checks.choice("criterion", criterion, CRITERIA),
+        _optional_count("max_knots", max_knots, 0),
+    )
+
+
+def check_settings(*, n_knots: Any = "auto", degree: Any = 3, rational: Any = True,
+                   alpha: Any = 1e9, eps: Any = 1e-3, strategy: Any = "multistart",
+                   n_starts: Any = None, max_evaluations: Any = None, criterion: Any = "bic",
+                   max_knots: Any = None) -> None:
+    """Check the settings of :func:`fit` that need no data: the very checks :func:`fit` makes
+    first (a sweep calls it for every configuration before it runs any).
+
+    Raises
+    ------
+    TypeError
+        A setting of the wrong type (``max_knots=2.5``, ``alpha="1e9"``, ``rational="no"``).
+    ValueError
+        A setting out of range (``alpha`` must lie in ``[0, ALPHA_MAX]``, ``eps`` in
+        ``[0, 0.5)``, counts ``>= 0`` or ``>= 1``, a strategy or criterion not known).
+    """
+    _settings(n_knots, degree, rational, alpha, eps, strategy, n_starts, max_evaluations,
+              criterion, max_knots)
+
+
 def _prepare(params: Any, points: Any) -> tuple[np.ndarray, np.ndarray]:
     if isinstance(params, str):
         if params not in METHODS:
@@ -159,29 +229,6 @@ def _prepare(params: Any, points: Any) -> tuple[np.ndarray, np.ndarray]:
                                       dtype=float), points)
         return C.check_data(parametrize(p, params), p)
     return C.check_data(params, points)
-
-
-def _check_n_knots(n_knots: Any, allow_auto: bool = True) -> int | str:
-    if isinstance(n_knots, str):
-        if allow_auto and n_knots == "auto":
-            return n_knots
-        raise ValueError(f"n_knots must be an integer >= 0 or 'auto', got {n_knots!r}")
-    if isinstance(n_knots, bool) or not isinstance(n_knots, int | np.integer):
-        raise TypeError(f"n_knots must be an integer >= 0 or 'auto', got {n_knots!r}")
-    if n_knots < 0:
-        raise ValueError(f"n_knots must be >= 0, got {n_knots}")
-    return int(n_knots)
-
-
-def _check_positive(value: Any, name: str, allow_zero: bool = True) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a number, got {value!r}") from None
-    if not np.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-        op = ">=" if allow_zero else ">"
-        raise ValueError(f"{name} must be finite and {op} 0, got {value!r}")
-    return v
 
 
 def _check_count(data: C.Data, n_knots: int, degree: int) -> None:
@@ -194,25 +241,25 @@ def _check_count(data: C.Data, n_knots: int, degree: int) -> None:
         )
 
 
+def _interior0(knots0: Any, data: C.Data, n_knots: int) -> np.ndarray | None:
+    if knots0 is None:
+        return None
+    try:
+        k = np.array(knots0, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise TypeError(f"knots0 must be an array of numbers, got {knots0!r}") from None
+    if k.shape != (n_knots,):
+        raise ValueError(f"knots0 must have n_knots={n_knots} values, got {k.shape[0]}")
+    th = (k - data.a) / data.width
+    if not (np.all(np.isfinite(th)) and np.all(np.diff(th) > 0) and (th.size == 0 or (
+            th.min() > 0 and th.max() < 1))):
+        raise ValueError(f"knots0 must increase strictly inside the data's domain, got {k}")
+    return th
+
+
 # --------------------------------------------------------------------------------------------
 # fixed knots
 # --------------------------------------------------------------------------------------------
-def _fixed(data: C.Data, theta: np.ndarray, degree: int, rational: bool
-           ) -> tuple[np.ndarray, float]:
-    """Best coefficients on unit-interval interior knots ``theta`` and their rss (normalised)."""
-    kn = data.full_knots(theta, degree)
-    yb, rb, spans, vals = C.solve_fixed(data, kn, degree, False)
-    if not rational:
-        return yb, rb
-    hb = np.hstack([yb.reshape(-1, data.dim), np.ones((yb.size // data.dim, 1))]).ravel()
-    try:
-        ye, re, _, _ = C.solve_fixed(data, kn, degree, True)
-    except ValueError:
-        ye, re = hb, rb
-    y0 = ye if re < rb else hb
-    return C.polish(data, kn, degree, y0, spans, vals)
-
-
 def fixed_knot_fit(params: Any, points: Any, knots: Any, degree: int = 3,
                    rational: bool = True) -> NurbsCurve:
     """Least-squares NURBS (or B-spline) on given knots.
@@ -238,9 +285,13 @@ def fixed_knot_fit(params: Any, points: Any, knots: Any, degree: int = 3,
     ------
     ValueError
         Non-finite data, lengths that differ, knots out of order or outside the data, or
-        knots that violate the Schoenberg-Whitney condition for the data.
+        knots that violate the Schoenberg-Whitney condition for the data (the message quotes
+        the knots in the caller's units).
+    TypeError
+        ``degree`` not an integer, ``rational`` not a bool, data not numbers.
     """
-    degree = _check_degree(degree)
+    degree = _checks.integer("degree", degree, low=1)
+    rational = _checks.boolean("rational", rational)
     t, p = _prepare(params, points)
     k = np.array(knots, dtype=float).ravel()
     if not np.isfinite(k).all():
@@ -267,287 +318,263 @@ def fixed_knot_fit(params: Any, points: Any, knots: Any, degree: int = 3,
             raise ValueError(
                 f"interior knots must lie strictly inside ({a}, {b}); knots[{i}]={interior[i]}"
             )
-    theta = (interior - data.a) / data.width
-    kn = data.full_knots(theta, degree)
     from ..geometry.nurbs import validate_knots
 
-    validate_knots(kn * data.width + data.a, kn.size - degree - 1, degree)
-    C.check_schoenberg_whitney(data.u, kn, degree)
-    y, _ = _fixed(data, theta, degree, bool(rational))
-    return data.curve(theta, y, degree, bool(rational))
+    user_knots = np.concatenate([np.full(degree + 1, a), interior, np.full(degree + 1, b)])
+    validate_knots(user_knots, user_knots.size - degree - 1, degree)
+    C.check_schoenberg_whitney(data.t, user_knots, degree)
+    theta = (interior - data.a) / data.width
+    y, _ = C.finish(C.fixed(data, theta, degree, rational, C.counter()))
+    return data.curve(theta, y, degree, rational)
 
 
 # --------------------------------------------------------------------------------------------
-# free knots
+# free knots: the run
 # --------------------------------------------------------------------------------------------
-def _random_start(rng: np.random.Generator, k: int, eps: float) -> np.ndarray:
-    for _ in range(100):
-        g = rng.dirichlet(np.full(k + 1, 2.0))
-        if g.min() > 2 * eps:
-            return np.cumsum(g)[:-1]
-    return np.arange(1, k + 1) / (k + 1)
-
-
-def _search(data: C.Data, n_knots: int, degree: int, rational: bool, alpha: float, eps: float,
-            rng: np.random.Generator, strategy: str, n_starts: int, max_evaluations: int,
-            knots0: np.ndarray | None, seeds: tuple = ()) -> Iterator[tuple]:
-    """Yields ``(start, theta, rss, n_solves, best_rss, coef)`` per LM iterate (normalised).
-
-    ``coef`` is ``None`` during the search over the knots (the coefficients follow from the
-    knots), and the homogeneous coefficients in the final choice of a NURBS, whose records
-    carry ``start = n_starts`` and whose last record is the best (true residual). ``seeds``:
-    ``(theta, coef)`` pairs, knots with homogeneous NURBS coefficients on them, that are
-    candidates of the final choice. The start knots (``knots0`` or equidistant) are always
-    fitted on all the data, so the best record is never worse than them.
-    """
-    if n_knots == 0:
-        y, rss = _fixed(data, np.empty(0), degree, rational)
-        yield 0, np.empty(0), rss, 1, rss, (y if rational else None)
-        return
-    equi = np.arange(1, n_knots + 1) / (n_knots + 1)
-    first = start_knots = equi if knots0 is None else knots0
-    mode = "raw" if strategy == "equidistant" else "jupp"
-    starts = 1 if strategy == "equidistant" else n_starts
-    offset = 0
-    if strategy == "multistart" and data.m > _SUBSAMPLE:
-        # coarse to fine: the global search on an evenly thinned copy of the data, then LM on
-        # all the data from its best knots (cost linear in m with a small constant)
-        sub = data.subsample(_SUBSAMPLE)
-        best_sub, best_rss = equi, np.inf
-        for rec in _search(sub, n_knots, degree, rational, alpha, eps, rng, strategy,
-                           n_starts, max_evaluations, knots0):
-            offset = rec[3]
-            if rec[5] is not None or rec[2] < best_rss:
-                best_sub, best_rss = rec[1], (-np.inf if rec[5] is not None else rec[2])
-        first, starts = best_sub, 1
-        max_evaluations -= offset
-    prob = C.KnotProblem(data, n_knots, degree, rational, alpha, eps, mode)
-    prob.n_solves = offset
-    best = np.inf
-    ends: list[tuple[float, int, np.ndarray]] = []
-    # phase 1: every start with a loose tolerance; phase 2: the best few to convergence
-    for s in range(starts):
-        left = max_evaluations + offset - prob.n_solves
-        if left <= 0:
-            return
-        theta0 = first if s == 0 else _random_start(rng, n_knots, eps)
-        if offset:  # the fine stage of coarse to fine: a few steps on all the data
-            ftol, iters = _FTOL_FINE, _MAX_ITER_FINE
-        elif starts == 1:
-            ftol, iters = _FTOL, _MAX_ITER
-        else:
-            ftol, iters = _FTOL_SCOUT, _MAX_ITER_SCOUT
-        xs, costs, rss, solves = prob.run(prob.variables_of(theta0), ftol=ftol,
-                                          max_iter=iters, max_solves=left)
-        for i in range(xs.shape[0]):
-            best = min(best, rss[i])
-            yield s, prob.knots_of(xs[i]), float(rss[i]), int(solves[i]), best, None
-        if xs.shape[0]:
-            ends.append((float(costs[-1]), s, xs[-1]))
-    if starts > 1:
-        ends.sort(key=lambda e: e[0])
-        for _, s, x0 in ends[:_N_REFINE]:
-            left = max_evaluations + offset - prob.n_solves
-            if left <= 0:
-                break
-            xs, costs, rss, solves = prob.run(x0, ftol=_FTOL, max_iter=_MAX_ITER,
-                                              max_solves=left)
-            for i in range(1, xs.shape[0]):
-                best = min(best, rss[i])
-                yield s, prob.knots_of(xs[i]), float(rss[i]), int(solves[i]), best, None
-            if xs.shape[0]:
-                ends.append((float(costs[-1]), s, xs[-1]))
-    # the final choice, on the true residual of the full data: the best few ends of the
-    # search, the start knots (``knots0`` or equidistant) and the caller's seeds
-    cands = _distinct([prob.knots_of(x) for _, _, x in sorted(ends, key=lambda e: e[0])],
-                      _N_CANDIDATES)
-    extra = [*seeds, (start_knots, None)]
-    if not rational:
-        # the search's rss is already the true one; only what it did not visit on all points
-        done = [] if offset else [start_knots]
-        for th, _ in extra:
-            if not any(_same(th, c) for c in [*cands, *done]):
-                done.append(th)
-                try:
-                    y, rss = _fixed(data, th, degree, False)
-                except ValueError:  # singular on these knots
-                    continue
-                best = min(best, rss)
-                yield starts, th, rss, prob.n_solves, best, None
-        return
-    pool = []
-    for th, hint in [*((c, None) for c in cands), *extra]:
-        if hint is None and any(_same(th, q[0]) for q in pool):
-            continue
-        try:
-            y, rss = _fixed(data, th, degree, True)
-        except ValueError:  # singular on these knots
-            continue
-        if hint is not None:  # coefficients on these knots (a knot inserted), polished
-            kn = data.full_knots(th, degree)
-            spans = np.empty(data.m, dtype=np.int64)
-            vals = np.empty((data.m, degree + 1))
-            C.FK.basis_rows(kn, degree, data.u, spans, vals)
-            yh, rh = C.polish(data, kn, degree, hint, spans, vals)
-            if rh < rss:
-                y, rss = yh, rh
-        pool.append((th, y, rss))
-    pool.sort(key=lambda e: e[2])
-    # a NURBS: the search used Elsässer's solution; finish on the true residual, knots,
-    # control points and weights together: a few steps from each of the best candidates,
-    # then the best of those to convergence; the fit is the best record of all
-    n0 = prob.n_solves
-    top, last, scouts = None, None, []
-    n_joint = 1 if offset else min(_N_JOINT, len(pool))  # large data: only the best
-    for i, (th, y, rss) in enumerate(pool):
-        if i >= n_joint:
-            steps = [(th, y, rss, 0)]
-        else:
-            steps = C.joint_refine(data, th, y, degree, alpha, eps,
-                                   max_iter=_JOINT_SCOUT if n_joint > 1 else _JOINT_ITER)
-        for th_, y_, rss_, ne in steps:
-            best = min(best, rss_)
-            last = (starts, th_, rss_, n0 + ne, best, y_)
-            yield last
-            if top is None or rss_ < top[2]:
-                top = last
-        if i < n_joint and last is not None:
-            scouts.append(last)
-        n0 = last[3] if last is not None else n0
-    if n_joint > 1 and scouts:
-        _, th, _, _, _, y = min(scouts, key=lambda r: r[2])
-        for j, (th_, y_, rss_, ne) in enumerate(C.joint_refine(
-                data, th, y, degree, alpha, eps, max_iter=_JOINT_ITER - _JOINT_SCOUT)):
-            if j == 0:
-                continue  # the scout's last record
-            best = min(best, rss_)
-            last = (starts, th_, rss_, n0 + ne, best, y_)
-            yield last
-            if rss_ < top[2]:
-                top = last
-    if top is not None and top is not last:
-        yield (*top[:3], last[3], best, top[5])
-
-
-def _same(a: np.ndarray, b: np.ndarray) -> bool:
-    return a.shape == b.shape and bool(np.all(np.abs(a - b) <= 1e-6))
-
-
-def _distinct(thetas: list[np.ndarray], limit: int) -> list[np.ndarray]:
-    out: list[np.ndarray] = []
-    for th in thetas:
-        if len(out) >= limit:
-            break
-        if not any(_same(th, o) for o in out):
-            out.append(th)
-    return out
-
-
-_WORK = 2e5  # default budget of the multi-start search, in units of m * n_knots * q^2 * 25
-
-
-def _default_starts(m: int, n_knots: int, q: int) -> int:
-    # one LM run of ~25 iterations costs about m * n_knots * q^2 * 25 (q unknowns per basis
-    # function); titanium (m=49, 5 knots, B-spline) gets the maximum, 30 starts
-    return int(np.clip(_WORK / (m * max(n_knots, 1) * q * q * 25), 1, 30))
-
-
 def _information(data: C.Data, rss: float, n_knots: int, degree: int, rational: bool
                  ) -> tuple[float, float, float]:
     n_obs = data.m * data.dim
     n_basis = n_knots + degree + 1
-    k = n_basis * data.dim + (n_basis - 1 if rational else 0) + n_knots
+    n_par = n_basis * data.dim + (n_basis - 1 if rational else 0) + n_knots
     r = max(rss, 1e-300) / n_obs
-    aic = n_obs * np.log(r) + 2 * k
-    bic = n_obs * np.log(r) + k * np.log(n_obs)
-    gcv = n_obs * rss / (n_obs - k) ** 2 if n_obs > k else np.inf
+    aic = n_obs * np.log(r) + 2 * n_par
+    bic = n_obs * np.log(r) + n_par * np.log(n_obs)
+    gcv = n_obs * rss / (n_obs - n_par) ** 2 if n_obs > n_par else np.inf
     return float(aic), float(bic), float(gcv)
 
 
-def _options(degree, rational, alpha, eps, strategy, n_starts, max_evaluations, rng):
-    degree = _check_degree(degree)
-    alpha = _check_positive(alpha, "alpha")
-    eps = _check_positive(eps, "eps")
-    if eps >= 0.5:
-        raise ValueError(f"eps must be < 0.5 (a fraction of the domain), got {eps}")
-    if strategy not in STRATEGIES:
-        raise ValueError(f"strategy must be one of {STRATEGIES}, got {strategy!r}")
-    if n_starts is not None and (isinstance(n_starts, bool) or not isinstance(
-            n_starts, int | np.integer) or n_starts < 1):
-        raise ValueError(f"n_starts must be an integer >= 1 or None, got {n_starts!r}")
-    if max_evaluations is not None and (isinstance(max_evaluations, bool) or not isinstance(
-            max_evaluations, int | np.integer) or max_evaluations < 1):
-        raise ValueError(f"max_evaluations must be an integer >= 1 or None, got "
-                         f"{max_evaluations!r}")
-    return degree, bool(rational), alpha, eps, np.random.default_rng(rng)
+def _insert_seed(data: C.Data, best: FitState, eps: float, rational: bool
+                 ) -> tuple[np.ndarray, np.ndarray | None]:
+    """The knots of ``best`` plus one, and (NURBS) its curve's coefficients on them.
 
-
-def check_settings(*, n_knots: Any = "auto", degree: Any = 3, rational: Any = True,
-                   alpha: Any = 1e9, eps: Any = 1e-3, strategy: Any = "multistart",
-                   n_starts: Any = None, max_evaluations: Any = None, criterion: Any = "bic",
-                   max_knots: Any = None) -> None:
-    """Check the settings of :func:`fit` that need no data (the checks :func:`fit` makes first).
-
-    A sweep calls it for every configuration before it runs any.
-
-    Raises
-    ------
-    TypeError, ValueError
-        Naming the setting and its bad value.
+    The new knot goes to the middle of the knot span (domain ends included) with the largest
+    residual sum of squares among spans wider than ``4 eps``; inserting a knot (Boehm) leaves
+    the curve unchanged, so the fit on the seed can only be as good or better.
     """
-    _options(degree, rational, alpha, eps, strategy, n_starts, max_evaluations, None)
-    _check_n_knots(n_knots)
-    if criterion not in CRITERIA:
-        raise ValueError(f"criterion must be one of {CRITERIA}, got {criterion!r}")
+    theta = (best.free_knots - data.a) / data.width
+    edges = np.concatenate([[0.0], theta, [1.0]])
+    r2 = np.sum((best.curve.evaluate(data.t) - data.p) ** 2, axis=1)
+    span = np.clip(np.searchsorted(edges, data.u, side="right") - 1, 0, edges.size - 2)
+    ss = np.bincount(span, weights=r2, minlength=edges.size - 1)
+    ss[np.diff(edges) <= 4 * eps] = -1.0
+    j = int(np.argmax(ss))
+    new = 0.5 * (edges[j] + edges[j + 1])
+    th = np.sort(np.append(theta, new))
+    if not rational:
+        return th, None
+    c = best.curve.insert_knot(data.knots_units(new))
+    w = c.weights
+    pts = (c.control_points - data.center) / data.scale
+    return th, np.hstack([pts * w[:, None], w[:, None]]).ravel()
 
 
-def _interior0(knots0: Any, data: C.Data, n_knots: int) -> np.ndarray | None:
-    if knots0 is None:
+class _Count:
+    """What the run knows about one count of knots: its best state, whether it is complete."""
+
+    def __init__(self, n_knots: int):
+        self.n_knots = n_knots
+        self.best: FitState | None = None  # best admissible state on all the points
+        self.best_coarse: FitState | None = None  # best state on the thinned copy
+        self.complete = False
+        self.value = np.inf  # the criterion, once complete
+
+
+class FitRun(Iterator[FitState]):
+    """A free-knot fit as a run: an iterator of :class:`FitState` with :meth:`result`.
+
+    Returned by :func:`fit_states` (the arguments are checked there, before the first state).
+    Iterating computes the fit state by state; stopping is just not asking for the next one.
+    :meth:`result` builds the :class:`FitResult` from the states consumed so far; after the
+    last state it is exactly :func:`fit`'s result, and the last state is the fit's curve.
+    """
+
+    def __init__(self, t: np.ndarray, data: C.Data, s: _Settings, rng: np.random.Generator,
+                 knots0: np.ndarray | None):
+        self._t, self._data, self._s, self._rng, self._knots0 = t, data, s, rng, knots0
+        self._states: list[FitState] = []
+        self._counts: list[_Count] = []
+        self._seconds = 0.0
+        self._iteration = -1
+        self._gen = self._stream()
+
+    def __iter__(self) -> FitRun:
+        return self
+
+    def __next__(self) -> FitState:
+        t0 = time.perf_counter()
+        try:
+            state = next(self._gen)
+        finally:
+            self._seconds += time.perf_counter() - t0
+        self._states.append(state)
+        return state
+
+    # -- the stream -----------------------------------------------------------------------
+    def _stream(self) -> Iterator[FitState]:
+        s, data = self._s, self._data
+        if s.n_knots != "auto":
+            yield from self._count(s.n_knots, self._knots0, ())
+        else:
+            top = np.unique(data.u).shape[0] - s.degree - 1
+            if top < 0:
+                _check_count(data, 0, s.degree)
+            kmax = min(30, max(top - 1, 0)) if s.max_knots is None else min(s.max_knots, top)
+            since, best_value = 0, None
+            for n in range(kmax + 1):
+                seed = None
+                if self._counts and self._counts[-1].best is not None:
+                    seed = _insert_seed(data, self._counts[-1].best, s.eps, s.rational)
+                yield from self._count(n, None if seed is None else seed[0],
+                                       () if seed is None or seed[1] is None else (seed,))
+                value = self._counts[-1].value
+                if best_value is not None and value < best_value:
+                    best_value, since = value, 0
+                else:  # the first count counts as one without improvement
+                    best_value = value if best_value is None else best_value
+                    since += 1
+                    if since >= AUTO_PATIENCE:
+                        break
+        chosen = self._chosen()
+        last = self._states[-1] if self._states else None
+        if chosen is not None and last is not None and chosen is not last:
+            # the last state is the fit's
+            yield replace(chosen, iteration=last.iteration, n_evaluations=last.n_evaluations)
+
+    def _count(self, n_knots: int, theta0: np.ndarray | None, seeds: tuple
+               ) -> Iterator[FitState]:
+        s, data = self._s, self._data
+        _check_count(data, n_knots, s.degree)
+        if s.n_starts is None:
+            q = data.dim + (1 if s.rational else 0)
+            ns = S.default_starts(min(data.m, S.SUBSAMPLE), n_knots, q)
+            if s.n_knots == "auto":  # each count gets a third of the default starts
+                ns = max(1, ns // 3)
+        else:
+            ns = s.n_starts
+        budget = s.max_evaluations if s.max_evaluations is not None else 10**9
+        count = _Count(n_knots)
+        self._counts.append(count)
+        # linear solves continue from the previous counts (n_evaluations is the run's total)
+        cnt = C.counter(self._states[-1].n_evaluations if self._states else 0)
+        budget += int(cnt[0])
+        for rec in S.search(data, n_knots, s.degree, s.rational, s.alpha, s.eps, self._rng,
+                            s.strategy, ns, budget, theta0, seeds, cnt):
+            state = self._state(rec, count)
+            if state is not None:
+                yield state
+        count.complete = True
+        if count.best is not None:
+            aic, bic, gcv = _information(data, count.best.rss, n_knots, s.degree, s.rational)
+            count.value = {"bic": bic, "aic": aic, "gcv": gcv}[s.criterion]
+
+    def _state(self, rec: S.Record, count: _Count) -> FitState | None:
+        data, s = self._data, self._s
+        if rec.progress:
+            if not self._states:
+                return None
+            return replace(self._states[-1], n_evaluations=rec.n_solves)
+        self._iteration += 1
+        full = rec.n_points == data.m
+        rss = data.rss_units(rec.rss)
+        group = count.best if full else count.best_coarse
+        best_rss = min(rss, group.rss) if group is not None else rss
+        build = functools.partial(data.curve, rec.theta, rec.coef, s.degree, s.rational)
+        state = FitState(self._iteration, rss, data.knots_units(rec.theta), rec.n_solves,
+                         rec.start, best_rss, count.n_knots, rec.n_points, build)
+        if full:
+            fk = state.free_knots
+            admissible = fk.size == 0 or (
+                bool(np.all(np.diff(fk) > 0)) and fk[0] > data.a
+                and fk[-1] < data.a + data.width)
+            if admissible and np.isfinite(rss) and (count.best is None or rss < count.best.rss):
+                count.best = state
+        elif np.isfinite(rss) and (count.best_coarse is None or rss < count.best_coarse.rss):
+            count.best_coarse = state
+        return state
+
+    # -- the result -----------------------------------------------------------------------
+    def _chosen(self) -> FitState | None:
+        """The best state of the count the criterion picks (among the complete counts)."""
+        done = [c for c in self._counts if c.complete and c.best is not None]
+        if done:
+            return min(done, key=lambda c: c.value).best
+        for c in reversed(self._counts):
+            if c.best is not None or c.best_coarse is not None:
+                return c.best if c.best is not None else c.best_coarse
         return None
-    k = np.array(knots0, dtype=float).ravel()
-    if k.shape != (n_knots,):
-        raise ValueError(f"knots0 must have n_knots={n_knots} values, got {k.shape[0]}")
-    th = (k - data.a) / data.width
-    if not (np.all(np.diff(th) > 0) and th.min() > 0 and th.max() < 1):
-        raise ValueError(f"knots0 must increase strictly inside the data's domain, got {k}")
-    return th
+
+    def result(self) -> FitResult:
+        """The fit from the states consumed so far (:func:`fit`'s result once exhausted).
+
+        Raises
+        ------
+        ValueError
+            If no state has been consumed yet.
+        """
+        if not self._states:
+            raise ValueError("the fit has no state yet: consume at least one state first")
+        data, s = self._data, self._s
+        chosen = self._chosen()
+        curve = chosen.curve
+        rss = chosen.rss
+        if chosen.n_points != data.m:  # stopped in the coarse stage: its curve on all points
+            rss = float(np.sum((curve.evaluate(data.t) - data.p) ** 2))
+        aic, bic, _ = _information(data, rss, chosen.n_knots, s.degree, s.rational)
+        states = self._states
+        trace = {
+            "iteration": np.array([x.iteration for x in states], dtype=np.int64),
+            "rss": np.array([x.rss for x in states]),
+            "n_evaluations": np.array([x.n_evaluations for x in states], dtype=np.int64),
+            "start": np.array([x.start for x in states], dtype=np.int64),
+            "best_rss": np.array([x.best_rss for x in states]),
+            "n_knots": np.array([x.n_knots for x in states], dtype=np.int64),
+            "n_points": np.array([x.n_points for x in states], dtype=np.int64),
+            "free_knots": [x.free_knots for x in states],
+        }
+        criterion = None
+        if s.n_knots == "auto":
+            done = [c for c in self._counts if c.complete and c.best is not None]
+            criterion = {"n_knots": np.array([c.n_knots for c in done], dtype=np.int64),
+                         "rss": np.array([c.best.rss for c in done]),
+                         s.criterion: np.array([c.value for c in done]),
+                         "name": s.criterion}
+        return FitResult(curve, rss, int(states[-1].n_evaluations), trace, aic, bic, self._t,
+                         chosen.n_knots, criterion, self._seconds)
 
 
 def fit_states(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
                rational: bool = True, alpha: float = 1e9, eps: float = 1e-3, rng: Any = None,
                strategy: str = "multistart", n_starts: int | None = None,
                max_evaluations: int | None = None, knots0: Any = None,
-               criterion: str = "bic", max_knots: int | None = None) -> Iterator[FitState]:
-    """The free-knot search as a generator of :class:`FitState` (one per LM iterate).
+               criterion: str = "bic", max_knots: int | None = None) -> FitRun:
+    """The free-knot fit as a run of :class:`FitState` (:func:`fit` is this run exhausted).
 
-    Same arguments as :func:`fit`. For ``n_knots="auto"`` the count is chosen first (see
-    :func:`fit`), then its search is streamed. For a NURBS the stream ends with the final
-    choice on the true residual (``start == n_starts``: the candidates' fixed-knot fits and
-    their joint refinement of knots, control points and weights), whose last state is
-    :func:`fit`'s curve. Above 10 000 points the search on the thinned copy is not streamed,
-    only the LM steps on all the points.
+    Same arguments as :func:`fit`, checked here, before the first state. The states: every
+    accepted Levenberg-Marquardt iterate of every start (for ``n_knots="auto"`` of every count
+    scanned, ``FitState.n_knots`` telling which), the fixed-knot fits and joint refinement of
+    the final choice (``start == n_starts``), and a progress state (the last iterate again,
+    with the evaluations so far) after any chunk of about :data:`~._core.CHUNK_WORK` work
+    units without a new iterate, so a state comes about every 0.1 s at most. Above 10 000
+    points the search first runs on a thinned copy of the data (``n_points < m``). The last
+    state is the fit.
+
+    Returns
+    -------
+    FitRun
+        Iterate it for the states; ``result()`` gives the :class:`FitResult` so far.
     """
-    degree, rational, alpha, eps, gen = _options(degree, rational, alpha, eps, strategy,
-                                                 n_starts, max_evaluations, rng)
+    s = _settings(n_knots, degree, rational, alpha, eps, strategy, n_starts, max_evaluations,
+                  criterion, max_knots)
+    gen = np.random.default_rng(rng)
     t, p = _prepare(params, points)
     data = C.Data(t, p)
-    n_knots = _check_n_knots(n_knots)
-    if n_knots == "auto":
-        res = fit(t, p, n_knots="auto", degree=degree, rational=rational, alpha=alpha, eps=eps,
-                  rng=gen, strategy=strategy, n_starts=n_starts,
-                  max_evaluations=max_evaluations, criterion=criterion, max_knots=max_knots)
-        n_knots = res.n_knots
-    _check_count(data, n_knots, degree)
-    q = data.dim + (1 if rational else 0)
-    ns = _default_starts(min(data.m, _SUBSAMPLE), n_knots, q) if n_starts is None else int(n_starts)
-    budget = int(max_evaluations) if max_evaluations is not None else 10**9
-    th0 = _interior0(knots0, data, n_knots)
-    for i, (s, theta, rss, nsol, best, y) in enumerate(
-            _search(data, n_knots, degree, rational, alpha, eps, gen, strategy, ns, budget, th0)):
-        if y is None:
-            y = C.solve_fixed(data, data.full_knots(theta, degree), degree, rational)[0]
-        yield FitState(i, data.rss_units(rss), theta * data.width + data.a, nsol,
-                       data.curve(theta, y, degree, rational), s, data.rss_units(best))
+    th0 = None
+    if s.n_knots != "auto":
+        _check_count(data, s.n_knots, s.degree)
+        th0 = _interior0(knots0, data, s.n_knots)
+    elif knots0 is not None:
+        raise ValueError("knots0 needs an integer n_knots, not 'auto'")
+    return FitRun(t, data, s, gen, th0)
 
 
 def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
@@ -557,12 +584,15 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
         max_knots: int | None = None) -> FitResult:
     """Least-squares NURBS (or B-spline) approximation with free knots.
 
+    Exactly ``run = fit_states(...); exhaust run; return run.result()``.
+
     Parameters
     ----------
     params : array_like, shape (m,) or {"uniform", "chord", "centripetal"}
         Parameters ``t_i`` of the data, or how to compute them from an ordered point cloud.
     points : array_like, shape (m, dim) or (m,)
-        The data ``M_i``.
+        The data ``M_i``; their squared distances to their mean must add up to at most
+        ``1e300`` (so every residual sum of squares is a finite float).
     n_knots : int or "auto"
         Number of free interior knots; ``"auto"`` tries ``0 .. max_knots`` (each with a third
         of the default starts unless ``n_starts`` is given) and keeps the count with the least
@@ -572,10 +602,10 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
     rational : bool, optional
         NURBS (default) or B-spline (``False``).
     alpha : float, optional
-        Weight of the order penalty ``Tail`` (eq. 17), default ``1e9``.
+        Weight of the order penalty ``Tail`` (eq. 17), default ``1e9``, at most ``1e100``.
     eps : float, optional
         Minimum gap between neighbouring knots (and to the ends) as a fraction of the domain
-        (eq. 18), default ``1e-3``.
+        (eq. 18), in ``[0, 0.5)``, default ``1e-3``.
     rng : numpy.random.Generator, int or None
         Random starts of the multi-start search.
     strategy : {"multistart", "equidistant"}
@@ -588,7 +618,8 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
         ``m`` at most 10 000 (the thinned copy): 30 for titanium, 2 for the W-form NURBS, 1 for
         large data sets.
     max_evaluations : int, optional
-        Budget of linear solves (each Jacobian column is one); default unlimited.
+        Budget of linear solves of the knot search (each Jacobian column is one; per count
+        for ``n_knots="auto"``); default unlimited.
     knots0 : array_like, shape (n_knots,), optional
         First start instead of the equidistant knots. The fit is never worse than
         :func:`fixed_knot_fit` on the first start.
@@ -604,125 +635,16 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
 
     Raises
     ------
+    TypeError
+        A setting of the wrong type (see :func:`check_settings`), data that are not numbers.
     ValueError
-        Non-finite data, differing lengths, all parameters equal, ``n_knots < 0``, fewer
-        distinct parameters than basis functions (Schoenberg-Whitney), bad options.
+        Non-finite or too large data, differing lengths, all parameters equal, bad settings,
+        fewer distinct parameters than basis functions (Schoenberg-Whitney).
     """
-    t0 = time.perf_counter()
-    degree, rational, alpha, eps, gen = _options(degree, rational, alpha, eps, strategy,
-                                                 n_starts, max_evaluations, rng)
-    if criterion not in CRITERIA:
-        raise ValueError(f"criterion must be one of {CRITERIA}, got {criterion!r}")
-    t, p = _prepare(params, points)
-    data = C.Data(t, p)
-    n_knots = _check_n_knots(n_knots)
-    if n_knots == "auto":
-        return _fit_auto(t, p, data, degree, rational, alpha, eps, gen, strategy, n_starts,
-                         max_evaluations, criterion, max_knots, t0)
-    _check_count(data, n_knots, degree)
-    th0 = _interior0(knots0, data, n_knots)
-    return _fit_n(t, data, n_knots, degree, rational, alpha, eps, gen, strategy, n_starts,
-                  max_evaluations, th0, (), t0)
-
-
-def _fit_n(t, data, n_knots, degree, rational, alpha, eps, gen, strategy, n_starts,
-           max_evaluations, th0, seeds, t0) -> FitResult:
-    """:func:`fit` for one count of knots (checked arguments; ``seeds`` see :func:`_search`)."""
-    q = data.dim + (1 if rational else 0)
-    ns = _default_starts(min(data.m, _SUBSAMPLE), n_knots, q) if n_starts is None else int(n_starts)
-    budget = int(max_evaluations) if max_evaluations is not None else 10**9
-    rows: list[tuple] = []
-    best_theta, best_rss, final = None, np.inf, None
-    for rec in _search(data, n_knots, degree, rational, alpha, eps, gen, strategy, ns, budget,
-                       th0, seeds):
-        rows.append(rec)
-        if rec[5] is not None:
-            final = rec  # the final choice of a NURBS: its last record is the fit
-        elif rec[2] < best_rss:
-            best_rss, best_theta = rec[2], rec[1]
-    if final is not None:
-        best_theta, y, rss = final[1], final[5], final[2]
-    elif best_theta is None:
-        raise ValueError("the search found no admissible knot vector (singular system)")
-    else:
-        y, rss = _fixed(data, best_theta, degree, rational)
-    curve = data.curve(best_theta, y, degree, rational)
-    rss_u = data.rss_units(rss)
-    aic, bic, _ = _information(data, rss_u, n_knots, degree, rational)
-    trace = {
-        "iteration": np.arange(len(rows)),
-        "rss": np.array([data.rss_units(r[2]) for r in rows]),
-        "n_evaluations": np.array([r[3] for r in rows], dtype=np.int64),
-        "start": np.array([r[0] for r in rows], dtype=np.int64),
-        "best_rss": np.array([data.rss_units(r[4]) for r in rows]),
-        "knots": [r[1] * data.width + data.a for r in rows],
-    }
-    return FitResult(curve, rss_u, int(rows[-1][3]), trace, aic, bic, t, n_knots, None,
-                     time.perf_counter() - t0)
-
-
-def _insert_seed(data: C.Data, res: FitResult, eps: float, rational: bool
-                 ) -> tuple[np.ndarray, np.ndarray | None]:
-    """The knots of ``res`` plus one, and (NURBS) its curve's coefficients on them.
-
-    The new knot goes to the middle of the knot span (domain ends included) with the largest
-    residual sum of squares among spans wider than ``4 eps``; inserting a knot (Boehm) leaves
-    the curve unchanged, so the fit on the seed can only be as good or better.
-    """
-    theta = (res.knots - data.a) / data.width
-    edges = np.concatenate([[0.0], theta, [1.0]])
-    r2 = np.sum((res.curve.evaluate(data.t) - data.p) ** 2, axis=1)
-    span = np.clip(np.searchsorted(edges, data.u, side="right") - 1, 0, edges.size - 2)
-    ss = np.bincount(span, weights=r2, minlength=edges.size - 1)
-    ss[np.diff(edges) <= 4 * eps] = -1.0
-    j = int(np.argmax(ss))
-    new = 0.5 * (edges[j] + edges[j + 1])
-    th = np.sort(np.append(theta, new))
-    if not rational:
-        return th, None
-    c = res.curve.insert_knot(new * data.width + data.a)
-    w = c.weights
-    pts = (c.control_points - data.center) / data.scale
-    return th, np.hstack([pts * w[:, None], w[:, None]]).ravel()
-
-
-def _fit_auto(t, p, data, degree, rational, alpha, eps, gen, strategy, n_starts,
-              max_evaluations, criterion, max_knots, t0) -> FitResult:
-    distinct = np.unique(data.u).shape[0]
-    top = distinct - degree - 1
-    if top < 0:
-        _check_count(data, 0, degree)
-    kmax = min(30, max(top - 1, 0)) if max_knots is None else min(int(max_knots), top)
-    if kmax < 0:
-        raise ValueError(f"max_knots must be >= 0, got {max_knots}")
-    counts, rss_l, crit_l, results = [], [], [], []
-    best_i, since = 0, 0
-    q = data.dim + (1 if rational else 0)
-    for k in range(kmax + 1):
-        # each count gets a third of the default starts
-        m_eff = min(data.m, _SUBSAMPLE)
-        ns = n_starts if n_starts is not None else max(1, _default_starts(m_eff, k, q) // 3)
-        # from the second count on, the previous fit with one knot inserted is the first
-        # start and a candidate, so the rss cannot increase with the count
-        seed = _insert_seed(data, results[-1], eps, rational) if results else None
-        r = _fit_n(t, data, k, degree, rational, alpha, eps, gen, strategy, ns,
-                   max_evaluations, None if seed is None else seed[0],
-                   () if seed is None or seed[1] is None else (seed,), time.perf_counter())
-        aic, bic, gcv = _information(data, r.rss, k, degree, rational)
-        value = {"bic": bic, "aic": aic, "gcv": gcv}[criterion]
-        counts.append(k)
-        rss_l.append(r.rss)
-        crit_l.append(value)
-        results.append(r)
-        if value < crit_l[best_i]:
-            best_i, since = len(crit_l) - 1, 0
-        else:
-            since += 1
-            if since >= 4:
-                break
-    best = results[best_i]
-    crit = {"n_knots": np.array(counts), "rss": np.array(rss_l), criterion: np.array(crit_l),
-            "name": criterion}
-    n_eval = sum(r.n_evaluations for r in results)
-    return FitResult(best.curve, best.rss, n_eval, best.trace, best.aic, best.bic, best.params,
-                     best.n_knots, crit, time.perf_counter() - t0)
+    run = fit_states(params, points, n_knots=n_knots, degree=degree, rational=rational,
+                     alpha=alpha, eps=eps, rng=rng, strategy=strategy, n_starts=n_starts,
+                     max_evaluations=max_evaluations, knots0=knots0, criterion=criterion,
+                     max_knots=max_knots)
+    for _ in run:
+        pass
+    return run.result()

@@ -1,0 +1,475 @@
+"""The one Levenberg-Marquardt engine of the fits, and the one builder of their normal equations.
+
+Private, compiled (numba), shared by every least-squares problem of :mod:`knotlab.fitting`: the
+knot search (variable projection), the NURBS polish on ``(P, log w)`` and the joint refinement
+of knots, control points and weights; a surface fit plugs in the same way.
+
+Reverse communication
+---------------------
+The engine never calls a problem. Its whole state lives in an :class:`LMState` of arrays, so a
+run can stop after any step and resume bit for bit (a run cut into chunks of bounded work
+computes exactly what an uncut run computes). A problem supplies a small compiled *pump* that
+asks the state what it needs next and answers::
+
+    while work < budget:
+        need = st.i[STATUS]
+        if need == NEED_COST:       # evaluate the trial point st.trial (after projecting it)
+            cost, rss = ...         # penalised cost and plain rss at st.trial
+            if lm_take_cost(st, cost, rss):
+                ...                 # accepted: st.x is the new iterate; record it
+        elif need == NEED_NORMAL:   # Jacobian products at st.x (the last point evaluated)
+            cost = normal_equations(jtj, jtr, colsum, ressum, rss, n_res, dmat, tl, tgrad,
+                                    alpha, st.h, st.g)
+            lm_take_normal(st)
+        else:
+            break                   # CONVERGED, STALLED, MAX_ITER, FAILED or BUDGET
+
+The first request is the cost at the start point (``st.trial = x0``); the normal equations
+are always asked for at the point whose cost was evaluated last, so a pump may keep that
+point's basis, coefficients and residuals in its workspace. :class:`knotlab.fitting._core.LMRun`
+drives a pump from Python in chunks of bounded work.
+
+The method
+----------
+Marquardt's scaling ``(H + mu D) dx = -g``, ``D = diag(H)`` floored at ``1e-12 max diag(H)``,
+solved by a dense Cholesky factorisation; a matrix that is not positive definite or a step
+that is not finite counts as a rejected step. Nielsen's damping update: on acceptance
+``mu *= max(1/3, 1 - (2 rho - 1)^3)`` with the gain ratio ``rho``, ``nu = 2``; on rejection
+``mu *= nu, nu *= 2``; the run stalls when ``nu`` reaches ``2**40``. A run converges when the
+relative decrease of the cost is at most ``ftol``, the step at most ``xtol (1 + max |x|)``, or
+the rss at most ``rss_floor``.
+
+Normal equations with the order penalty
+---------------------------------------
+The penalised residuals of eq. 17 are ``r_i = S_i + alpha Tail``, so with ``J`` the Jacobian of
+``S`` (``n_res`` rows) and ``t = grad Tail``::
+
+    cost = rss + 2 alpha Tail sum(S) + n_res (alpha Tail)^2
+    H    = J^T J + alpha (c t^T + t c^T) + n_res alpha^2 t t^T,   c = J^T 1
+    g    = J^T S + alpha Tail c + alpha sum(S) t + n_res alpha^2 Tail t
+
+:func:`normal_equations` forms them from ``J^T J``, ``J^T S`` and ``c`` taken with respect to the
+*knots*, applying the chain rule ``d knots / d variables`` (Jupp's log gaps) to the leading knot
+block; ``alpha = 0`` and no knot block give the plain Gauss-Newton system (the polish).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+__all__ = [
+    "BUDGET",
+    "CONVERGED",
+    "FAILED",
+    "MAX_ITER",
+    "NEED_COST",
+    "NEED_NORMAL",
+    "STALLED",
+    "LMState",
+    "jupp_chain",
+    "jupp_to_knots",
+    "lm_state",
+    "lm_take_cost",
+    "lm_take_normal",
+    "normal_equations",
+    "penalised_cost",
+    "raw_chain",
+    "tail",
+]
+
+# what the engine needs next (st.i[STATUS]); the last five end the run
+NEED_COST, NEED_NORMAL, CONVERGED, STALLED, MAX_ITER, FAILED, BUDGET = range(7)
+# st.f entries
+COST, RSS, MU, NU, PRED, NIELSEN, MU_MIN, FTOL, XTOL, RSS_FLOOR = range(10)
+# st.i entries
+STATUS, N_ITER, MAX_ITERS, DONE_NEXT, STARTED = range(5)
+_NU_MAX = 2.0**40
+
+
+class LMState(NamedTuple):
+    """The whole state of one Levenberg-Marquardt run (arrays, so compiled code updates it).
+
+    Attributes
+    ----------
+    x : ndarray, shape (n,)
+        The current iterate (the best point so far).
+    trial : ndarray, shape (n,)
+        The point whose cost the engine asks for (``NEED_COST``).
+    h : ndarray, shape (n, n)
+        Penalised normal matrix at ``x`` (written by the pump through :func:`normal_equations`).
+    g : ndarray, shape (n,)
+        Gradient (``J^T r``) at ``x``.
+    diag : ndarray, shape (n,)
+        Marquardt's scaling at ``x``.
+    low : ndarray, shape (n, n)
+        Scratch for the Cholesky factor.
+    step : ndarray, shape (n,)
+        The last step.
+    f : ndarray, shape (10,)
+        Floats: cost, rss, mu, nu, predicted decrease, trial cost, trial rss, ftol, xtol,
+        rss_floor.
+    i : ndarray, shape (5,)
+        Integers: status, accepted steps, max_iter, converge-after-this-step flag, started.
+    """
+
+    x: np.ndarray
+    trial: np.ndarray
+    h: np.ndarray
+    g: np.ndarray
+    diag: np.ndarray
+    low: np.ndarray
+    step: np.ndarray
+    f: np.ndarray
+    i: np.ndarray
+
+
+def lm_state(x0: np.ndarray, *, ftol: float, max_iter: int, xtol: float = 1e-9,
+             rss_floor: float = 0.0, mu0: float = 1e-3, nielsen: bool = True) -> LMState:
+    """A fresh run from ``x0`` (the first request is the cost at ``x0``).
+
+    Parameters
+    ----------
+    x0 : ndarray, shape (n,)
+    ftol : float
+        Converged when the relative decrease of the cost is at most this.
+    max_iter : int
+        Accepted steps at most.
+    xtol : float
+        Converged when ``max |dx| <= xtol (1 + max |x|)``.
+    rss_floor : float
+        Converged when the rss is at most this (an exact fit).
+    mu0 : float
+        Initial damping (relative to Marquardt's scaling).
+    nielsen : bool
+        Nielsen's update of the damping after an accepted step (from the gain ratio); else
+        ``mu = max(mu / 3, 1e-12)``.
+    """
+    x0 = np.ascontiguousarray(x0, dtype=float)
+    n = x0.shape[0]
+    f = np.zeros(10)
+    f[COST] = f[RSS] = np.inf
+    f[MU], f[NU], f[FTOL], f[XTOL], f[RSS_FLOOR] = mu0, 2.0, ftol, xtol, rss_floor
+    f[NIELSEN], f[MU_MIN] = float(nielsen), 1e-12
+    i = np.zeros(5, dtype=np.int64)
+    i[STATUS], i[MAX_ITERS] = NEED_COST, max_iter
+    return LMState(x0.copy(), x0.copy(), np.zeros((n, n)), np.zeros(n), np.ones(n),
+                   np.zeros((n, n)), np.zeros(n), f, i)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _propose(st):
+    """Solve ``(H + mu D) dx = -g`` for the next trial point, raising ``mu`` until it works."""
+    h, g, d, low, step = st.h, st.g, st.diag, st.low, st.step
+    n = g.shape[0]
+    f = st.f
+    while f[NU] < _NU_MAX:
+        mu = f[MU]
+        ok = True
+        for r in range(n):  # Cholesky of H + mu D, lower triangle
+            for c in range(r + 1):
+                s = h[r, c]
+                if r == c:
+                    s += mu * d[r]
+                for k in range(c):
+                    s -= low[r, k] * low[c, k]
+                if r == c:
+                    if not s > 0.0:  # also catches NaN
+                        ok = False
+                        break
+                    low[r, r] = np.sqrt(s)
+                else:
+                    low[r, c] = s / low[c, c]
+            if not ok:
+                break
+        if ok:
+            for r in range(n):
+                s = -g[r]
+                for k in range(r):
+                    s -= low[r, k] * step[k]
+                step[r] = s / low[r, r]
+            for r in range(n - 1, -1, -1):
+                s = step[r]
+                for k in range(r + 1, n):
+                    s -= low[k, r] * step[k]
+                step[r] = s / low[r, r]
+            pred = 0.0
+            for r in range(n):
+                hs = 0.0
+                for c in range(n):
+                    hs += h[r, c] * step[c]
+                pred -= step[r] * (2.0 * g[r] + hs)
+                if not np.isfinite(step[r]):
+                    ok = False
+            if ok:
+                for r in range(n):
+                    st.trial[r] = st.x[r] + step[r]
+                f[PRED] = pred
+                st.i[STATUS] = NEED_COST
+                return
+        f[MU] = mu * f[NU]
+        f[NU] *= 2.0
+    st.i[STATUS] = STALLED
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def lm_take_normal(st):
+    """The pump has written ``st.h`` and ``st.g`` at ``st.x``: set the scaling, propose a step."""
+    n = st.g.shape[0]
+    dmax = 0.0
+    for r in range(n):
+        if st.h[r, r] > dmax:
+            dmax = st.h[r, r]
+    floor = 1e-12 * max(dmax, 1e-300)
+    for r in range(n):
+        v = st.h[r, r]
+        st.diag[r] = v if v > floor else floor
+    if not np.isfinite(dmax):
+        st.i[STATUS] = STALLED
+        return
+    _propose(st)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def lm_take_cost(st, cost, rss):
+    """The pump has evaluated ``st.trial``: accept or reject it. Returns ``True`` if accepted.
+
+    The first call (the start point) is always accepted when finite; a start point with a
+    non-finite cost ends the run (``FAILED``).
+    """
+    f, i = st.f, st.i
+    n = st.x.shape[0]
+    if i[STARTED] == 0:
+        i[STARTED] = 1
+        if not np.isfinite(cost):
+            i[STATUS] = FAILED
+            return False
+        for r in range(n):
+            st.x[r] = st.trial[r]
+        f[COST], f[RSS] = cost, rss
+        i[STATUS] = NEED_NORMAL if i[MAX_ITERS] > 0 and rss > f[RSS_FLOOR] else CONVERGED
+        return True
+    old = f[COST]
+    if np.isfinite(cost) and cost < old:
+        if f[NIELSEN] > 0:
+            pred = f[PRED]
+            rho = (old - cost) / pred if pred > 0 else 0.0
+            f[MU] *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
+        else:
+            f[MU] = max(f[MU] / 3.0, f[MU_MIN])
+        f[NU] = 2.0
+        big = 0.0
+        dx = 0.0
+        for r in range(n):
+            big = max(big, abs(st.x[r]))
+            dx = max(dx, abs(st.trial[r] - st.x[r]))
+        done = old - cost <= f[FTOL] * old or dx <= f[XTOL] * (1.0 + big) \
+            or rss <= f[RSS_FLOOR]
+        for r in range(n):
+            st.x[r] = st.trial[r]
+        f[COST], f[RSS] = cost, rss
+        i[N_ITER] += 1
+        if done:
+            i[STATUS] = CONVERGED
+        elif i[N_ITER] >= i[MAX_ITERS]:
+            i[STATUS] = MAX_ITER
+        else:
+            i[STATUS] = NEED_NORMAL
+        return True
+    f[MU] *= f[NU]
+    f[NU] *= 2.0
+    _propose(st)
+    return False
+
+
+# --------------------------------------------------------------------------------------------
+# the normal equations with the order penalty
+# --------------------------------------------------------------------------------------------
+@njit(cache=True, nogil=True, error_model="numpy")
+def penalised_cost(rss, ressum, n_res, tl, alpha):
+    """``sum (S_i + alpha Tail)^2`` from ``rss = sum S_i^2`` and ``ressum = sum S_i``."""
+    return rss + 2.0 * alpha * tl * ressum + n_res * (alpha * tl) ** 2
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def normal_equations(jtj, jtr, colsum, ressum, rss, n_res, dmat, tl, tgrad, alpha, h, g):
+    """The penalised Gauss-Newton system in the LM variables; returns the penalised cost.
+
+    Parameters
+    ----------
+    jtj : ndarray, shape (nv, nv)
+        ``J^T J`` of the residuals ``S`` with respect to the model unknowns, whose first
+        ``nk = dmat.shape[0]`` are knots (any number, also 0), the rest linear unknowns.
+    jtr, colsum : ndarray, shape (nv,)
+        ``J^T S`` and ``J^T 1``.
+    ressum, rss : float
+        ``sum S_i`` and ``sum S_i^2``; ``n_res`` the number of residuals.
+    dmat : ndarray, shape (nk, nk)
+        ``d knots / d variables`` of the knot block (Jupp's transform; identity-like for the
+        paper's raw knots).
+    tl : float
+        ``Tail`` at the current knots.
+    tgrad : ndarray, shape (nk,)
+        ``d Tail / d variables`` (already in the LM variables).
+    alpha : float
+        Penalty weight (0: no penalty).
+    h : ndarray, shape (nv, nv)
+        Output: ``D^T J^T J D`` plus the penalty terms (module docstring).
+    g : ndarray, shape (nv,)
+        Output: the gradient.
+    """
+    nv = jtr.shape[0]
+    nk = dmat.shape[0]
+    # chain rule on the knot block: column a < nk of J becomes sum_j J_j dmat[j, a]
+    jd = np.empty((nv, nk))  # (J^T J)[:, :nk] dmat
+    for a in range(nv):
+        for b in range(nk):
+            s = 0.0
+            for c in range(nk):
+                s += jtj[a, c] * dmat[c, b]
+            jd[a, b] = s
+    for a in range(nv):
+        for b in range(a + 1):
+            if a < nk:  # then b < nk too
+                s = 0.0
+                for r in range(nk):
+                    s += dmat[r, a] * jd[r, b]
+                h[a, b] = s
+            elif b < nk:
+                h[a, b] = jd[a, b]
+            else:
+                h[a, b] = jtj[a, b]
+    cs = np.empty(nv)  # J^T 1 in the variables
+    tv = np.zeros(nv)  # grad Tail in the variables (zero beyond the knots)
+    for a in range(nv):
+        if a < nk:
+            sg = 0.0
+            sc = 0.0
+            for r in range(nk):
+                sg += dmat[r, a] * jtr[r]
+                sc += dmat[r, a] * colsum[r]
+            g[a] = sg
+            cs[a] = sc
+            tv[a] = tgrad[a]
+        else:
+            g[a] = jtr[a]
+            cs[a] = colsum[a]
+    n2 = n_res * alpha * alpha
+    for a in range(nv):
+        g[a] += alpha * tl * cs[a] + (alpha * ressum + n2 * tl) * tv[a]
+        for b in range(a + 1):
+            h[a, b] += alpha * (cs[a] * tv[b] + tv[a] * cs[b]) + n2 * tv[a] * tv[b]
+    for a in range(nv):
+        for b in range(a + 1, nv):
+            h[a, b] = h[b, a]
+    return penalised_cost(rss, ressum, n_res, tl, alpha)
+
+
+# --------------------------------------------------------------------------------------------
+# knot variables: the order penalty and Jupp's log gaps
+# --------------------------------------------------------------------------------------------
+@njit(cache=True, nogil=True, error_model="numpy")
+def tail(raw, eps, grad):
+    """``Tail`` (eq. 18) of the interior knots ``raw`` with the ends 0, 1; gradient into ``grad``.
+
+    ``Tail = sum_j R(gap_j - eps)`` over the ``n + 1`` gaps (domain ends included),
+    ``R(x) = (-x)^3`` for ``x <= 0``.
+    """
+    k = raw.shape[0]
+    total = 0.0
+    prev = 0.0
+    dprev = 0.0
+    for j in range(k + 1):
+        cur = raw[j] if j < k else 1.0
+        gap = cur - prev - eps
+        v = -gap if gap < 0 else 0.0
+        total += v * v * v
+        d = -3.0 * v * v
+        if j > 0:
+            grad[j - 1] = dprev - d
+        dprev = d
+        prev = cur
+    return total
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def jupp_to_knots(z, out, gaps):
+    """Interior knots in (0, 1) into ``out`` from Jupp's log gaps ``z_j = log(g_j / g_{j-1})``.
+
+    ``gaps`` ``(n + 1,)`` receives the normalised gaps (for :func:`jupp_chain`).
+    """
+    k = z.shape[0]
+    gaps[0] = 0.0
+    top = 0.0
+    for j in range(k):
+        gaps[j + 1] = gaps[j] + z[j]
+        top = max(top, gaps[j + 1])
+    total = 0.0
+    for j in range(k + 1):
+        gaps[j] = np.exp(gaps[j] - top)
+        total += gaps[j]
+    acc = 0.0
+    for j in range(k + 1):
+        gaps[j] /= total
+    for j in range(k):
+        acc += gaps[j]
+        out[j] = acc
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def jupp_chain(gaps, tgrad_knots, dmat, tgrad_vars):
+    """``d theta / d z`` into ``dmat`` ``(n, n)`` and ``d Tail / d z`` into ``tgrad_vars``.
+
+    ``gaps`` from :func:`jupp_to_knots`; ``tgrad_knots`` the gradient of ``Tail`` in the knots.
+    ``d g_i / d z_l = g_i ([i > l] - sum_{r > l} g_r)`` and ``theta_j = sum_{i <= j} g_i``.
+    """
+    k = gaps.shape[0] - 1
+    for ll in range(k):
+        above = 0.0
+        for r in range(ll + 1, k + 1):
+            above += gaps[r]
+        acc = 0.0
+        for j in range(k):
+            acc += gaps[j] * ((1.0 if j > ll else 0.0) - above)
+            dmat[j, ll] = acc
+    for ll in range(k):
+        s = 0.0
+        for j in range(k):
+            s += dmat[j, ll] * tgrad_knots[j]
+        tgrad_vars[ll] = s
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def raw_knots(x, out):
+    """The paper's raw variables as basis knots: ``x`` clipped to [0, 1] and sorted into ``out``.
+
+    Returns nothing; :func:`raw_chain` gives the matching ``d knots / d x``.
+    """
+    k = x.shape[0]
+    for j in range(k):
+        out[j] = min(max(x[j], 0.0), 1.0)
+    for j in range(1, k):  # insertion sort (a handful of knots)
+        v = out[j]
+        r = j - 1
+        while r >= 0 and out[r] > v:
+            out[r + 1] = out[r]
+            r -= 1
+        out[r + 1] = v
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def raw_chain(x, dmat):
+    """``d sorted(clip(x)) / d x``: a permutation, zero where ``x`` is clipped (ties: by index)."""
+    k = x.shape[0]
+    for r in range(k):
+        for c in range(k):
+            dmat[r, c] = 0.0
+    for c in range(k):
+        rank = 0
+        for j in range(k):
+            if x[j] < x[c] or (x[j] == x[c] and j < c):
+                rank += 1
+        if 0.0 < x[c] < 1.0:
+            dmat[rank, c] = 1.0
