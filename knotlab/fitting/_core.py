@@ -29,8 +29,8 @@ LAMBDA0 = 1e-2
 LOG_WMAX = float(np.log(1e3))
 #: forward-difference step of the knot Jacobian, in unit-interval knot units
 FD_STEP = 1e-7
-#: work units per compiled call: about 0.1 s on a 2020s core, whatever the data size
-CHUNK_WORK = 2_000_000
+#: work units per compiled call (a unit is about a nanosecond: 0.1 s), whatever the data size
+CHUNK_WORK = 100_000_000
 #: the largest sum of squared deviations of the points accepted (so every rss is finite)
 MAX_SQUARES = 1e300
 #: what a chunked generator yields between two chunks
@@ -89,13 +89,11 @@ def check_data(params: Any, points: Any) -> tuple[np.ndarray, np.ndarray]:
     if not np.isfinite(width):
         raise ValueError(f"params span more than the float range ([{t.min()}, {t.max()}])")
     _, s = _center_scale(p)
-    with np.errstate(over="ignore"):
-        squares = p.shape[0] * s * s
-    if not squares <= MAX_SQUARES:
+    if s > 0 and np.log10(p.shape[0]) + 2 * np.log10(s) > np.log10(MAX_SQUARES):
         raise ValueError(
             f"points are too large for a least-squares fit: their squared distances to the mean "
-            f"add up to {squares:.3g} (more than {MAX_SQUARES:g}), so residual sums of squares "
-            f"would overflow; rescale the points"
+            f"add up to about 1e{np.log10(p.shape[0]) + 2 * np.log10(s):.0f} (more than "
+            f"{MAX_SQUARES:g}), so sums of squared residuals could overflow; rescale the points"
         )
     return t, p
 
@@ -194,6 +192,34 @@ class Data:
 # --------------------------------------------------------------------------------------------
 # Levenberg-Marquardt runs in chunks
 # --------------------------------------------------------------------------------------------
+class Weights(NamedTuple):
+    """Work units per data point of each kind of step (a unit is about a nanosecond).
+
+    Estimates of the operation counts of the kernels, calibrated on this project's machine
+    (cubic, 10 knots, 1e5 points): they only decide where a run is cut into chunks, never what
+    it computes.
+    """
+
+    solve: int  # one fixed-knot solve (B-spline, or Elsässer's for a NURBS)
+    solve_bspline: int
+    jacobian: int  # the knot Jacobian of the variable-projection problem
+    polish_cost: int
+    polish_normal: int
+    joint_cost: int
+    joint_normal: int
+
+
+def weights(degree: int, dim: int, n_knots: int, rational: bool) -> Weights:
+    """:class:`Weights` for one problem."""
+    p1 = degree + 1
+    q = dim + 1
+    bspline = 3 * p1 * (p1 + dim)
+    nurbs = 2 * p1 * (p1 + 1) * q * q
+    solve = nurbs if rational else bspline
+    jac = n_knots * 20 * p1 * q + nurbs * (p1 + 1) // 2 if rational else bspline * (2 * p1 + 2)
+    return Weights(solve, bspline, jac, 5 * p1 * q, 4 * p1 * p1 * dim + 16,
+                   p1 * p1 + 5 * p1 * q, 5 * (2 * degree + 3) ** 2 * dim + 2 * n_knots)
+
 class Step(NamedTuple):
     """One accepted iterate of a run: unit-interval knots, coefficients, rss (normalised units),
     running counts of linear solves and of work."""
@@ -238,19 +264,20 @@ class LMRun:
         """Cost of the current iterate."""
         return float(self.state.f[L.COST])
 
-    def advance(self, budget: int = CHUNK_WORK) -> list[Step]:
-        """Run for at most about ``budget`` work units; the iterates accepted meanwhile."""
+    def advance(self, budget: int | None = None) -> list[Step]:
+        """Run for ``budget`` work units (default :data:`CHUNK_WORK`) and at most one step
+        more; the iterates accepted meanwhile."""
         rec = self._rec
         if rec is not None:
             rec.n[0] = 0
-        self._pump(self.state, budget)
+        self._pump(self.state, CHUNK_WORK if budget is None else budget)
         if rec is None:
             return []
         n = int(rec.n[0])
         return [Step(rec.theta[r].copy(), rec.coef[r].copy(), float(rec.rss[r]),
                      int(rec.solves[r]), int(rec.work[r])) for r in range(n)]
 
-    def steps(self, budget: int = CHUNK_WORK) -> Generator[Step | None, None, None]:
+    def steps(self, budget: int | None = None) -> Generator[Step | None, None, None]:
         """Every accepted iterate, and :data:`PROGRESS` after a chunk that accepted none."""
         while not self.done:
             got = self.advance(budget)
@@ -274,9 +301,9 @@ def _records(n_knots: int, n_coef: int, size: int) -> FK.Records:
                       np.zeros(size, np.int64), np.zeros(size, np.int64), np.zeros(1, np.int64))
 
 
-def counter(n_solves: int = 0) -> np.ndarray:
+def counter(n_solves: int = 0, work: int = 0) -> np.ndarray:
     """A running count ``[linear solves, work]`` shared by the runs of one search."""
-    return np.array([n_solves, 0], dtype=np.int64)
+    return np.array([n_solves, work], dtype=np.int64)
 
 
 # --------------------------------------------------------------------------------------------
@@ -316,8 +343,10 @@ class KnotProblem:
         self.z = data.z(rational)
         self.cnt = counter() if cnt is None else cnt
         equi = np.arange(1, n_knots + 1) / (n_knots + 1)
-        self.lam0 = elsasser_lambda0(data, data.full_knots(equi, degree), degree) \
-            if rational else 0.0
+        self.lam0 = 0.0
+        if rational:
+            self.lam0 = elsasser_lambda0(data, data.full_knots(equi, degree), degree)
+            self.cnt[1] += weights(degree, data.dim, n_knots, True).solve * data.m
         self.n_coef = (n_knots + degree + 1) * (data.dim + (1 if rational else 0))
 
     @property
@@ -341,9 +370,11 @@ class KnotProblem:
         jupp = self.mode == "jupp"
         z, p, alpha, eps, lam0 = self.z, self.degree, self.alpha, self.eps, self.lam0
 
+        w = weights(p, d.dim, self.n_knots, self.rational)
+
         def pump(state: L.LMState, budget: int) -> None:
             FK.run_knots(state, ws, rec, d.u, d.y, z, p, jupp, alpha, eps, lam0, WTOL, FD_STEP,
-                         max_solves, budget)
+                         max_solves, w.solve, w.jacobian, budget)
 
         return LMRun(pump, st, rec)
 
@@ -399,9 +430,11 @@ def polish(data: Data, kn: np.ndarray, degree: int, y0: np.ndarray, spans: np.nd
     st = L.lm_state(v, ftol=1e-14, max_iter=max_iter, xtol=0.0, rss_floor=1e-30, mu0=1e-6,
                     nielsen=False)
     y = data.y
+    w = weights(degree, dim, n - degree - 1, True)
 
     def pump(state: L.LMState, budget: int) -> None:
-        FK.run_polish(state, cnt, spans, vals, degree, y, n, LOG_WMAX, budget)
+        FK.run_polish(state, cnt, spans, vals, degree, y, n, LOG_WMAX, w.polish_cost,
+                      w.polish_normal, budget)
 
     run = LMRun(pump, st)
     while not run.done:
@@ -425,14 +458,15 @@ def fixed(data: Data, theta: np.ndarray, degree: int, rational: bool, cnt: np.nd
     :data:`PROGRESS` between chunks of the polish. Raises ``ValueError`` if singular.
     """
     kn = data.full_knots(theta, degree)
+    w = weights(degree, data.dim, theta.shape[0], rational)
     yb, rb, spans, vals = solve_fixed(data, kn, degree, False)
-    cnt[0] += 1
+    cnt += (1, w.solve_bspline * data.m)
     if not rational:
         return yb, rb
     hb = homogeneous(yb, data.dim)
     try:
+        cnt += (1, 2 * w.solve * data.m)  # lambda0, then the solve
         ye, re, _, _ = solve_fixed(data, kn, degree, True)
-        cnt[0] += 1
     except ValueError:
         ye, re = hb, rb
     y0 = ye if re < rb else hb
@@ -476,8 +510,10 @@ def joint_refine(data: Data, theta: np.ndarray, y0: np.ndarray, degree: int, alp
     st = L.lm_state(v, ftol=ftol, max_iter=max_iter, xtol=0.0,
                     rss_floor=1e-28 * data.m * dim, mu0=1e-6, nielsen=False)
     u, y = data.u, data.y
+    w = weights(degree, dim, k, True)
 
     def pump(state: L.LMState, budget: int) -> None:
-        FK.run_joint(state, ws, rec, u, y, degree, alpha, eps, FD_STEP, LOG_WMAX, budget)
+        FK.run_joint(state, ws, rec, u, y, degree, alpha, eps, FD_STEP, LOG_WMAX, w.joint_cost,
+                     w.joint_normal, budget)
 
     yield from LMRun(pump, st, rec).steps()

@@ -39,8 +39,6 @@ from ..geometry._kernels import basis_funs, find_span
 from . import _lm as L
 
 _RIDGE = 1e-13
-# work units (about one point visited by one linear solve) of the pumps' steps, per point
-W_SOLVE, W_JAC_BSPLINE, W_POLISH = 1, 3, 2
 
 
 # --------------------------------------------------------------------------------------------
@@ -795,14 +793,15 @@ def _record(rec, theta, coef, rss, cnt):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def run_knots(st, ws, rec, u, y_data, z_data, degree, jupp, alpha, eps, lam0, wtol, h,
-              max_solves, budget):
+              max_solves, w_cost, w_normal, budget):
     """Levenberg-Marquardt over the interior knots (variable projection) for ``budget`` work.
 
     The variables are Jupp's log gaps (``jupp``) or the paper's raw knots (sorted and clipped
     for the basis while ``Tail`` sees them as they are); residuals ``S + alpha Tail`` (eq. 17)
     of the coefficients that :func:`evaluate` solves for. Stops when the run ends, after
     ``max_solves`` linear solves in all (``BUDGET``), when ``rec`` is full, or once ``budget``
-    work units were spent in this call (then a later call resumes exactly).
+    work units were spent in this call (then a later call resumes exactly); a cost evaluation
+    costs ``w_cost`` units per point, the normal equations ``w_normal``.
     """
     m, dim = y_data.shape
     p = degree
@@ -827,8 +826,8 @@ def run_knots(st, ws, rec, u, y_data, z_data, degree, jupp, alpha, eps, lam0, wt
             lam = evaluate(ws.kn, p, u, y_data, z_data, lam0, wtol, ws.spans, ws.vals,
                            ws.coef, ws.res)
             cnt[SOLVES] += 1
-            cnt[WORK] += W_SOLVE * m
-            spent += W_SOLVE * m
+            cnt[WORK] += w_cost * m
+            spent += w_cost * m
             cost = np.inf
             rss = np.inf
             tl = 0.0
@@ -850,9 +849,8 @@ def run_knots(st, ws, rec, u, y_data, z_data, degree, jupp, alpha, eps, lam0, wt
             jtj, jtr, colsum, nj = knot_jacobian(ws.kn, p, u, y_data, z_data, x_sc[LAM], h,
                                                  ws.spans, ws.vals, ws.coef, ws.res)
             cnt[SOLVES] += nj
-            w = (W_JAC_BSPLINE if z_data is None else nj) * m
-            cnt[WORK] += w
-            spent += w
+            cnt[WORK] += w_normal * m
+            spent += w_normal * m
             if jupp:
                 L.jupp_chain(ws.gaps, ws.tgrad, ws.dmat, ws.tgrad_vars)
             else:
@@ -877,7 +875,7 @@ def _centre_clip(v, start, log_wmax):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def run_polish(st, cnt, spans, vals, degree, y_data, n, log_wmax, budget):
+def run_polish(st, cnt, spans, vals, degree, y_data, n, log_wmax, w_cost, w_normal, budget):
     """Levenberg-Marquardt on ``(P, log w)`` for the true NURBS residual (knots fixed).
 
     ``st.x`` ``(n*(dim+1),)``: control points (row-major) then log-weights; a trial point's
@@ -898,8 +896,8 @@ def run_polish(st, cnt, spans, vals, degree, y_data, n, log_wmax, budget):
             cost = polish_normal(spans, vals, degree, v[:w0].reshape((n, dim)), v[w0:],
                                  y_data, False)[0]
             cnt[SOLVES] += 1
-            cnt[WORK] += W_SOLVE * m
-            spent += W_SOLVE * m
+            cnt[WORK] += w_cost * m
+            spent += w_cost * m
             L.lm_take_cost(st, cost, cost)
         elif status == L.NEED_NORMAL:
             v = st.x
@@ -907,8 +905,8 @@ def run_polish(st, cnt, spans, vals, degree, y_data, n, log_wmax, budget):
                                                    v[:w0].reshape((n, dim)), v[w0:], y_data,
                                                    True)
             cnt[SOLVES] += 1
-            cnt[WORK] += W_POLISH * m
-            spent += W_POLISH * m
+            cnt[WORK] += w_normal * m
+            spent += w_normal * m
             L.normal_equations(jtj, jtr, jtr, ressum, cost, m * dim, no_knots, 0.0, no_grad,
                                0.0, st.h, st.g)
             L.lm_take_normal(st)
@@ -917,7 +915,8 @@ def run_polish(st, cnt, spans, vals, degree, y_data, n, log_wmax, budget):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def run_joint(st, ws, rec, u, y_data, degree, alpha, eps, h, log_wmax, budget):
+def run_joint(st, ws, rec, u, y_data, degree, alpha, eps, h, log_wmax, w_cost, w_normal,
+              budget):
     """Levenberg-Marquardt on knots (Jupp's log gaps), control points and log-weights together.
 
     The true residual ``S_i = X(t_i) - M_i`` of the NURBS, penalised as in eq. 17. Variables
@@ -947,8 +946,8 @@ def run_joint(st, ws, rec, u, y_data, degree, alpha, eps, h, log_wmax, budget):
             tl = L.tail(ws.theta, eps, ws.tgrad)
             cost = L.penalised_cost(rss, ssum, n_res, tl, alpha)
             cnt[SOLVES] += 1
-            cnt[WORK] += W_SOLVE * m
-            spent += W_SOLVE * m
+            cnt[WORK] += w_cost * m
+            spent += w_cost * m
             if L.lm_take_cost(st, cost, rss):
                 x_sc[TL], x_sc[SSUM] = tl, ssum
                 mean = 0.0
@@ -968,9 +967,8 @@ def run_joint(st, ws, rec, u, y_data, degree, alpha, eps, h, log_wmax, budget):
                                                          v[k:w0].reshape((n, dim)), v[w0:],
                                                          y_data)
             cnt[SOLVES] += k
-            w = (k + 2 * (p + 1)) * m
-            cnt[WORK] += w
-            spent += w
+            cnt[WORK] += w_normal * m
+            spent += w_normal * m
             L.jupp_chain(ws.gaps, ws.tgrad, ws.dmat, ws.tgrad_vars)
             L.normal_equations(jtj, jtr, colsum, ressum, rss, n_res, ws.dmat, x_sc[TL],
                                ws.tgrad_vars, alpha, st.h, st.g)

@@ -90,6 +90,11 @@ class FitState:
     n_points : int
         Points the rss is measured on: all of them, except in the coarse stage of a large fit
         (more than 10 000 points), which searches an evenly thinned copy.
+    work : int
+        Work the run had done when it produced this state (units: one data point visited by
+        one linear solve). Two consecutive states are at most about
+        :data:`~._core.CHUNK_WORK` plus one Levenberg-Marquardt step apart, whatever the data
+        size (the bound on the time a caller waits for the next state).
     curve : NurbsCurve
         The curve of this iterate (built on first access).
     """
@@ -102,6 +107,7 @@ class FitState:
     best_rss: float = np.inf
     n_knots: int = 0
     n_points: int = 0
+    work: int = 0
     _build: Any = field(default=None, repr=False, compare=False)
 
     @property
@@ -128,8 +134,8 @@ class FitResult:
         Linear solves done by the run.
     trace : dict
         Equal-length arrays ``iteration``, ``rss``, ``n_evaluations``, ``start``, ``best_rss``,
-        ``n_knots``, ``n_points``, one entry per state, and ``free_knots``, the list of their
-        interior knots.
+        ``n_knots``, ``n_points``, ``work``, one entry per state, and ``free_knots``, the list
+        of their interior knots.
     aic, bic : float
         ``N log(rss/N) + 2 p`` and ``N log(rss/N) + p log N`` with ``N = m * dim``
         observations and ``p`` = control-point coordinates + free weights + free knots.
@@ -395,6 +401,7 @@ class FitRun(Iterator[FitState]):
         self._counts: list[_Count] = []
         self._seconds = 0.0
         self._iteration = -1
+        self._cnt = C.counter()
         self._gen = self._stream()
 
     def __iter__(self) -> FitRun:
@@ -438,7 +445,8 @@ class FitRun(Iterator[FitState]):
         last = self._states[-1] if self._states else None
         if chosen is not None and last is not None and chosen is not last:
             # the last state is the fit's
-            yield replace(chosen, iteration=last.iteration, n_evaluations=last.n_evaluations)
+            yield replace(chosen, iteration=last.iteration, n_evaluations=last.n_evaluations,
+                          work=last.work)
 
     def _count(self, n_knots: int, theta0: np.ndarray | None, seeds: tuple
                ) -> Iterator[FitState]:
@@ -454,8 +462,9 @@ class FitRun(Iterator[FitState]):
         budget = s.max_evaluations if s.max_evaluations is not None else 10**9
         count = _Count(n_knots)
         self._counts.append(count)
-        # linear solves continue from the previous counts (n_evaluations is the run's total)
-        cnt = C.counter(self._states[-1].n_evaluations if self._states else 0)
+        # linear solves and work continue from the previous counts (the run's totals)
+        cnt = self._cnt = C.counter(self._states[-1].n_evaluations if self._states else 0,
+                                    int(self._cnt[1]))
         budget += int(cnt[0])
         for rec in S.search(data, n_knots, s.degree, s.rational, s.alpha, s.eps, self._rng,
                             s.strategy, ns, budget, theta0, seeds, cnt):
@@ -472,7 +481,8 @@ class FitRun(Iterator[FitState]):
         if rec.progress:
             if not self._states:
                 return None
-            return replace(self._states[-1], n_evaluations=rec.n_solves)
+            return replace(self._states[-1], n_evaluations=rec.n_solves,
+                           work=int(self._cnt[1]))
         self._iteration += 1
         full = rec.n_points == data.m
         rss = data.rss_units(rec.rss)
@@ -480,7 +490,8 @@ class FitRun(Iterator[FitState]):
         best_rss = min(rss, group.rss) if group is not None else rss
         build = functools.partial(data.curve, rec.theta, rec.coef, s.degree, s.rational)
         state = FitState(self._iteration, rss, data.knots_units(rec.theta), rec.n_solves,
-                         rec.start, best_rss, count.n_knots, rec.n_points, build)
+                         rec.start, best_rss, count.n_knots, rec.n_points, int(self._cnt[1]),
+                         build)
         if full:
             fk = state.free_knots
             admissible = fk.size == 0 or (
@@ -529,6 +540,7 @@ class FitRun(Iterator[FitState]):
             "best_rss": np.array([x.best_rss for x in states]),
             "n_knots": np.array([x.n_knots for x in states], dtype=np.int64),
             "n_points": np.array([x.n_points for x in states], dtype=np.int64),
+            "work": np.array([x.work for x in states], dtype=np.int64),
             "free_knots": [x.free_knots for x in states],
         }
         criterion = None
