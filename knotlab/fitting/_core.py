@@ -98,6 +98,17 @@ def check_data(params: Any, points: Any) -> tuple[np.ndarray, np.ndarray]:
     return t, p
 
 
+def information(n_obs: int, n_par: int, rss: float) -> tuple[float, float, float]:
+    """``(AIC, BIC, GCV)`` of a least-squares fit with ``n_par`` parameters on ``n_obs``
+    observations: ``N log(rss/N) + 2 p``, ``N log(rss/N) + p log N``, ``N rss / (N - p)^2``
+    (the criteria of ``n_knots="auto"``, curves and surfaces alike)."""
+    r = max(rss, 1e-300) / n_obs
+    aic = n_obs * np.log(r) + 2 * n_par
+    bic = n_obs * np.log(r) + n_par * np.log(n_obs)
+    gcv = n_obs * rss / (n_obs - n_par) ** 2 if n_obs > n_par else np.inf
+    return float(aic), float(bic), float(gcv)
+
+
 def check_schoenberg_whitney(t: np.ndarray, knots: np.ndarray, degree: int) -> None:
     """Raise ``ValueError`` unless sorted ``t`` has a subsequence with ``t_j`` inside supp N_j.
 
@@ -129,6 +140,16 @@ def check_schoenberg_whitney(t: np.ndarray, knots: np.ndarray, degree: int) -> N
         i += 1
 
 
+def elsasser_blocks(y: np.ndarray) -> np.ndarray:
+    """Elsässer's per-point blocks ``Z_i = I - c_i h_i h_i^T``, ``h_i = (M_i, 1)``,
+    ``c_i = 1/(1 + |M_i|^2)`` (F and c, eq. 19), shape ``(m, dim + 1, dim + 1)``."""
+    m, dim = y.shape
+    h = np.hstack([y, np.ones((m, 1))])
+    c = 1.0 / (1.0 + np.sum(y**2, axis=1))
+    z = np.eye(dim + 1)[None] - c[:, None, None] * h[:, :, None] * h[:, None, :]
+    return np.ascontiguousarray(z)
+
+
 class Data:
     """Sorted, normalised data: ``u`` in [0, 1] (m,), ``y`` (m, dim) zero mean, unit RMS."""
 
@@ -156,10 +177,7 @@ class Data:
         if not rational:
             return None
         if True not in self._z:
-            h = np.hstack([self.y, np.ones((self.m, 1))])
-            c = 1.0 / (1.0 + np.sum(self.y**2, axis=1))
-            z = np.eye(self.dim + 1)[None] - c[:, None, None] * h[:, :, None] * h[:, None, :]
-            self._z[True] = np.ascontiguousarray(z)
+            self._z[True] = elsasser_blocks(self.y)
         return self._z[True]
 
     def full_knots(self, theta: np.ndarray, degree: int) -> np.ndarray:
@@ -278,10 +296,11 @@ class LMRun:
                      int(rec.solves[r]), int(rec.work[r])) for r in range(n)]
 
     def steps(self, budget: int | None = None) -> Generator[Step | None, None, None]:
-        """Every accepted iterate, and :data:`PROGRESS` after a chunk that accepted none."""
+        """Every accepted iterate, and :data:`PROGRESS` after a chunk that accepted none (the
+        last chunk too, so a run's tail never adds to the next run's first chunk)."""
         while not self.done:
             got = self.advance(budget)
-            if not got and not self.done:
+            if not got:
                 yield PROGRESS
             yield from got
 
@@ -411,6 +430,48 @@ def homogeneous(c: np.ndarray, dim: int) -> np.ndarray:
     return np.hstack([pts, np.ones((pts.shape[0], 1))]).ravel()
 
 
+def true_vars(y0: np.ndarray, dim: int) -> np.ndarray:
+    """Homogeneous coefficients ``(n*(dim+1),)`` as the true-residual variables
+    ``(P (n*dim), log w - mean (n))`` of the polish and the joint refinement."""
+    c = y0.reshape(-1, dim + 1)
+    w = c[:, -1]
+    s = np.log(w)
+    return np.concatenate([(c[:, :-1] / w[:, None]).ravel(), s - s.mean()])
+
+
+def homogeneous_of(v: np.ndarray, n: int, dim: int) -> np.ndarray:
+    """Inverse of :func:`true_vars`: homogeneous coefficients, weights of geometric mean 1."""
+    pts = v[: n * dim].reshape(n, dim)
+    w = np.exp(v[n * dim:])
+    w = w / np.exp(np.mean(np.log(w)))
+    return np.hstack([pts * w[:, None], w[:, None]]).ravel()
+
+
+def polish_run(y0: np.ndarray, dim: int, pump: Callable[[L.LMState, int], None],
+               max_iter: int) -> Generator[None, None, tuple[np.ndarray, float]]:
+    """The polish's Levenberg-Marquardt on ``(P, log w)`` from homogeneous ``y0``, driven by a
+    problem's compiled ``pump`` (curve: :func:`polish`; surface: :mod:`._surface_core`).
+
+    Yields :data:`PROGRESS` between chunks; returns the homogeneous coefficients and the rss.
+    """
+    v = true_vars(y0, dim)
+    st = L.lm_state(v, ftol=1e-14, max_iter=max_iter, xtol=0.0, rss_floor=1e-30, mu0=1e-6,
+                    nielsen=False)
+    run = LMRun(pump, st)
+    while not run.done:
+        run.advance()
+        yield PROGRESS  # after the last chunk too (see LMRun.steps)
+    return homogeneous_of(st.x, v.shape[0] // (dim + 1), dim), float(st.f[L.RSS])
+
+
+def joint_state(z: np.ndarray, y0: np.ndarray, dim: int, rss_floor: float, max_iter: int,
+                ftol: float) -> L.LMState:
+    """The joint refinement's start: knot variables ``z`` then :func:`true_vars` of ``y0``."""
+    v = np.concatenate([z, true_vars(y0, dim)])
+    return L.lm_state(v, ftol=ftol, max_iter=max_iter, xtol=0.0, rss_floor=rss_floor,
+                      mu0=1e-6, nielsen=False)
+
+
 def polish(data: Data, kn: np.ndarray, degree: int, y0: np.ndarray, spans: np.ndarray,
            vals: np.ndarray, cnt: np.ndarray, max_iter: int = 100
            ) -> Generator[None, None, tuple[np.ndarray, float]]:
@@ -422,13 +483,7 @@ def polish(data: Data, kn: np.ndarray, degree: int, y0: np.ndarray, spans: np.nd
     (normalised units).
     """
     dim = data.dim
-    c = y0.reshape(-1, dim + 1)
-    w = c[:, -1]
-    n = w.shape[0]
-    s = np.log(w)
-    v = np.concatenate([(c[:, :-1] / w[:, None]).ravel(), s - s.mean()])
-    st = L.lm_state(v, ftol=1e-14, max_iter=max_iter, xtol=0.0, rss_floor=1e-30, mu0=1e-6,
-                    nielsen=False)
+    n = y0.shape[0] // (dim + 1)
     y = data.y
     w = weights(degree, dim, n - degree - 1, True)
 
@@ -436,16 +491,27 @@ def polish(data: Data, kn: np.ndarray, degree: int, y0: np.ndarray, spans: np.nd
         FK.run_polish(state, cnt, spans, vals, degree, y, n, LOG_WMAX, w.polish_cost,
                       w.polish_normal, budget)
 
-    run = LMRun(pump, st)
-    while not run.done:
-        run.advance()
-        if not run.done:
-            yield PROGRESS
-    v = st.x
-    pts = v[: n * dim].reshape(n, dim)
-    w = np.exp(v[n * dim:])
-    w = w / np.exp(np.mean(np.log(w)))
-    return np.hstack([pts * w[:, None], w[:, None]]).ravel(), float(st.f[L.RSS])
+    return (yield from polish_run(y0, dim, pump, max_iter))
+
+
+def nurbs_fixed(yb: np.ndarray, rb: float, dim: int, elsasser: Callable[[], tuple],
+                polisher: Callable[[np.ndarray], Generator], hint: np.ndarray | None
+                ) -> Generator[None, None, tuple[np.ndarray, float]]:
+    """A NURBS on fixed knots: the better of Elsässer's solution (``elsasser()``, which may
+    raise ``ValueError``) and the B-spline fit ``(yb, rb)``, polished on the true residual
+    (``polisher(y0)``, a chunked generator); ``hint`` polished too and kept if better."""
+    hb = homogeneous(yb, dim)
+    try:
+        ye, re = elsasser()
+    except ValueError:
+        ye, re = hb, rb
+    y0 = ye if re < rb else hb
+    y, rss = yield from polisher(y0)
+    if hint is not None:
+        yh, rh = yield from polisher(hint)
+        if rh < rss:
+            y, rss = yh, rh
+    return y, rss
 
 
 def fixed(data: Data, theta: np.ndarray, degree: int, rational: bool, cnt: np.ndarray,
@@ -463,19 +529,15 @@ def fixed(data: Data, theta: np.ndarray, degree: int, rational: bool, cnt: np.nd
     cnt += (1, w.solve_bspline * data.m)
     if not rational:
         return yb, rb
-    hb = homogeneous(yb, data.dim)
-    try:
-        cnt += (1, 2 * w.solve * data.m)  # lambda0, then the solve
+
+    def elsasser() -> tuple[np.ndarray, float]:
+        cnt[:] += (1, 2 * w.solve * data.m)  # lambda0, then the solve
         ye, re, _, _ = solve_fixed(data, kn, degree, True)
-    except ValueError:
-        ye, re = hb, rb
-    y0 = ye if re < rb else hb
-    y, rss = yield from polish(data, kn, degree, y0, spans, vals, cnt)
-    if hint is not None:
-        yh, rh = yield from polish(data, kn, degree, hint, spans, vals, cnt)
-        if rh < rss:
-            y, rss = yh, rh
-    return y, rss
+        return ye, re
+
+    return (yield from nurbs_fixed(yb, rb, data.dim, elsasser,
+                                   lambda y0: polish(data, kn, degree, y0, spans, vals, cnt),
+                                   hint))
 
 
 def finish(gen: Generator[Any, None, Any]) -> Any:
@@ -499,16 +561,10 @@ def joint_refine(data: Data, theta: np.ndarray, y0: np.ndarray, degree: int, alp
     never increases), :data:`PROGRESS` after a chunk without one.
     """
     k, dim = theta.shape[0], data.dim
-    c = y0.reshape(-1, dim + 1)
-    n = c.shape[0]
-    w = c[:, -1]
-    s = np.log(w)
-    v = np.concatenate([knots_to_jupp(theta), (c[:, :-1] / w[:, None]).ravel(), s - s.mean()])
-    n_coef = n * (dim + 1)
+    n_coef = y0.shape[0]
     ws = _workspace(data, k, degree, n_coef, cnt)
     rec = _records(k, n_coef, 16)
-    st = L.lm_state(v, ftol=ftol, max_iter=max_iter, xtol=0.0,
-                    rss_floor=1e-28 * data.m * dim, mu0=1e-6, nielsen=False)
+    st = joint_state(knots_to_jupp(theta), y0, dim, 1e-28 * data.m * dim, max_iter, ftol)
     u, y = data.u, data.y
     w = weights(degree, dim, k, True)
 

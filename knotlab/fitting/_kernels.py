@@ -337,6 +337,26 @@ def _jacobian_bspline(knots, degree, u, y_data, h, spans, vals, y, res):
 # --------------------------------------------------------------------------------------------
 # NURBS: Elsässer's system
 # --------------------------------------------------------------------------------------------
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def add_block(a_band, b_band, ja, jb, scale, blocks, t, bval, q):
+    """Add ``scale * blocks[t]`` (a symmetric ``(q, q)`` block) at the basis pair ``(ja, jb)``,
+    ``ja >= jb``, of Elsässer's band ``A``, and ``bval`` at its weight entry of ``B``.
+
+    The one place that knows the band layout of ``(A, B)``; curve and surface assemblies
+    (:mod:`._surface_kernels`) both add their blocks here (``blocks`` 3-D, indexed, so no
+    array view is made in the hot loop).
+    """
+    off = (ja - jb) * q
+    r0 = ja * q
+    for c1 in range(q):
+        r = r0 + c1
+        # columns jb*q + c2 <= r: all c2 off the diagonal block, c2 <= c1 on it
+        top = q - 1 if ja > jb else c1
+        for c2 in range(top + 1):
+            a_band[r, off + c1 - c2] += scale * blocks[t, c1, c2]
+    b_band[r0 + q - 1, off] += bval
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def _add_point(a_band, b_band, rhs, s, nv, degree, z_data, i, q, sign):
     """Add (``sign=1``) or remove (``-1``) point ``i`` with basis ``nv`` on span ``s``."""
@@ -346,17 +366,8 @@ def _add_point(a_band, b_band, rhs, s, nv, degree, z_data, i, q, sign):
         na = nv[a] * sign
         rhs[ja * q + q - 1] += na
         for b in range(a + 1):
-            jb = s - p + b
             nn = na * nv[b]
-            off = (ja - jb) * q
-            r0 = ja * q
-            for c1 in range(q):
-                r = r0 + c1
-                # columns jb*q + c2 <= r: all c2 off the diagonal block, c2 <= c1 on it
-                top = q - 1 if ja > jb else c1
-                for c2 in range(top + 1):
-                    a_band[r, off + c1 - c2] += nn * z_data[i, c1, c2]
-            b_band[r0 + q - 1, off] += nn
+            add_block(a_band, b_band, ja, s - p + b, nn, z_data, i, nn, q)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -674,6 +685,7 @@ def joint_normal(knots, degree, u, h, pts, logw, y_data):
     ne = 2 * (p + 1) + nk
     cols = np.empty(ne, dtype=np.int64)
     jv = np.empty((ne, dim))
+    pbase = np.empty(p + 1, dtype=np.int64)
     cost = 0.0
     for i in range(m):
         s = find_span(knots, p, u[i])
@@ -706,29 +718,41 @@ def joint_normal(knots, degree, u, h, pts, logw, y_data):
             for c in range(dim):
                 jv[e, c] = (xk[c] - x[c]) / step[k]
             e += 1
+        for a in range(p + 1):
+            pbase[a] = nk + (s0 + a) * dim
         for c in range(dim):
             r = x[c] - y_data[i, c]
             cost += r * r
             ressum += r
-            # P columns of coordinate c
-            for a in range(p + 1):
-                ca = nk + (s0 + a) * dim + c
-                va = nw[a]
-                jtr[ca] += va * r
-                colsum[ca] += va
-                for f in range(e):
-                    jtj[ca, cols[f]] += va * jv[f, c]
-                    jtj[cols[f], ca] += va * jv[f, c]
-                for b in range(p + 1):
-                    jtj[ca, nk + (s0 + b) * dim + c] += va * nw[b]
-            for f in range(e):
-                cf = cols[f]
-                vf = jv[f, c]
-                jtr[cf] += vf * r
-                colsum[cf] += vf
-                for g in range(e):
-                    jtj[cf, cols[g]] += vf * jv[g, c]
+            add_residual_row(jtj, jtr, colsum, pbase, nw, c, cols, jv, e, r)
     return cost, jtj, jtr, colsum, ressum
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def add_residual_row(jtj, jtr, colsum, pbase, pval, c, cols, jv, e, r):
+    """Add one residual ``r`` (coordinate ``c`` of a point) to ``JtJ``, ``Jtr`` and ``J^T 1``.
+
+    Its Jacobian row has ``pval[a]`` at the control-point columns ``pbase[a] + c`` and
+    ``jv[f, c]`` at ``cols[f]`` for ``f < e`` (weights, knots). Shared by the curve's and the
+    surface's true-residual problems (:func:`joint_normal`, :mod:`._surface_kernels`).
+    """
+    for a in range(pbase.shape[0]):
+        ca = pbase[a] + c
+        va = pval[a]
+        jtr[ca] += va * r
+        colsum[ca] += va
+        for f in range(e):
+            jtj[ca, cols[f]] += va * jv[f, c]
+            jtj[cols[f], ca] += va * jv[f, c]
+        for b in range(pbase.shape[0]):
+            jtj[ca, pbase[b] + c] += va * pval[b]
+    for f in range(e):
+        cf = cols[f]
+        vf = jv[f, c]
+        jtr[cf] += vf * r
+        colsum[cf] += vf
+        for g in range(e):
+            jtj[cf, cols[g]] += vf * jv[g, c]
 
 
 # --------------------------------------------------------------------------------------------

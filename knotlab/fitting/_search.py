@@ -19,6 +19,11 @@ Private; :mod:`knotlab.fitting.curve` turns the records into :class:`~.curve.Fit
 
 The fit is the best record (:mod:`.curve`), so it is never worse than the fixed-knot fit on the
 start knots, which every search fits on all the data.
+
+The search is the same for curves and surfaces: a *kind* (:class:`CurveKind`, the default, or
+:class:`~._surface_core.SurfaceKind`) supplies the start knots, the knot problem, the
+fixed-knot fit and the joint refinement; ``n_knots`` and ``degree`` are whatever the kind takes
+(an int for a curve, a ``(u, v)`` pair for a surface) and ``theta`` is one flat array.
 """
 
 from __future__ import annotations
@@ -92,6 +97,34 @@ def random_start(rng: np.random.Generator, n_knots: int, eps: float) -> np.ndarr
     return np.arange(1, n_knots + 1) / (n_knots + 1)
 
 
+class CurveKind:
+    """What the search needs of a curve fit: start knots, the knot problem, the fits."""
+
+    @staticmethod
+    def equidistant(n_knots: int) -> np.ndarray:
+        return np.arange(1, n_knots + 1) / (n_knots + 1)
+
+    @staticmethod
+    def random_start(rng: np.random.Generator, n_knots: int, eps: float) -> np.ndarray:
+        return random_start(rng, n_knots, eps)
+
+    @staticmethod
+    def problem(data: C.Data, n_knots: int, degree: int, rational: bool, alpha: float,
+                eps: float, mode: str, cnt: np.ndarray) -> C.KnotProblem:
+        return C.KnotProblem(data, n_knots, degree, rational, alpha, eps, mode, cnt)
+
+    @staticmethod
+    def fixed(data: C.Data, n_knots: int, theta: np.ndarray, degree: int, rational: bool,
+              cnt: np.ndarray, hint: np.ndarray | None = None) -> Generator:
+        return C.fixed(data, theta, degree, rational, cnt, hint)
+
+    @staticmethod
+    def joint_refine(data: C.Data, n_knots: int, theta: np.ndarray, y0: np.ndarray,
+                     degree: int, alpha: float, eps: float, cnt: np.ndarray, max_iter: int
+                     ) -> Generator:
+        return C.joint_refine(data, theta, y0, degree, alpha, eps, cnt, max_iter=max_iter)
+
+
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
     return a.shape == b.shape and bool(np.all(np.abs(a - b) <= 1e-6))
 
@@ -111,10 +144,21 @@ class _Search:
 
     def __init__(self, data: C.Data, n_knots: int, degree: int, rational: bool, alpha: float,
                  eps: float, rng: np.random.Generator, strategy: str, n_starts: int,
-                 max_evaluations: int, cnt: np.ndarray):
+                 max_evaluations: int, cnt: np.ndarray, kind: Any = CurveKind):
         self.data, self.n_knots, self.degree, self.rational = data, n_knots, degree, rational
         self.alpha, self.eps, self.rng, self.strategy = alpha, eps, rng, strategy
         self.n_starts, self.max_evaluations, self.cnt = n_starts, max_evaluations, cnt
+        self.kind = kind
+
+    def fixed(self, theta: np.ndarray, hint: np.ndarray | None = None) -> Generator:
+        """The kind's fixed-knot fit on ``theta`` (a chunked generator)."""
+        return self.kind.fixed(self.data, self.n_knots, theta, self.degree, self.rational,
+                               self.cnt, hint)
+
+    def joint_refine(self, theta: np.ndarray, y0: np.ndarray, max_iter: int) -> Generator:
+        """The kind's joint refinement from ``(theta, y0)``."""
+        return self.kind.joint_refine(self.data, self.n_knots, theta, y0, self.degree,
+                                      self.alpha, self.eps, self.cnt, max_iter)
 
     def progress(self, start: int) -> Record:
         return Record(start, None, None, np.nan, int(self.cnt[0]), int(self.cnt[1]),
@@ -151,22 +195,23 @@ class _Search:
 
 def search(data: C.Data, n_knots: int, degree: int, rational: bool, alpha: float, eps: float,
            rng: np.random.Generator, strategy: str, n_starts: int, max_evaluations: int,
-           knots0: np.ndarray | None, seeds: tuple = (), cnt: np.ndarray | None = None
-           ) -> Iterator[Record]:
+           knots0: np.ndarray | None, seeds: tuple = (), cnt: np.ndarray | None = None,
+           kind: Any = CurveKind) -> Iterator[Record]:
     """Records of the search for ``n_knots`` interior knots (see the module docstring).
 
     ``n_starts`` starts (1 for ``"equidistant"``); at most ``max_evaluations`` linear solves
     in the knot search. ``seeds``: ``(theta, coef)`` pairs, knots with homogeneous NURBS
-    coefficients on them, candidates of the final choice.
+    coefficients on them, candidates of the final choice. ``kind``: :class:`CurveKind` or
+    a surface's (module docstring).
     """
     cnt = C.counter() if cnt is None else cnt
     s = _Search(data, n_knots, degree, rational, alpha, eps, rng, strategy, n_starts,
-                max_evaluations, cnt)
-    if n_knots == 0:
-        y, rss = yield from s.chunks(C.fixed(data, np.empty(0), degree, rational, cnt), 0)
-        yield s.record(0, np.empty(0), y, rss)
+                max_evaluations, cnt, kind)
+    equi = kind.equidistant(n_knots)
+    if equi.size == 0:
+        y, rss = yield from s.chunks(s.fixed(equi), 0)
+        yield s.record(0, equi, y, rss)
         return
-    equi = np.arange(1, n_knots + 1) / (n_knots + 1)
     first = start_knots = equi if knots0 is None else knots0
     mode = "raw" if strategy == "equidistant" else "jupp"
     starts = 1 if strategy == "equidistant" else n_starts
@@ -176,18 +221,18 @@ def search(data: C.Data, n_knots: int, degree: int, rational: bool, alpha: float
         # all the data from its best knots (cost linear in m with a small constant)
         best_sub, best_rss = first, np.inf
         for rec in search(data.subsample(SUBSAMPLE), n_knots, degree, rational, alpha, eps,
-                          rng, strategy, n_starts, max_evaluations, knots0, (), cnt):
+                          rng, strategy, n_starts, max_evaluations, knots0, (), cnt, kind):
             yield rec
             if not rec.progress and rec.rss < best_rss:
                 best_sub, best_rss = rec.theta, rec.rss
         first, starts = best_sub, 1
-    prob = C.KnotProblem(data, n_knots, degree, rational, alpha, eps, mode, cnt)
+    prob = kind.problem(data, n_knots, degree, rational, alpha, eps, mode, cnt)
     ends: list[tuple[float, int, np.ndarray, np.ndarray]] = []
     # phase 1: every start with a loose tolerance; phase 2: the best few to convergence
     for i in range(starts):
         if prob.n_solves >= max_evaluations:
             return
-        theta0 = first if i == 0 else random_start(rng, n_knots, eps)
+        theta0 = first if i == 0 else kind.random_start(rng, n_knots, eps)
         if coarse:  # the fine stage of coarse to fine: a few steps on all the data
             ftol, iters = FTOL_FINE, MAX_ITER_FINE
         elif starts == 1:
@@ -227,7 +272,7 @@ def _final_bspline(s: _Search, start: int, cands: list, extra: list, visited: li
             continue
         done.append(th)
         try:
-            y, rss = C.finish(C.fixed(s.data, th, s.degree, False, s.cnt))
+            y, rss = C.finish(s.fixed(th))
         except ValueError:  # singular on these knots
             continue
         yield s.record(start, th, y, rss)
@@ -236,13 +281,12 @@ def _final_bspline(s: _Search, start: int, cands: list, extra: list, visited: li
 def _final_nurbs(s: _Search, start: int, cands: list, extra: list, n_joint: int
                  ) -> Iterator[Record]:
     """A NURBS: every candidate fitted with fixed knots, the best refined jointly."""
-    data, degree, cnt = s.data, s.degree, s.cnt
     pool = []
     for th, hint in [*((c, None) for c in cands), *extra]:
         if hint is None and any(_same(th, q[0]) for q in pool):
             continue
         try:
-            y, rss = yield from s.chunks(C.fixed(data, th, degree, True, cnt, hint), start)
+            y, rss = yield from s.chunks(s.fixed(th, hint), start)
         except ValueError:  # singular on these knots
             continue
         pool.append((th, y, rss))
@@ -256,13 +300,11 @@ def _final_nurbs(s: _Search, start: int, cands: list, extra: list, n_joint: int
         if i >= n_joint:
             yield s.record(start, th, y, rss)
             continue
-        steps = C.joint_refine(data, th, y, degree, s.alpha, s.eps, cnt,
-                               max_iter=JOINT_SCOUT if n_joint > 1 else JOINT_ITER)
+        steps = s.joint_refine(th, y, JOINT_SCOUT if n_joint > 1 else JOINT_ITER)
         last = yield from s.steps(steps, start)
         if last is not None:
             scouts.append(last)
     if n_joint > 1 and scouts:
         best = min(scouts, key=lambda r: r.rss)
-        steps = C.joint_refine(data, best.theta, best.coef, degree, s.alpha, s.eps, cnt,
-                               max_iter=JOINT_ITER - JOINT_SCOUT)
+        steps = s.joint_refine(best.theta, best.coef, JOINT_ITER - JOINT_SCOUT)
         yield from s.steps(steps, start, skip_first=True)

@@ -342,11 +342,7 @@ def _information(data: C.Data, rss: float, n_knots: int, degree: int, rational: 
     n_obs = data.m * data.dim
     n_basis = n_knots + degree + 1
     n_par = n_basis * data.dim + (n_basis - 1 if rational else 0) + n_knots
-    r = max(rss, 1e-300) / n_obs
-    aic = n_obs * np.log(r) + 2 * n_par
-    bic = n_obs * np.log(r) + n_par * np.log(n_obs)
-    gcv = n_obs * rss / (n_obs - n_par) ** 2 if n_obs > n_par else np.inf
-    return float(aic), float(bic), float(gcv)
+    return C.information(n_obs, n_par, rss)
 
 
 def _insert_seed(data: C.Data, best: FitState, eps: float, rational: bool
