@@ -28,6 +28,8 @@ __all__ = [
     "number",
     "positive",
     "positive_integer",
+    "real_array",
+    "strictly_increasing",
     "unit_interval",
 ]
 
@@ -115,3 +117,58 @@ def choice(name: str, value: Any, options: Sequence[str]) -> str:
     if value not in options:
         raise ValueError(f"unknown {name} {value!r}; valid: {valid}")
     return value
+
+
+def _nested_shape(value: Any) -> tuple[int, ...] | None:
+    """The shape of nested lists/tuples/arrays, ``None`` if their rows differ in length."""
+    if isinstance(value, np.ndarray):
+        return value.shape
+    if not isinstance(value, list | tuple):
+        return ()
+    shapes = {_nested_shape(x) for x in value}
+    if None in shapes or len(shapes) > 1:
+        return None
+    return (len(value), *(shapes.pop() if shapes else ()))
+
+
+def real_array(name: str, value: Any, *, ndim: int | Sequence[int] | None = None,
+               finite: bool = True) -> np.ndarray:
+    """``value`` as a new float ``ndarray``; optionally of ``ndim`` dimensions and finite.
+
+    ``TypeError`` for anything but real numbers (strings, bools, complex, None, objects);
+    ``ValueError`` for ragged nesting ("z is ragged"), another number of dimensions, or (with
+    ``finite``) a NaN or infinity, whose index the message shows ("z must be finite;
+    z[3, 1]=nan").
+    """
+    if _nested_shape(value) is None:
+        raise ValueError(f"{name} is ragged: its rows differ in length")
+    raw = np.asarray(value)
+    if raw.dtype.kind not in "iufO":
+        raise TypeError(f"{name} must be an array of numbers, got dtype {raw.dtype}")
+    try:
+        a = np.array(raw, dtype=float)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be an array of numbers, got {value!r:.80}") from None
+    if ndim is not None:
+        dims = (ndim,) if isinstance(ndim, int) else tuple(ndim)
+        if a.ndim not in dims:
+            want = " or ".join(map(str, dims))
+            raise ValueError(f"{name} must have {want} dimension(s), got shape {a.shape}")
+    if finite:
+        bad = ~np.isfinite(a)
+        if bad.any():
+            idx = np.unravel_index(int(np.argmax(bad)), a.shape)
+            raise ValueError(f"{name} must be finite; {name}[{', '.join(map(str, idx))}]"
+                             f"={a[idx].item()!r}")
+    return a
+
+
+def strictly_increasing(name: str, a: np.ndarray) -> np.ndarray:
+    """``a`` (1-D) if it increases strictly; else ``ValueError`` naming the first pair out of
+    order ("u must increase strictly; u[3]=0.5 >= u[4]=0.4")."""
+    bad = ~(np.diff(a) > 0)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise ValueError(f"{name} must increase strictly; {name}[{i}]={a[i].item()!r} >= "
+                         f"{name}[{i + 1}]={a[i + 1].item()!r}")
+    return a
