@@ -143,8 +143,9 @@ def real_array(name: str, value: Any, *, ndim: int | Sequence[int] | None = None
     if _nested_shape(value) is None:
         raise ValueError(f"{name} is ragged: its rows differ in length")
     raw = np.asarray(value)
-    if raw.dtype.kind not in "iufO":
-        raise TypeError(f"{name} must be an array of numbers, got dtype {raw.dtype}")
+    if raw.dtype.kind not in "iufO" or (raw.dtype.kind == "O" and not all(
+            map(_is_real, raw.ravel()))):
+        raise TypeError(f"{name} must be an array of numbers, got {value!r:.80}")
     try:
         a = np.array(raw, dtype=float)
     except (TypeError, ValueError):

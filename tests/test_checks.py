@@ -69,3 +69,25 @@ def test_ranges_and_messages():
         ck.choice("move", "some", ("single", "all"))
     with pytest.raises(TypeError, match=r"^move must be one of single, all, got 3"):
         ck.choice("move", 3, ("single", "all"))
+
+
+def test_real_array_types_shapes_and_values():
+    a = ck.real_array("z", [[1, 2], [3, 4]], ndim=2)
+    assert a.dtype == float and a.shape == (2, 2)
+    for bad in (["a", "b"], [True, False], [1j], None, {"x": 1}):
+        with pytest.raises(TypeError, match=r"^z must be an array of numbers"):
+            ck.real_array("z", bad)
+    with pytest.raises(ValueError, match=r"^z is ragged"):
+        ck.real_array("z", [[1.0, 2.0], [3.0]])
+    with pytest.raises(ValueError, match=r"^u must have 1 dimension\(s\), got shape \(2, 2\)"):
+        ck.real_array("u", np.ones((2, 2)), ndim=1)
+    with pytest.raises(ValueError, match=r"^z must be finite; z\[1, 0\]=inf"):
+        ck.real_array("z", [[1.0, 2.0], [np.inf, 3.0]])
+    assert np.isnan(ck.real_array("z", [np.nan], finite=False)[0])
+
+
+def test_strictly_increasing_names_the_pair():
+    a = np.array([0.0, 1.0, 1.0, 2.0])
+    with pytest.raises(ValueError, match=r"^v must increase strictly; v\[1\]=1.0 >= v\[2\]=1.0"):
+        ck.strictly_increasing("v", a)
+    np.testing.assert_array_equal(ck.strictly_increasing("v", a[:2]), [0.0, 1.0])
