@@ -17,6 +17,7 @@ from .experiments.sweep import sweep, sweep_iter, sweep_pivot  # eager: no panda
 from .fairing.energy import energy
 from .fairing.fair import FairingResult, fair, fair_states
 from .fitting.curve import FitResult, FitState, fit, fit_states, fixed_knot_fit
+from .fitting.surface import SurfaceFitResult, SurfaceFitState, fit_surface, fit_surface_states
 from .geometry.nurbs import NurbsCurve, NurbsSurface, default_knots, design_matrix, validate_knots
 
 __version__ = "0.1.0"
@@ -44,6 +45,8 @@ __all__ = [
     "FitState",
     "NurbsCurve",
     "NurbsSurface",
+    "SurfaceFitResult",
+    "SurfaceFitState",
     "__version__",
     "compare_samplers",
     "data",
@@ -54,6 +57,8 @@ __all__ = [
     "fair_states",
     "fit",
     "fit_states",
+    "fit_surface",
+    "fit_surface_states",
     "fixed_knot_fit",
     "io",
     "shapes",
