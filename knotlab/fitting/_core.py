@@ -140,9 +140,16 @@ def check_schoenberg_whitney(t: np.ndarray, knots: np.ndarray, degree: int) -> N
         i += 1
 
 
+def elsasser_factors(y: np.ndarray) -> np.ndarray:
+    """``f_i = sqrt(c_i) h_i`` with ``h_i = (M_i, 1)``, ``c_i = 1/(1 + |M_i|^2)`` (F and c,
+    eq. 19), shape ``(m, dim + 1)``: Elsässer's block is ``Z_i = I - f_i f_i^T``."""
+    h = np.hstack([y, np.ones((y.shape[0], 1))])
+    return np.ascontiguousarray(h / np.sqrt(1.0 + np.sum(y**2, axis=1))[:, None])
+
+
 def elsasser_blocks(y: np.ndarray) -> np.ndarray:
-    """Elsässer's per-point blocks ``Z_i = I - c_i h_i h_i^T``, ``h_i = (M_i, 1)``,
-    ``c_i = 1/(1 + |M_i|^2)`` (F and c, eq. 19), shape ``(m, dim + 1, dim + 1)``."""
+    """Elsässer's per-point blocks ``Z_i = I - c_i h_i h_i^T`` (:func:`elsasser_factors`),
+    shape ``(m, dim + 1, dim + 1)``."""
     m, dim = y.shape
     h = np.hstack([y, np.ones((m, 1))])
     c = 1.0 / (1.0 + np.sum(y**2, axis=1))

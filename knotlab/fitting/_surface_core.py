@@ -93,11 +93,12 @@ class SurfaceData:
         return SurfaceData(self.u[idx], self.v[idx], self.p[idx], False, dom)
 
     def z(self, rational: bool) -> np.ndarray | None:
-        """Elsässer's per-point blocks (as :meth:`._core.Data.z`); ``None`` for a B-spline."""
+        """Elsässer's per-point factors ``(m, dim + 1)`` (:func:`._core.elsasser_factors`);
+        ``None`` for a B-spline."""
         if not rational:
             return None
         if self._z is None:
-            self._z = C.elsasser_blocks(self.y)
+            self._z = C.elsasser_factors(self.y)
         return self._z
 
     def split(self, theta: np.ndarray, n_knots: Pair) -> tuple[np.ndarray, np.ndarray]:
@@ -171,8 +172,10 @@ def work(data: SurfaceData, n_knots: Pair, degree: Pair, rational: bool, n_free:
     ne = (pu + 1) * (pv + 1)
     tri_v, tri_u = (pv + 1) * (pv + 2) // 2, (pu + 1) * (pu + 2) // 2
     qq = q * q if rational else 1
-    if m < K.ROW_SUMS * mu:  # rows of single points: each point's tensor-product row
-        assemble = m * (ne * (ne + 1) * (qq + 1) + ne * q * 2)
+    if m < K.ROW_SUMS * mu:  # rows of single points: summed per knot cell
+        nr = ne * (q if rational else 1)
+        assemble = m * (nr * (nr + 1) // 4 + ne * (ne + 1) // 2 + ne * q * 3) + \
+            (nku + 1) * (nkv + 1) * ne * ne * (qq + 2)
     else:  # row sums, then one spread per row
         assemble = m * (tri_v * (qq + 1) + ne * q * 2 + 2 * (pu + pv)) + \
             mu * tri_u * nbv * (2 * pv + 1) * (qq + 1)

@@ -22,9 +22,10 @@ Basis function ``(a, b)`` is unknown block ``g = a nbv + b``; ``q`` unknowns per
 ``sum_k (N_u N_u^T)(u_k) (x) (N_v N_v^T)(v_k) (x) Z_k``, so it is summed per u row first,
 ``T_i = sum_{k in row i} (N_v N_v^T)(v_k) (x) Z_k`` (a band over the row's v range), then spread
 with the row's u basis: ``A = sum_i (N_u N_u^T)(u_i) (x) T_i``. A grid row of ``mv`` points costs
-``mv (pv+1)^2 q^2 / 2`` plus one spread, instead of ``mv (pu+1)^2 (pv+1)^2 q^2 / 2`` (rows of
-fewer than :data:`ROW_SUMS` points, as in scattered data, add their tensor-product rows
-directly). Matrices
+``mv (pv+1)^2 q^2 / 2`` plus one spread, instead of ``mv (pu+1)^2 (pv+1)^2 q^2 / 2``. Rows of
+fewer than :data:`ROW_SUMS` points (scattered data) are summed per knot cell instead: the
+points of a cell share their basis functions, so a small dense local matrix takes contiguous
+rank-one updates and is added to the band once per cell. Matrices
 are symmetric bands stored lower (``band[r, k] = M[r, r - k]``, the curve's layout), half
 bandwidth ``pu nbv + pv`` blocks.
 """
@@ -83,6 +84,35 @@ def _v_range(bs, pv, lay, k0, k1):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
+def _cells(bs, pu, pv, nbu, nbv, lay):
+    """The points of rows with fewer than :data:`ROW_SUMS` points, grouped by knot cell
+    (pair of non-empty spans): cell ``c`` holds ``pts[ptr[c]:ptr[c+1]]`` (a counting sort)."""
+    ncv = nbv - pv
+    ncell = (nbu - pu) * ncv
+    count = np.zeros(ncell + 1, dtype=np.int64)
+    cell = np.full(lay.iu.shape[0], -1, dtype=np.int64)
+    for i in range(lay.ptr_u.shape[0] - 1):
+        k0, k1 = lay.ptr_u[i], lay.ptr_u[i + 1]
+        if k1 - k0 >= ROW_SUMS:
+            continue
+        cu = bs.su[i] - pu
+        for kk in range(k0, k1):
+            k = lay.order_u[kk]
+            c = cu * ncv + bs.sv[lay.iv[k]] - pv
+            cell[k] = c
+            count[c + 1] += 1
+    for c in range(ncell):
+        count[c + 1] += count[c]
+    pts = np.empty(count[ncell], dtype=np.int64)
+    fill = count[:ncell].copy()
+    for k in range(cell.shape[0]):
+        if cell[k] >= 0:
+            pts[fill[cell[k]]] = k
+            fill[cell[k]] += 1
+    return pts, count
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def _assemble_bspline(bs, pu, pv, nbu, nbv, lay, y_data):
     """Gram band ``(nb, bw + 1)`` and right-hand sides ``N^T y`` ``(nb, dim)``."""
     dim = y_data.shape[1]
@@ -91,20 +121,9 @@ def _assemble_bspline(bs, pu, pv, nbu, nbv, lay, y_data):
     r = np.zeros((nbu * nbv, dim))
     tb = np.zeros((nbv, pv + 1))
     ty = np.zeros((nbv, dim))
-    ne = (pu + 1) * (pv + 1)
-    idx = np.empty(ne, dtype=np.int64)
-    nb = np.empty(ne)
     for i in range(lay.ptr_u.shape[0] - 1):
         k0, k1 = lay.ptr_u[i], lay.ptr_u[i + 1]
-        if k1 - k0 < ROW_SUMS:  # a point alone in its row: its tensor-product row directly
-            for kk in range(k0, k1):
-                k = lay.order_u[kk]
-                _tensor_row(bs, pu, pv, nbv, i, lay.iv[k], idx, nb)
-                for e in range(ne):
-                    for c in range(dim):
-                        r[idx[e], c] += nb[e] * y_data[k, c]
-                    for f in range(e + 1):
-                        g[idx[e], idx[e] - idx[f]] += nb[e] * nb[f]
+        if k1 - k0 < ROW_SUMS:
             continue
         blo, bhi = _v_range(bs, pv, lay, k0, k1)
         for b in range(blo, bhi + 1):
@@ -138,13 +157,45 @@ def _assemble_bspline(bs, pu, pv, nbu, nbv, lay, y_data):
                         g[ga + b, du + d] += t
                         if d > 0 and a2 < a:  # the mirrored v pair (b - d, b)
                             g[ga + b - d, du - d] += t
+    # the other points cell by cell: a local Gram and right-hand side, then one scatter
+    pts, ptr = _cells(bs, pu, pv, nbu, nbv, lay)
+    ne = (pu + 1) * (pv + 1)
+    idx = np.empty(ne, dtype=np.int64)
+    nb = np.empty(ne)
+    gram = np.empty((ne, ne))
+    ry = np.empty((ne, dim))
+    for c in range(ptr.shape[0] - 1):
+        if ptr[c] == ptr[c + 1]:
+            continue
+        gram[:] = 0.0
+        ry[:] = 0.0
+        for kk in range(ptr[c], ptr[c + 1]):
+            k = pts[kk]
+            _tensor_row(bs, pu, pv, nbv, lay.iu[k], lay.iv[k], idx, nb)
+            for e in range(ne):
+                ve = nb[e]
+                for cc in range(dim):
+                    ry[e, cc] += ve * y_data[k, cc]
+                for f in range(e + 1):
+                    gram[e, f] += ve * nb[f]
+        for e in range(ne):  # idx increases with e
+            for cc in range(dim):
+                r[idx[e], cc] += ry[e, cc]
+            for f in range(e + 1):
+                g[idx[e], idx[e] - idx[f]] += gram[e, f]
     return g, r
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _assemble_nurbs(bs, pu, pv, nbu, nbv, lay, z_data):
-    """Elsässer's bands ``A``, ``B`` ``(nb q, (bw + 1) q)`` and right-hand side ``r``."""
-    q = z_data.shape[1]
+def _assemble_nurbs(bs, pu, pv, nbu, nbv, lay, f_data):
+    """Elsässer's bands ``A``, ``B`` ``(nb q, (bw + 1) q)`` and right-hand side ``r``.
+
+    ``f_data`` ``(m, q)``: the factors of the per-point blocks ``Z_k = I - f_k f_k^T``
+    (:func:`knotlab.fitting._core.elsasser_factors`). A grid row sums
+    ``T_i = sum (N_v N_v^T) (x) Z_k`` first; other points are summed cell by cell as
+    ``Gram (x) I - sum g g^T``, ``g = N (x) f_k`` (contiguous rank-one updates).
+    """
+    q = f_data.shape[1]
     bw = pu * nbv + pv
     nq = nbu * nbv * q
     p1 = pv + 1
@@ -154,20 +205,9 @@ def _assemble_nurbs(bs, pu, pv, nbu, nbv, lay, z_data):
     tz = np.zeros((nbv * p1, q, q))  # T_i: block (b, b - d) at b (pv + 1) + d
     tb = np.zeros(nbv * p1)
     t1 = np.zeros(nbv)
-    ne = (pu + 1) * p1
-    idx = np.empty(ne, dtype=np.int64)
-    nb = np.empty(ne)
     for i in range(lay.ptr_u.shape[0] - 1):
         k0, k1 = lay.ptr_u[i], lay.ptr_u[i + 1]
-        if k1 - k0 < ROW_SUMS:  # a point alone in its row: its tensor-product row directly
-            for kk in range(k0, k1):
-                k = lay.order_u[kk]
-                _tensor_row(bs, pu, pv, nbv, i, lay.iv[k], idx, nb)
-                for e in range(ne):  # idx increases with e
-                    rhs[idx[e] * q + q - 1] += nb[e]
-                    for f in range(e + 1):
-                        nn = nb[e] * nb[f]
-                        FK.add_block(a_band, b_band, idx[e], idx[f], nn, z_data, k, nn, q)
+        if k1 - k0 < ROW_SUMS:
             continue
         blo, bhi = _v_range(bs, pv, lay, k0, k1)
         for t in range(blo * p1, (bhi + 1) * p1):
@@ -189,8 +229,12 @@ def _assemble_nurbs(bs, pu, pv, nbu, nbv, lay, z_data):
                     t = (s + a) * p1 + a - a2
                     tb[t] += nn
                     for c1 in range(q):
+                        fc = nn * f_data[k, c1]
                         for c2 in range(q):
-                            tz[t, c1, c2] += nn * z_data[k, c1, c2]
+                            tz[t, c1, c2] -= fc * f_data[k, c2]
+        for t in range(blo * p1, (bhi + 1) * p1):  # Z = I - f f^T: the identity part
+            for c in range(q):
+                tz[t, c, c] += tb[t]
         s_u = bs.su[i] - pu
         for a in range(pu + 1):
             ga = (s_u + a) * nbv
@@ -207,6 +251,46 @@ def _assemble_nurbs(bs, pu, pv, nbu, nbv, lay, z_data):
                         FK.add_block(a_band, b_band, ga + b, ga2 + b - d, w, tz, t, wb, q)
                         if d > 0 and a2 < a:  # the mirrored v pair (b - d, b)
                             FK.add_block(a_band, b_band, ga + b - d, ga2 + b, w, tz, t, wb, q)
+    # the other points cell by cell
+    pts, ptr = _cells(bs, pu, pv, nbu, nbv, lay)
+    ne = (pu + 1) * p1
+    nr = ne * q
+    idx = np.empty(ne, dtype=np.int64)
+    nb = np.empty(ne)
+    gv = np.empty(nr)
+    gg = np.empty((nr, nr))
+    gram = np.empty((ne, ne))
+    r1 = np.empty(ne)
+    blk = np.empty((1, q, q))
+    for c in range(ptr.shape[0] - 1):
+        if ptr[c] == ptr[c + 1]:
+            continue
+        gg[:] = 0.0
+        gram[:] = 0.0
+        r1[:] = 0.0
+        for kk in range(ptr[c], ptr[c + 1]):
+            k = pts[kk]
+            _tensor_row(bs, pu, pv, nbv, lay.iu[k], lay.iv[k], idx, nb)
+            for e in range(ne):
+                ve = nb[e]
+                r1[e] += ve
+                for f in range(e + 1):
+                    gram[e, f] += ve * nb[f]
+                for c1 in range(q):
+                    gv[e * q + c1] = ve * f_data[k, c1]
+            for ra in range(nr):
+                ga = gv[ra]
+                for sb in range(ra + 1):
+                    gg[ra, sb] += ga * gv[sb]
+        for e in range(ne):  # idx increases with e
+            rhs[idx[e] * q + q - 1] += r1[e]
+            for f in range(e + 1):
+                for c1 in range(q):
+                    for c2 in range(q):
+                        blk[0, c1, c2] = -gg[e * q + c1, f * q + c2] if e > f or c2 <= c1 \
+                            else 0.0
+                    blk[0, c1, c1] += gram[e, f]
+                FK.add_block(a_band, b_band, idx[e], idx[f], 1.0, blk, 0, gram[e, f], q)
     return a_band, b_band, rhs
 
 
@@ -250,30 +334,30 @@ def residuals(bs, pu, pv, nbv, lay, y_data, coef, rational, res):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def solve(bs, pu, pv, nbu, nbv, lay, y_data, z_data, lam0, wtol, coef, res):
+def solve(bs, pu, pv, nbu, nbv, lay, y_data, f_data, lam0, wtol, coef, res):
     """Least-squares coefficients and residuals on the basis tables ``bs``.
 
-    B-spline (``z_data is None``, pruned at compile time): the Gram solve; NURBS: Elsässer's
+    B-spline (``f_data is None``, pruned at compile time): the Gram solve; NURBS: Elsässer's
     ``(A + lambda B) y = lambda r`` with positive weights (``lambda`` from ``lam0`` up). Returns
     ``lambda`` (0 for a B-spline), ``-1`` if the solve failed.
     """
-    if z_data is None:
+    if f_data is None:
         g, r = _assemble_bspline(bs, pu, pv, nbu, nbv, lay, y_data)
         if not FK._gram_solve(g, r, coef):
             return -1.0
         residuals(bs, pu, pv, nbv, lay, y_data, coef, False, res)
         return 0.0
-    a_band, b_band, rhs = _assemble_nurbs(bs, pu, pv, nbu, nbv, lay, z_data)
-    lam = FK._elsasser_solve(a_band, b_band, rhs, z_data.shape[1], lam0, wtol, coef)
+    a_band, b_band, rhs = _assemble_nurbs(bs, pu, pv, nbu, nbv, lay, f_data)
+    lam = FK._elsasser_solve(a_band, b_band, rhs, f_data.shape[1], lam0, wtol, coef)
     if lam >= 0:
         residuals(bs, pu, pv, nbv, lay, y_data, coef, True, res)
     return lam
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def lambda0(bs, pu, pv, nbu, nbv, lay, z_data, lam_rel):
+def lambda0(bs, pu, pv, nbu, nbv, lay, f_data, lam_rel):
     """Elsässer's starting ``lambda``: ``lam_rel * trace(A) / trace(B)`` on the tables ``bs``."""
-    a_band, b_band, _ = _assemble_nurbs(bs, pu, pv, nbu, nbv, lay, z_data)
+    a_band, b_band, _ = _assemble_nurbs(bs, pu, pv, nbu, nbv, lay, f_data)
     ta = 0.0
     tb = 0.0
     for r in range(a_band.shape[0]):
@@ -358,7 +442,7 @@ def set_knots(x, ws, pu, pv, lay):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _knot_column(col, ws, pu, pv, lay, y_data, z_data, h):
+def _knot_column(col, ws, pu, pv, lay, y_data, f_data, h):
     """Jacobian column ``col`` (a u knot, then the v knots) by a forward difference: the knot
     moves by ``h`` (sign chosen to keep the order), its direction's table is evaluated again,
     the system solved at the point's ``lambda``. A column whose solve failed is zero."""
@@ -384,7 +468,7 @@ def _knot_column(col, ws, pu, pv, lay, y_data, z_data, h):
     kn[j] = old
     nbu = ws.ku.shape[0] - pu - 1
     nbv = ws.kv.shape[0] - pv - 1
-    if solve(bs, pu, pv, nbu, nbv, lay, y_data, z_data, ws.sc[LAM], 0.0, ws.coef2,
+    if solve(bs, pu, pv, nbu, nbv, lay, y_data, f_data, ws.sc[LAM], 0.0, ws.coef2,
              ws.res2) < 0:
         return
     inv = 1.0 / hk
@@ -423,7 +507,7 @@ def _knot_normal(st, ws, alpha, n_res):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def run_knots(st, ws, rec, lay, y_data, z_data, pu, pv, alpha, eps, lam0, wtol, h, max_solves,
+def run_knots(st, ws, rec, lay, y_data, f_data, pu, pv, alpha, eps, lam0, wtol, h, max_solves,
               w_solve, w_normal, budget):
     """Levenberg-Marquardt over both knot vectors (Jupp's log gaps) for ``budget`` work units.
 
@@ -450,7 +534,7 @@ def run_knots(st, ws, rec, lay, y_data, z_data, pu, pv, alpha, eps, lam0, wtol, 
             break
         if status == L.NEED_COST:
             set_knots(st.trial, ws, pu, pv, lay)
-            lam = solve(ws.bs, pu, pv, nbu, nbv, lay, y_data, z_data, lam0, wtol, ws.coef,
+            lam = solve(ws.bs, pu, pv, nbu, nbv, lay, y_data, f_data, lam0, wtol, ws.coef,
                         ws.res)
             cnt[SOLVES] += 1
             cnt[WORK] += w_solve
@@ -473,7 +557,7 @@ def run_knots(st, ws, rec, lay, y_data, z_data, pu, pv, alpha, eps, lam0, wtol, 
                 if FK._record(rec, ws.theta, ws.coef, rss, cnt):
                     break
         elif ws.ic[COL] < nk:
-            _knot_column(ws.ic[COL], ws, pu, pv, lay, y_data, z_data, h)
+            _knot_column(ws.ic[COL], ws, pu, pv, lay, y_data, f_data, h)
             ws.ic[COL] += 1
             cnt[SOLVES] += 1
             cnt[WORK] += w_solve
