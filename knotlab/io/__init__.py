@@ -8,7 +8,8 @@ The format comes from the suffix (``.3dm``, ``.json``) or ``format=``.
   curves, surfaces and the rest), to write back with some shapes replaced and everything else
   kept (``knotlab fair model.3dm`` and the dashboard's download do this).
 * :func:`dumps`: a new file's bytes (for a download).
-* :func:`graph_curve`: the plane curve ``(t, f(t))`` of a scalar function.
+* :func:`graph_curve`: the plane curve ``(t, f(t))`` of a scalar function;
+  :func:`graph_surface`: the 3-D surface ``(u, v, f(u, v))``.
 
 Names and layers
 ----------------
@@ -38,10 +39,10 @@ from .._files import write_atomic
 from ..geometry.nurbs import NurbsCurve, NurbsSurface
 from . import geomdl_json, rhino
 from ._model import FORMATS, CadModel, CadObject, format_of
-from .graph import graph_curve
+from .graph import graph_curve, graph_surface
 
-__all__ = ["FORMATS", "CadModel", "CadObject", "dumps", "format_of", "graph_curve", "load",
-           "read", "write"]
+__all__ = ["FORMATS", "CadModel", "CadObject", "dumps", "format_of", "graph_curve",
+           "graph_surface", "load", "read", "write"]
 
 Shape = NurbsCurve | NurbsSurface
 _MODULES = {"3dm": rhino, "json": geomdl_json}
