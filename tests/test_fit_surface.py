@@ -337,3 +337,100 @@ def test_square_grid_or_scattered_is_settled_by_grid():
         kl.fit_surface(u[::-1], v, z, n_knots=1)
     rng.shuffle(u := u.copy())
     assert kl.fit_surface(u, v, z[:, :3], n_knots=0, degree=2, grid=False, rng=0).grid is False
+
+
+# --------------------------------------------------------------------------------------------
+# knotlab fit DATA.csv --surface, and the graph surface a scalar fit goes into a .3dm as
+# --------------------------------------------------------------------------------------------
+def _csv(path, u, v, z, header="x,y,z"):
+    np.savetxt(path, np.column_stack([u, v, np.reshape(z, (len(u), -1))]), delimiter=",",
+               header=header, comments="")
+    return str(path)
+
+
+def _cli(capsys, *argv):
+    from knotlab.cli import main
+
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_cli_surface_grid_json_is_fit_surface(tmp_path, capsys):
+    import json
+
+    u, v, z = franke_data(True, seed=3)
+    uu, vv = np.meshgrid(u, v, indexing="ij")
+    order = np.random.default_rng(0).permutation(uu.size)  # rows in any order: still a grid
+    path = _csv(tmp_path / "franke.csv", uu.ravel()[order], vv.ravel()[order],
+                z.ravel()[order])
+    code, out, err = _cli(capsys, "fit", path, "--surface", "--knots", "3,2", "--json",
+                          "--seed", "4", "--starts", "2")
+    assert code == 0 and err == ""
+    d = json.loads(out)
+    res = kl.fit_surface(u, v, z, n_knots=(3, 2), rng=4, n_starts=2)
+    assert d["grid"] is True and d["points"] == z.size and d["n_knots"] == [3, 2]
+    assert d["rss"] == res.rss and d["evaluations"] == res.n_evaluations
+    assert d["knots"] == list(res.free_knots) and d["knots_v"] == list(res.free_knots_v)
+    assert np.array(d["control_points"]).shape == (7, 6, 1)
+    assert np.array(d["weights"]).shape == (7, 6) and d["degree"] == [3, 3]
+    assert {"iterations", "aic", "bic", "seconds", "full_knots_u"} <= set(d)
+
+
+def test_cli_surface_scattered_to_3dm_is_the_graph(tmp_path, capsys):
+    pytest.importorskip("rhino3dm")
+    u, v, z = franke_data(False, seed=5)
+    path = _csv(tmp_path / "pts.csv", u, v, z, header="u,v,z")
+    out3dm = tmp_path / "fit.3dm"
+    code, out, err = _cli(capsys, "fit", path, "--surface", "--knots", "2", "--bspline",
+                          "--out", str(out3dm))
+    assert code == 0 and err == ""
+    assert out.startswith("B-spline surface degree (3, 3), 2 x 2 interior knots, 1000 points "
+                          "(scattered)")
+    (shape,) = kl.io.read(out3dm)
+    assert shape.dim == 3 and shape.meta["name"] == "fit pts"
+    fit = kl.fit_surface(u, v, z, n_knots=2, rational=False, rng=0).surface
+    (a, b), (c, e) = fit.domain
+    s, t = np.linspace(a, b, 7), np.linspace(c, e, 5)
+    g = shape.evaluate(s, t)
+    np.testing.assert_allclose(g[..., 2], fit.evaluate(s, t)[..., 0], atol=1e-12)
+    np.testing.assert_allclose(g[..., 0], np.repeat(s[:, None], 5, 1), atol=1e-12)
+
+
+@pytest.mark.parametrize(("rows", "argv", "match"), [
+    (np.ones((10, 2)), ["--knots", "1"], "--surface needs at least 3 columns"),
+    (None, ["--knots", "3,2,1"], "--knots must be N, NU,NV or 'auto' for --surface"),
+    (None, ["--knots", "1", "--plot", "x.html"], "--plot does not apply to --surface"),
+    (None, ["--knots", "1", "--params", "chord"], "--params does not apply"),
+    (None, ["--knots", "9"], "too few points for the knots: 40 points < 169"),
+    (None, ["--knots", "1", "--out", "fit.step"], "step"),
+])
+def test_cli_surface_bad_input_is_one_line_exit_2(tmp_path, capsys, rows, argv, match):
+    if rows is None:
+        u, v, z = franke_data(False, seed=1)
+        rows = np.column_stack([u[:40], v[:40], z[:40]])
+    path = tmp_path / "d.csv"
+    np.savetxt(path, rows, delimiter=",", header=",".join("abc"[:rows.shape[1]]),
+               comments="")
+    code, out, err = _cli(capsys, "fit", str(path), "--surface", *argv)
+    assert code == 2 and out == "" and err.count("\n") == 1 and match in err, err
+    assert not list(tmp_path.glob("fit.*"))
+
+
+@pytest.mark.parametrize("rational", [False, True])
+def test_graph_surface_is_exact(rational):
+    rng = np.random.default_rng(2)
+    s = random_surface(rng, [0.3, 0.3, 0.7], [0.5], (3, 2), 1, rational)
+    s = s.with_knots(s.knots_u * 2 + 1, s.knots_v * 3)
+    g = kl.io.graph_surface(s.with_meta(name="f"))
+    assert g.dim == 3 and g.meta["name"] == "f" and g.domain == s.domain
+    assert (g.degree_u, g.degree_v) == ((4, 3) if rational else (3, 2))
+    u, v = np.linspace(1, 3, 23), np.linspace(0, 3, 19)
+    p = g.evaluate(u, v)
+    np.testing.assert_allclose(p[..., 0], np.repeat(u[:, None], 19, 1), atol=1e-13)
+    np.testing.assert_allclose(p[..., 1], np.repeat(v[None, :], 23, 0), atol=1e-13)
+    np.testing.assert_allclose(p[..., 2], s.evaluate(u, v)[..., 0], atol=1e-12)
+    with pytest.raises(ValueError, match="dim=1"):
+        kl.io.graph_surface(g)
+    with pytest.raises(TypeError, match="must be a NurbsSurface"):
+        kl.io.graph_surface(kl.shapes.curve("wave"))

@@ -19,7 +19,8 @@ def add(sub: Any) -> None:
                     "column is a coordinate and the parameters are computed.")
     p.add_argument("data", metavar="DATA.csv", help="CSV file with a header row")
     p.add_argument("--knots", required=True,
-                   help="number of free interior knots, or 'auto' (BIC)")
+                   help="number of free interior knots, or 'auto' (BIC); with --surface N "
+                        "or NU,NV")
     p.add_argument("--degree", type=int, default=3, help="degree (default 3)")
     p.add_argument("--bspline", action="store_true", help="B-spline instead of NURBS")
     p.add_argument("--alpha", type=float, default=1e9, help="penalty weight (default 1e9)")
@@ -37,10 +38,16 @@ def add(sub: Any) -> None:
     p.add_argument("--out", metavar="OUT.3dm|OUT.json", default=None,
                    help="write the fitted curve to a .3dm (Rhino) or geomdl .json file; a "
                         "scalar fit y(t) goes into a .3dm as the plane curve (t, y(t))")
+    p.add_argument("--surface", action="store_true",
+                   help="fit a surface: columns u, v, z[, ...] (or x, y, z); --knots N, NU,NV "
+                        "or auto; a full grid of (u, v) pairs is fitted as a grid; a scalar "
+                        "z(u, v) goes into a .3dm as the surface (u, v, z(u, v))")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.surface:
+        return run_surface(args)
     import time
 
     from ..data import read_csv
@@ -136,6 +143,114 @@ def _write_fit(path: str, curve: Any, data: str) -> None:
     shape = curve.with_meta(name=f"fit {Path(data).stem}", layer="knotlab")
     if fmt == "3dm" and shape.dim == 1:
         shape = graph_curve(shape)
+    try:
+        write(path, [shape])
+    except ImportError as exc:
+        raise UsageError(str(exc)) from None
+
+
+# --------------------------------------------------------------------------------------------
+# --surface
+# --------------------------------------------------------------------------------------------
+def _surface_knots(text: str) -> int | tuple[int, int] | str:
+    """``--knots`` of a surface: ``N``, ``NU,NV`` or ``auto``."""
+    if text == "auto":
+        return "auto"
+    parts = text.split(",")
+    try:
+        counts = [int(x) for x in parts]
+    except ValueError:
+        counts = []
+    if len(counts) not in (1, 2) or len(counts) != len(parts):
+        raise UsageError(f"--knots must be N, NU,NV or 'auto' for --surface, got {text!r}")
+    return counts[0] if len(counts) == 1 else (counts[0], counts[1])
+
+
+def as_grid(u: np.ndarray, v: np.ndarray, z: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Rows ``(u, v, z)`` as a grid ``(axis u, axis v, z (mu, mv[, dim]))`` if they hold every
+    pair of their distinct u and v values exactly once (in any order), else ``None``."""
+    du, dv = np.unique(u), np.unique(v)
+    if du.size * dv.size != u.size or du.size < 2 or dv.size < 2:
+        return None
+    i, j = np.searchsorted(du, u), np.searchsorted(dv, v)
+    if np.unique(i * dv.size + j).size != u.size:
+        return None
+    grid = np.empty((du.size, dv.size, z.shape[1]))
+    grid[i, j] = z
+    return du, dv, grid[..., 0] if z.shape[1] == 1 else grid
+
+
+def run_surface(args: argparse.Namespace) -> int:
+    """``knotlab fit DATA.csv --surface``: a NURBS (or B-spline) surface with free knots."""
+    import time
+
+    from ..data import read_csv
+    from ..fitting.surface import fit_surface
+
+    n_knots = _surface_knots(args.knots)
+    for flag, value in (("--params", args.params), ("--plot", args.plot)):
+        if value is not None:
+            raise UsageError(f"{flag} does not apply to --surface")
+    if args.strategy != "multistart":
+        raise UsageError("--strategy does not apply to --surface (it runs the multi-start "
+                         "search)")
+    if args.out:
+        from ..io import format_of
+
+        format_of(args.out)  # an unknown suffix fails before the fit, not after it
+    u, rest = read_csv(args.data)
+    if rest.shape[1] < 2:
+        raise UsageError(f"{args.data}: --surface needs at least 3 columns (u, v, z), got "
+                         f"{1 + rest.shape[1]}")
+    v, z = rest[:, 0], rest[:, 1:]
+    grid = as_grid(u, v, z)
+    data = grid if grid is not None else (u, v, z[:, 0] if z.shape[1] == 1 else z)
+    t0 = time.perf_counter()
+    res = fit_surface(*data, n_knots=n_knots, degree=args.degree, rational=not args.bspline,
+                      alpha=args.alpha, eps=args.eps, rng=args.seed, n_starts=args.starts,
+                      grid=grid is not None)
+    seconds = time.perf_counter() - t0
+    s = res.surface
+    if args.out:
+        _write_surface(args.out, s, args.data)
+    shape = f"{grid[0].size} x {grid[1].size} grid" if grid is not None else "scattered"
+    if args.json:
+        out = {"rss": res.rss, "knots": res.free_knots, "knots_u": res.free_knots_u,
+               "knots_v": res.free_knots_v, "weights": s.weights,
+               "control_points": s.control_points, "degree": [s.degree_u, s.degree_v],
+               "full_knots_u": s.knots_u, "full_knots_v": s.knots_v,
+               "n_knots": list(res.n_knots), "points": int(u.size), "grid": res.grid,
+               "iterations": len(res.trace["iteration"]), "evaluations": res.n_evaluations,
+               "aic": res.aic, "bic": res.bic, "seconds": seconds}
+        if args.out:
+            out["out"] = str(args.out)
+        if res.criterion is not None:
+            out["criterion"] = dict(res.criterion)
+        print_json(out)
+    else:
+        kind = "B-spline" if args.bspline else "NURBS"
+        fmt = {"precision": 6, "separator": ", "}
+        sys.stdout.write(
+            f"{kind} surface degree ({s.degree_u}, {s.degree_v}), {res.n_knots[0]} x "
+            f"{res.n_knots[1]} interior knots, {u.size} points ({shape})\n"
+            f"rss        {res.rss:.10g}\n"
+            f"knots u    {np.array2string(res.free_knots_u, **fmt)}\n"
+            f"knots v    {np.array2string(res.free_knots_v, **fmt)}\n"
+            f"evaluations {res.n_evaluations}, seconds {seconds:.3f}\n")
+    return 0
+
+
+def _write_surface(path: str, surface: Any, data: str) -> None:
+    """The fitted surface, named after the data file, to ``path`` (.3dm or .json,
+    atomically); a scalar ``z(u, v)`` goes into a .3dm as its graph (u, v, z(u, v))."""
+    from pathlib import Path
+
+    from ..io import format_of, graph_surface, write
+
+    shape = surface.with_meta(name=f"fit {Path(data).stem}", layer="knotlab")
+    if format_of(path) == "3dm" and shape.dim == 1:
+        shape = graph_surface(shape)
     try:
         write(path, [shape])
     except ImportError as exc:
