@@ -6,11 +6,13 @@ Prints README-ready Markdown; asserts nothing. Times are the minimum of repeats 
 the load average is printed with them.
 
 Peer: FITPACK's least-squares bicubic on equidistant interior knots, the same counts
-(``scipy.interpolate.LSQBivariateSpline``; for a grid on its flattened points, the same
-solution as a gridded least-squares fit).
+(``scipy.interpolate.LSQBivariateSpline`` through
+:func:`knotlab.fitting.fitpack.fitpack_lsq_surface`; for a grid on its flattened points, the
+same solution as a gridded least-squares fit).
 
-Data (fixed seeds): Franke's function on [0, 1]^2 plus Gaussian noise sigma = 0.01, on a 33 x 33
-grid and on 1000 uniformly scattered points; 4 x 4 interior knots.
+Data (fixed seeds): Franke's function on [0, 1]^2 plus Gaussian noise sigma = 0.01
+(:func:`knotlab.data.franke`), on a 33 x 33 grid and on 1000 uniformly scattered points; 4 x 4
+interior knots.
 """
 
 from __future__ import annotations
@@ -22,33 +24,20 @@ import tempfile
 import time
 
 import numpy as np
-from scipy.interpolate import LSQBivariateSpline
 
 import knotlab as kl
+from knotlab.fitting.fitpack import fitpack_lsq_surface
 
 SIGMA = 0.01
 N_KNOTS = 4
 
 
-def franke(x, y):
-    """Franke's (1979) test function."""
-    return (0.75 * np.exp(-((9 * x - 2) ** 2 + (9 * y - 2) ** 2) / 4)
-            + 0.75 * np.exp(-((9 * x + 1) ** 2) / 49 - (9 * y + 1) / 10)
-            + 0.5 * np.exp(-((9 * x - 7) ** 2 + (9 * y - 3) ** 2) / 4)
-            - 0.2 * np.exp(-((9 * x - 4) ** 2) - (9 * y - 7) ** 2))
-
-
 def franke_grid(n, seed=0):
-    rng = np.random.default_rng(seed)
-    u = np.linspace(0, 1, n)
-    uu, vv = np.meshgrid(u, u, indexing="ij")
-    return u, u, franke(uu, vv) + rng.normal(0, SIGMA, uu.shape)
+    return kl.data.franke(n, noise=SIGMA, rng=seed)
 
 
 def franke_scattered(m, seed=0):
-    rng = np.random.default_rng(seed)
-    u, v = rng.uniform(0, 1, m), rng.uniform(0, 1, m)
-    return u, v, franke(u, v) + rng.normal(0, SIGMA, m)
+    return kl.data.franke(m, grid=False, noise=SIGMA, rng=seed)
 
 
 def timed(fn, repeat):
@@ -59,18 +48,6 @@ def timed(fn, repeat):
         out = fn()
         best = min(best, time.perf_counter() - t0)
     return out, best
-
-
-def fitpack(u, v, z, n_knots, grid):
-    """FITPACK's LSQ bicubic on equidistant interior knots: (rss, spline)."""
-    if grid:
-        uu, vv = np.meshgrid(u, v, indexing="ij")
-        u, v, z = uu.ravel(), vv.ravel(), z.ravel()
-    bbox = [u.min(), u.max(), v.min(), v.max()]
-    tx = np.linspace(bbox[0], bbox[1], n_knots + 2)[1:-1]
-    ty = np.linspace(bbox[2], bbox[3], n_knots + 2)[1:-1]
-    spl = LSQBivariateSpline(u, v, z, tx, ty, bbox=bbox, kx=3, ky=3)
-    return spl.get_residual(), spl
 
 
 def load() -> str:
@@ -109,8 +86,8 @@ def franke_table(repeat: int) -> None:
     for name, data, grid in (("33 x 33 grid", franke_grid(33), True),
                              ("1000 scattered", franke_scattered(1000), False)):
         u, v, z = data
-        (ref, _), t_ref = timed(lambda u=u, v=v, z=z, g=grid: fitpack(u, v, z, N_KNOTS, g),
-                                repeat)
+        ref, t_ref = timed(lambda u=u, v=v, z=z, g=grid: fitpack_lsq_surface(
+            u, v, z, N_KNOTS, grid=g)["rss"], repeat)
         print(f"| {name} | FITPACK LSQ, equidistant knots | {ref:.4f} | 1 | {t_ref:.4f} |")
         for label, rational in (("B-spline", False), ("NURBS", True)):
             res, sec = timed(lambda u=u, v=v, z=z, r=rational: kl.fit_surface(

@@ -1,4 +1,5 @@
-"""Data sets and CSV input for the fit: de Boor's titanium data, the paper's W-form, CSV files."""
+"""Data sets and CSV input for the fit: de Boor's titanium data, the paper's W-form, Franke's
+test surface, CSV files."""
 
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["read_csv", "titanium", "w_form"]
+__all__ = ["franke", "franke_function", "read_csv", "titanium", "w_form"]
 
 
 def titanium() -> tuple[np.ndarray, np.ndarray]:
@@ -59,6 +60,53 @@ def w_form(n: int = 75, noise: float = 0.1, rng: Any = None) -> tuple[np.ndarray
     pts = np.column_stack([x, np.cos(np.pi * x)])
     pts = pts + gen.uniform(-noise, noise, size=pts.shape)
     return t, pts
+
+
+def franke_function(x: Any, y: Any) -> np.ndarray:
+    """Franke's (1979) test function on the unit square: two Gaussian peaks, a ridge and a
+    dip (the standard test of scattered-data surface fitting)."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    return (0.75 * np.exp(-((9 * x - 2) ** 2 + (9 * y - 2) ** 2) / 4)
+            + 0.75 * np.exp(-((9 * x + 1) ** 2) / 49 - (9 * y + 1) / 10)
+            + 0.5 * np.exp(-((9 * x - 7) ** 2 + (9 * y - 3) ** 2) / 4)
+            - 0.2 * np.exp(-((9 * x - 4) ** 2) - (9 * y - 7) ** 2))
+
+
+def franke(n: int = 33, *, grid: bool = True, noise: float = 0.01, rng: Any = None
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Samples of :func:`franke_function` with Gaussian noise, on a grid or scattered.
+
+    Parameters
+    ----------
+    n : int
+        Grid points per axis (``grid=True``) or number of scattered points, ``>= 2``.
+    grid : bool
+        An ``n x n`` grid on ``[0, 1]^2``, or ``n`` points uniform in the square.
+    noise : float
+        Standard deviation of the noise, ``>= 0``.
+    rng : numpy.random.Generator, int or None
+
+    Returns
+    -------
+    u, v : ndarray
+        Grid: the axes ``(n,)``; scattered: the points' parameters ``(n,)``.
+    z : ndarray
+        Grid: ``(n, n)`` (``z[i, j]`` at ``(u[i], v[j])``); scattered: ``(n,)``.
+    """
+    from . import _checks
+
+    n = _checks.integer("n", n, low=2)
+    grid = _checks.boolean("grid", grid)
+    noise = _checks.number("noise", noise, low=0.0)
+    gen = np.random.default_rng(rng)
+    if grid:
+        u = v = np.linspace(0.0, 1.0, n)
+        z = franke_function(*np.meshgrid(u, v, indexing="ij"))
+    else:
+        u, v = gen.uniform(0.0, 1.0, n), gen.uniform(0.0, 1.0, n)
+        z = franke_function(u, v)
+    return u, v, z + gen.normal(0.0, noise, z.shape)
 
 
 def read_csv(path: str | PathLike) -> tuple[np.ndarray, np.ndarray]:

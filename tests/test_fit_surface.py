@@ -6,20 +6,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.interpolate import LSQBivariateSpline
 
 import knotlab as kl
 from knotlab.fitting import _core as C
 from knotlab.fitting import _surface_core as SC
 from knotlab.fitting import surface as fs
-
-
-def franke(x, y):
-    """Franke's (1979) test function on the unit square."""
-    return (0.75 * np.exp(-((9 * x - 2) ** 2 + (9 * y - 2) ** 2) / 4)
-            + 0.75 * np.exp(-((9 * x + 1) ** 2) / 49 - (9 * y + 1) / 10)
-            + 0.5 * np.exp(-((9 * x - 7) ** 2 + (9 * y - 3) ** 2) / 4)
-            - 0.2 * np.exp(-((9 * x - 4) ** 2) - (9 * y - 7) ** 2))
+from knotlab.fitting.fitpack import fitpack_lsq_surface
 
 
 def clamped(interior, degree, lo=0.0, hi=1.0):
@@ -51,24 +43,12 @@ def sample(surface, grid, rng, mu=30, mv=26, m=900, noise=0.0):
 
 
 def franke_data(grid, sigma=0.01, seed=0):
-    rng = np.random.default_rng(seed)
-    if grid:
-        u = v = np.linspace(0, 1, 33)
-        uu, vv = np.meshgrid(u, v, indexing="ij")
-        return u, v, franke(uu, vv) + rng.normal(0, sigma, uu.shape)
-    u, v = rng.uniform(0, 1, 1000), rng.uniform(0, 1, 1000)
-    return u, v, franke(u, v) + rng.normal(0, sigma, 1000)
+    return kl.data.franke(33 if grid else 1000, grid=grid, noise=sigma, rng=seed)
 
 
 def fitpack_rss(u, v, z, n_knots, grid):
     """FITPACK's least-squares bicubic on equidistant interior knots (the same counts)."""
-    if grid:
-        uu, vv = np.meshgrid(u, v, indexing="ij")
-        u, v, z = uu.ravel(), vv.ravel(), z.ravel()
-    bbox = [u.min(), u.max(), v.min(), v.max()]
-    tx = np.linspace(bbox[0], bbox[1], n_knots + 2)[1:-1]
-    ty = np.linspace(bbox[2], bbox[3], n_knots + 2)[1:-1]
-    return LSQBivariateSpline(u, v, z, tx, ty, bbox=bbox, kx=3, ky=3).get_residual()
+    return fitpack_lsq_surface(u, v, z, n_knots, grid=grid)["rss"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -250,10 +230,10 @@ def test_states_come_after_bounded_work(rational):
     if rational:
         u = v = np.linspace(0, 1, 120)
         uu, vv = np.meshgrid(u, v, indexing="ij")
-        z = franke(uu, vv) + rng.normal(0, 0.01, uu.shape)
+        z = kl.data.franke_function(uu, vv) + rng.normal(0, 0.01, uu.shape)
     else:
         u, v = rng.uniform(0, 1, 60_000), rng.uniform(0, 1, 60_000)
-        z = franke(u, v) + rng.normal(0, 0.01, u.shape)
+        z = kl.data.franke_function(u, v) + rng.normal(0, 0.01, u.shape)
     n_knots = (5, 5)
     run = kl.fit_surface_states(u, v, z, n_knots=n_knots, rational=rational, rng=0,
                                 n_starts=1)
@@ -434,3 +414,42 @@ def test_graph_surface_is_exact(rational):
         kl.io.graph_surface(g)
     with pytest.raises(TypeError, match="must be a NurbsSurface"):
         kl.io.graph_surface(kl.shapes.curve("wave"))
+
+
+def test_report_section_franke_against_fitpack(tmp_path):
+    import html
+    import re
+
+    from knotlab.report.build import build_report
+
+    text = build_report(tmp_path / "r.html", quick=True, sections=["surfaces"],
+                        strict=True).read_text(encoding="utf-8")
+    m = re.search(r'<table class="data" id="table-5">(.*?)</table>', text, re.S)
+    rows = [[html.unescape(c) for c in re.findall(r"<td[^>]*>(.*?)</td>", r, re.S)]
+            for r in re.findall(r"<tr>(.*?)</tr>", m.group(1).split("<tbody>", 1)[1], re.S)]
+    ratio = {(r[0], r[1].split(" (")[0]): float(r[3]) for r in rows}
+    assert ratio[("33 x 33 grid", "free knots, NURBS")] <= 0.7
+    assert ratio[("1000 scattered points", "free knots, NURBS")] <= 0.8
+    assert ratio[("33 x 33 grid", "free knots, B-spline")] <= 0.7
+    assert "Figure 8:" in text and "Figure 8b:" in text and "FITPACK, equidistant knots" in text
+
+
+def test_franke_data_and_the_fitpack_baseline():
+    u, v, z = kl.data.franke(9, rng=0)
+    assert u.shape == v.shape == (9,) and z.shape == (9, 9)
+    np.testing.assert_array_equal(kl.data.franke(9, noise=0.0)[2],
+                                  kl.data.franke_function(*np.meshgrid(u, v, indexing="ij")))
+    us, vs, zs = kl.data.franke(50, grid=False, noise=0.0, rng=1)
+    assert zs.shape == (50,) and 0 <= us.min() and us.max() <= 1
+    np.testing.assert_allclose(zs, kl.data.franke_function(us, vs))
+    assert kl.data.franke_function(2 / 9, 2 / 9) == pytest.approx(0.75 + 0.75 * np.exp(
+        -(3**2) / 49 - 3 / 10) + 0.5 * np.exp(-(25 + 1) / 4) - 0.2 * np.exp(-4 - 25))
+    with pytest.raises(ValueError, match="n must be >= 2"):
+        kl.data.franke(1)
+    with pytest.raises(TypeError, match="grid must be True or False"):
+        kl.data.franke(5, grid="yes")
+    ref = fitpack_lsq_surface(us, vs, zs, (1, 2), grid=False)
+    s = ref["surface"]
+    pred = values_at(s, us, vs, False)[:, 0]
+    assert ref["rss"] == pytest.approx(np.sum((pred - zs) ** 2), rel=1e-9)
+    np.testing.assert_allclose(ref["knots_v"], np.linspace(vs.min(), vs.max(), 4)[1:-1])

@@ -66,8 +66,9 @@ def test_report_is_one_offline_file(report):
 def test_report_has_every_table(report):
     _, text = report
     assert 'class="error"' not in text, re.findall(r'<div class="error">(.*?)</div>', text)
-    for table_id in ("table-1", "table-2", "table-3", "table-4", "sweep-table", "settings",
-                     "versions", "state-parameters", "state-fairing", "state-fit", "state-compare"):
+    for table_id in ("table-1", "table-2", "table-3", "table-4", "table-5", "sweep-table",
+                     "settings", "versions", "state-parameters", "state-fairing", "state-fit",
+                     "state-compare"):
         assert _table(text, table_id), table_id
 
 

@@ -20,7 +20,7 @@ def add(sub) -> None:
     p.add_argument("--sweep", metavar="RESULTS.csv", help="add a sweep's heat maps")
     p.add_argument("--seed", type=int, default=0, help="seed of every random choice")
     p.add_argument("--sections", metavar="S1,S2",
-                   help="a subset of fairing,fit,samplers (default all; '' for none)")
+                   help="a subset of fairing,fit,surfaces,samplers (default all; '' for none)")
     p.set_defaults(func=run)
 
 

@@ -1,9 +1,11 @@
-"""Free-knot fits against FITPACK's knot placement (the report's Table 3).
+"""Free-knot fits against FITPACK (the report's Tables 3 and 5).
 
 :func:`compare_with_fitpack` fits one data set with free knots (NURBS and B-spline, by
 :func:`knotlab.fit`) and with the knots FITPACK's smoothing spline places for the same count
 (:func:`knotlab.fitting.fitpack.fitpack_reference`), and returns every curve and residual;
-the report draws and tabulates them.
+:func:`compare_surface_with_fitpack` does the same for surfaces (:func:`knotlab.fit_surface`
+against FITPACK's least-squares surface on equidistant knots,
+:func:`knotlab.fitting.fitpack.fitpack_lsq_surface`). The report draws and tabulates them.
 """
 
 from __future__ import annotations
@@ -13,7 +15,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["FitpackComparison", "compare_with_fitpack"]
+__all__ = ["FitpackComparison", "SurfaceComparison", "compare_surface_with_fitpack",
+           "compare_with_fitpack"]
 
 
 @dataclass(frozen=True)
@@ -92,3 +95,72 @@ def compare_with_fitpack(t: Any, points: Any, n_knots: int, *, seed: Any = None,
     on_ref = fixed_knot_fit(t, pts, ref["knots"], rational=True)
     res = on_ref.evaluate(t) - pts.reshape(len(t), -1)
     return FitpackComparison(int(n_knots), nurbs, bspline, ref, on_ref, float(np.sum(res**2)))
+
+
+@dataclass(frozen=True)
+class SurfaceComparison:
+    """One surface data set fitted with free knots and by FITPACK on equidistant knots.
+
+    Attributes
+    ----------
+    n_knots : tuple of int
+        Interior knots in u and v of every fit.
+    nurbs, bspline : SurfaceFitResult
+        ``kl.fit_surface(u, v, z, n_knots=n_knots, rational=True / False, rng=...)``, each
+        with its wall time in ``seconds``.
+    fitpack : dict
+        :func:`~knotlab.fitting.fitpack.fitpack_lsq_surface` (``rss``, ``surface``,
+        ``knots_u``, ``knots_v``) and ``seconds``.
+    """
+
+    n_knots: tuple[int, int]
+    nurbs: Any = field(repr=False)
+    bspline: Any = field(repr=False)
+    fitpack: dict[str, Any] = field(repr=False)
+
+    def rows(self) -> list[tuple[str, float, float, float, np.ndarray, np.ndarray]]:
+        """``(method, rss, rss / FITPACK's, seconds, u knots, v knots)``, one per method."""
+        ref = self.fitpack
+        out = [("FITPACK least squares, equidistant knots (LSQBivariateSpline)", ref["rss"],
+                1.0, ref["seconds"], ref["knots_u"], ref["knots_v"])]
+        for label, res in (("free knots, NURBS (this library)", self.nurbs),
+                           ("free knots, B-spline (this library)", self.bspline)):
+            out.append((label, res.rss, res.rss / ref["rss"], res.seconds, res.free_knots_u,
+                        res.free_knots_v))
+        return out
+
+
+def compare_surface_with_fitpack(u: Any, v: Any, z: Any, n_knots: int | tuple[int, int], *,
+                                 seed: Any = None, n_starts: int | None = None,
+                                 grid: bool | None = None) -> SurfaceComparison:
+    """Fit scalar surface data with free knots (NURBS, B-spline) and by FITPACK on equidistant
+    knots, the same counts.
+
+    Parameters
+    ----------
+    u, v, z : array_like
+        As :func:`knotlab.fit_surface` (``z`` scalar).
+    n_knots : int or (int, int)
+    seed : int, SeedSequence or None
+        Both free-knot fits get ``rng=np.random.default_rng(seed)``.
+    n_starts : int, optional
+        Starts of the multi-start search (default: :func:`knotlab.fit_surface`'s).
+    grid : bool, optional
+        As for :func:`knotlab.fit_surface`.
+
+    Returns
+    -------
+    SurfaceComparison
+    """
+    import time
+
+    from ..fitting.fitpack import fitpack_lsq_surface
+    from ..fitting.surface import fit_surface
+
+    kw = {"grid": grid} if n_starts is None else {"grid": grid, "n_starts": n_starts}
+    nurbs, bspline = (fit_surface(u, v, z, n_knots=n_knots, rational=r,
+                                  rng=np.random.default_rng(seed), **kw) for r in (True, False))
+    t0 = time.perf_counter()
+    ref = fitpack_lsq_surface(u, v, z, n_knots, grid=nurbs.grid)
+    ref["seconds"] = time.perf_counter() - t0
+    return SurfaceComparison(nurbs.n_knots, nurbs, bspline, ref)

@@ -1,8 +1,11 @@
-"""The FITPACK baseline: the interior knots FITPACK's smoothing spline places for a given count.
+"""The FITPACK baselines: for curves the interior knots FITPACK's smoothing spline places for a
+given count; for surfaces FITPACK's least-squares surface on equidistant knots.
 
-The free-knot fits (:func:`knotlab.fit`) are compared against it in the report and in notebook
-03: the same number of knots, placed by ``scipy.interpolate.splrep``/``splprep`` (FITPACK's
-``curfit``/``parcur``), then the least-squares B-spline on those knots.
+The free-knot fits (:func:`knotlab.fit`) are compared against the first in the report and in
+notebook 03: the same number of knots, placed by ``scipy.interpolate.splrep``/``splprep``
+(FITPACK's ``curfit``/``parcur``), then the least-squares B-spline on those knots. The free-knot
+surfaces (:func:`knotlab.fit_surface`) against the second in the report, notebook 06 and
+``bench/bench_fit_surface.py`` (:func:`fitpack_lsq_surface`).
 """
 
 from __future__ import annotations
@@ -12,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["fitpack_reference"]
+__all__ = ["fitpack_lsq_surface", "fitpack_reference"]
 
 
 def fitpack_reference(x: Any, y: Any, n_knots: int, degree: int = 3) -> dict[str, Any]:
@@ -89,3 +92,50 @@ def fitpack_reference(x: Any, y: Any, n_knots: int, degree: int = 3) -> dict[str
     curve = NurbsCurve(np.asarray(lsq.c[:n_basis], dtype=float), knots=t, degree=degree)
     return {"knots": t[degree + 1: len(t) - degree - 1], "n_knots": n, "s": s,
             "rss_smoothing": fp, "rss": rss, "curve": curve}
+
+
+def fitpack_lsq_surface(u: Any, v: Any, z: Any, n_knots: int | tuple[int, int],
+                        degree: int = 3, *, grid: bool | None = None) -> dict[str, Any]:
+    """FITPACK's least-squares surface on equidistant interior knots (``surfit`` through
+    ``scipy.interpolate.LSQBivariateSpline``), the peer of a free-knot surface fit.
+
+    Parameters
+    ----------
+    u, v, z : array_like
+        As :func:`knotlab.fit_surface`, scalar ``z``: a grid (axes ``(mu,)``, ``(mv,)``, ``z``
+        ``(mu, mv)``, fitted on its flattened points, the gridded least-squares solution) or
+        scattered points (``(m,)`` each).
+    n_knots : int or (int, int)
+        Equidistant interior knots in u and v on the data's ranges.
+    degree : int, optional
+        Degree in both directions (1 to 5, default 3).
+    grid : bool, optional
+        As for :func:`knotlab.fit_surface` (default: a grid if ``z`` is 2-D).
+
+    Returns
+    -------
+    dict
+        ``rss``, ``surface`` (the B-spline as a :class:`~knotlab.geometry.nurbs.NurbsSurface`),
+        ``knots_u``, ``knots_v`` (interior).
+    """
+    from scipy.interpolate import LSQBivariateSpline
+
+    from .._checks import integer
+    from ..geometry.nurbs import NurbsSurface
+
+    degree = integer("degree", degree, low=1, high=5)
+    nu, nv = (n_knots, n_knots) if isinstance(n_knots, int | np.integer) else n_knots
+    u, v, z = (np.asarray(a, dtype=float) for a in (u, v, z))
+    if grid is None:
+        grid = z.ndim == 2
+    if grid:
+        uu, vv = np.meshgrid(u, v, indexing="ij")
+        u, v, z = uu.ravel(), vv.ravel(), z.ravel()
+    bbox = [u.min(), u.max(), v.min(), v.max()]
+    tx = np.linspace(bbox[0], bbox[1], integer("n_knots[0]", nu, low=0) + 2)[1:-1]
+    ty = np.linspace(bbox[2], bbox[3], integer("n_knots[1]", nv, low=0) + 2)[1:-1]
+    spl = LSQBivariateSpline(u, v, z, tx, ty, bbox=bbox, kx=degree, ky=degree)
+    ku, kv = spl.get_knots()
+    net = np.asarray(spl.get_coeffs()).reshape(ku.size - degree - 1, kv.size - degree - 1, 1)
+    return {"rss": float(spl.get_residual()), "knots_u": tx, "knots_v": ty,
+            "surface": NurbsSurface(net, None, ku, kv, degree, degree)}

@@ -11,7 +11,9 @@ network resource) with
    and bending-energy maps);
 2. free-knot fits of the titanium heat data and the W-form, with figures and the comparison
    against the knots FITPACK (``scipy.interpolate.splrep``) places
-   (:func:`knotlab.experiments.fits.compare_with_fitpack`);
+   (:func:`knotlab.experiments.fits.compare_with_fitpack`); free-knot surfaces of Franke's
+   function (gridded and scattered) against FITPACK's least-squares surface on equidistant
+   knots (:func:`knotlab.experiments.fits.compare_surface_with_fitpack`);
 3. Metropolis against the emcee ensemble (:func:`knotlab.experiments.compare.compare_samplers`);
 4. given a sweep's results, its heat maps (:func:`knotlab.experiments.sweep.sweep_pivot`);
 5. a dashboard's state (``state=``), and everything needed to reproduce the report: the
@@ -78,6 +80,10 @@ class ReportSettings:
         Interior knots of the free-knot fits per data set.
     fit_starts : int or None
         Starts of the multi-start knot search (None: :func:`knotlab.fit`'s default).
+    surface_knots : int
+        Interior knots in u and v of the surface fits of Franke's function.
+    surface_starts : int or None
+        Starts of their search (None: :func:`knotlab.fit_surface`'s default).
     compare_shape : str
         The curve of the sampler comparison.
     compare_seeds : int
@@ -91,6 +97,8 @@ class ReportSettings:
     surface_cooling: float = 0.999
     fit_knots: dict = field(default_factory=lambda: {"titanium": 5, "w_form": 6})
     fit_starts: int | None = None
+    surface_knots: int = 4
+    surface_starts: int | None = None
     compare_shape: str = "wave"
     compare_seeds: int = 5
     compare_budget: int = 20000
@@ -100,7 +108,7 @@ class ReportSettings:
         """The full settings (the paper's cooling for curves) or fast ones (``quick``)."""
         if quick:
             return cls(seed=seed, curve_cooling=0.99, surface_cooling=0.95, fit_starts=4,
-                       compare_seeds=2, compare_budget=3000)
+                       surface_starts=2, compare_seeds=2, compare_budget=3000)
         return cls(seed=seed)
 
 
@@ -207,6 +215,47 @@ def _fit_section(doc: Doc, s: ReportSettings) -> None:
     doc.add(table(["Data", "Method", "Interior knots", "RSS", "Interior knots at"], rows,
                   "Table 3: free-knot fits against FITPACK's knot placement (residual sum "
                   "of squares, lower is better)", table_id="table-3", digits=4))
+
+
+def _surface_section(doc: Doc, s: ReportSettings) -> None:
+    from .. import data
+    from ..experiments.fits import compare_surface_with_fitpack
+    from ..io import graph_surface
+    from . import cad_figures as P
+    from . import figures as F
+
+    seeds = np.random.SeedSequence(s.seed + 5).spawn(4)
+    noise = 0.01
+    sets = (("33 x 33 grid", data.franke(33, noise=noise, rng=np.random.default_rng(seeds[0]))),
+            ("1000 scattered points", data.franke(1000, grid=False, noise=noise,
+                                                  rng=np.random.default_rng(seeds[1]))))
+    rows = []
+    for i, (label, (u, v, z)) in enumerate(sets):
+        cmp = compare_surface_with_fitpack(u, v, z, s.surface_knots, seed=seeds[2 + i],
+                                           n_starts=s.surface_starts)
+        rows += [[label, method, rss, ratio, sec, _knot_text(ku), _knot_text(kv)]
+                 for method, rss, ratio, sec, ku, kv in cmp.rows()]
+        rows.append([label, "the noise, m sigma^2", z.size * noise**2,
+                     z.size * noise**2 / cmp.fitpack["rss"], "", "", ""])
+        if i:
+            continue
+        free, ref = cmp.nurbs.surface, cmp.fitpack["surface"]
+        doc.plotly(P.patch_figure(graph_surface(ref), graph_surface(free),
+                                  f"Franke's function, {label}: {s.surface_knots} x "
+                                  f"{s.surface_knots} knots", labels=("FITPACK, equidistant "
+                                                                      "knots", "free knots")),
+                   "Figure 8: the fitted surfaces, FITPACK's least squares on equidistant knots "
+                   "and the free-knot NURBS, coloured by mean curvature (buttons: Gaussian, "
+                   "zebra); black lines are the knots; drag to turn both.")
+        doc.fig(F.residual_pair(u, v, z, {"FITPACK": ref, "free knots": free},
+                                f"{label}"),
+                "Figure 8b: where each fit misses the data, |S(u, v) - z| on the grid (one "
+                "scale); white lines are the knots.")
+    doc.add(table(["Data", "Method", "RSS", "RSS / FITPACK", "Seconds", "u knots", "v knots"],
+                  rows, f"Table 5: Franke's function plus noise (sigma {noise}), "
+                  f"{s.surface_knots} x {s.surface_knots} interior knots, bicubic: free knots "
+                  "against FITPACK's least-squares surface on equidistant knots (lower is "
+                  "better)", table_id="table-5", digits=4))
 
 
 def _knot_text(k: np.ndarray) -> str:
@@ -390,6 +439,14 @@ _SECTIONS: tuple[tuple[str, str, str, str, Any], ...] = (
      "knots: <code>scipy.interpolate.splrep</code>'s smoothing spline with the same number of "
      "interior knots.</p>",
      "the free-knot fits", _fit_section),
+    ("surfaces", "Free-knot surfaces (Franke's function against FITPACK)",
+     "<p>Tensor-product NURBS and B-spline surfaces with free knots in u and v "
+     "(<code>kl.fit_surface</code>): the surface analogue of the linear solve for each pair of "
+     "knot vectors, then Levenberg-Marquardt over both with the order penalty in each "
+     "direction and the curve fit's global search. The peer is FITPACK's least-squares surface "
+     "with the same numbers of knots placed equidistantly "
+     "(<code>scipy.interpolate.LSQBivariateSpline</code>).</p>",
+     "the surface fits", _surface_section),
     ("samplers", "Metropolis against emcee", "", "the sampler comparison", _compare_section),
 )
 
@@ -454,8 +511,8 @@ def build_report(path: str | os.PathLike, *, quick: bool = False, sweep: Any = N
     seed : int, optional
         Seed of every random choice (default 0); same seed, same report numbers.
     sections : sequence of str or str, optional
-        A subset of ``("fairing", "fit", "samplers")`` (or a comma-separated string; default
-        all, ``()`` none); the sweep and state sections appear when given.
+        A subset of ``("fairing", "fit", "surfaces", "samplers")`` (or a comma-separated
+        string; default all, ``()`` none); the sweep and state sections appear when given.
     settings : ReportSettings, optional
         Overrides ``quick``/``seed``.
     strict : bool, optional

@@ -202,7 +202,8 @@ def _knot_lines(shape: NurbsSurface, data: dict[str, Any]) -> np.ndarray:
 
 
 def patch_figure(before: NurbsSurface, after: NurbsSurface, title: str = "", *,
-                 color: str = "mean", per_span: int = 10, stripes: int = 16):
+                 color: str = "mean", per_span: int = 10, stripes: int = 16,
+                 labels: tuple[str, str] = _LABELS):
     """Shaded patches before and after fairing that the reader can rotate.
 
     Parameters
@@ -219,6 +220,8 @@ def patch_figure(before: NurbsSurface, after: NurbsSurface, title: str = "", *,
         Zebra stripe pairs per turn (:func:`knotlab.geometry.curvature.zebra`): the eye along
         (1, 1, 1), the camera's first view; line lights across the eye's reflection of the
         original patch's mean normal, the same for both patches.
+    labels : (str, str), optional
+        The two views' titles (default "original", "improved").
 
     Returns
     -------
@@ -240,7 +243,7 @@ def patch_figure(before: NurbsSurface, after: NurbsSurface, title: str = "", *,
     ranges = {m: _symmetric_range([d[m] for d in data]) for m in ("mean", "gaussian")}
     ranges["zebra"] = 1.0
     fig = make_subplots(rows=1, cols=2, specs=[[{"type": "scene"}, {"type": "scene"}]],
-                        subplot_titles=_LABELS, horizontal_spacing=0.02)
+                        subplot_titles=labels, horizontal_spacing=0.02)
 
     def style(mode: str) -> dict[str, Any]:
         label, scale = _MODES[mode]
@@ -257,7 +260,7 @@ def patch_figure(before: NurbsSurface, after: NurbsSurface, title: str = "", *,
             lighting=dict(ambient=0.45, diffuse=0.55, specular=0.1, roughness=0.8,
                           fresnel=0.05),
             hovertemplate="H=%{customdata[0]:.4g}<br>K=%{customdata[1]:.4g}<extra></extra>",
-            customdata=np.stack([d["mean"], d["gaussian"]], axis=-1), name=_LABELS[col - 1]),
+            customdata=np.stack([d["mean"], d["gaussian"]], axis=-1), name=labels[col - 1]),
             row=1, col=col)
         lines = _knot_lines(shape, d)
         fig.add_trace(go.Scatter3d(x=lines[:, 0], y=lines[:, 1], z=lines[:, 2], mode="lines",

@@ -140,30 +140,60 @@ def turning_map(surface, tessellation: int = 5) -> tuple[np.ndarray, np.ndarray,
     return u, v, total / np.maximum(count, 1)
 
 
-def turning_pair(before, after, title: str):
-    """The :func:`turning_map` of the original and the improved patch, one colour scale."""
+def _map_pair(maps, labels, title: str, unit: str, tooltip: tuple[str, str]):
+    """Two cell maps ``(u edges, v edges, values[, (u knots, v knots)])`` side by side on one
+    colour scale (the 99th percentile saturates), the knots as white lines."""
     from bokeh.layouts import row
     from bokeh.models import ColorBar, ColumnDataSource, LinearColorMapper
 
-    maps = [turning_map(before), turning_map(after)]
     allv = np.concatenate([m[2].ravel() for m in maps])
     hi = float(np.percentile(allv, 99)) if allv.size else 1.0
     mapper = LinearColorMapper(palette="Viridis256", low=0.0, high=max(hi, 1e-9))
     figs = []
-    for (u, v, val), label in zip(maps, ("original", "improved"), strict=True):
+    for m, label in zip(maps, labels, strict=True):
+        u, v, val = m[:3]
         uu0, vv0 = np.meshgrid(u[:-1], v[:-1], indexing="ij")
         uu1, vv1 = np.meshgrid(u[1:], v[1:], indexing="ij")
         src = ColumnDataSource({"l": uu0.ravel(), "r": uu1.ravel(), "b": vv0.ravel(),
                                 "t": vv1.ravel(), "val": val.ravel()})
         fig = _figure(f"{title}: {label}", width=250, height=230, x_axis_label="u",
-                      y_axis_label="v", tools="hover,save", tooltips=[("turning", "@val{0.00}°")])
+                      y_axis_label="v", tools="hover,save", tooltips=[tooltip])
         fig.quad(left="l", right="r", bottom="b", top="t", source=src, line_color=None,
                  fill_color={"field": "val", "transform": mapper})
+        if len(m) > 3:  # knot lines
+            ku, kv = m[3]
+            fig.segment(x0=list(ku), x1=list(ku), y0=[v[0]] * len(ku), y1=[v[-1]] * len(ku),
+                        color="white", line_alpha=0.8)
+            fig.segment(x0=[u[0]] * len(kv), x1=[u[-1]] * len(kv), y0=list(kv), y1=list(kv),
+                        color="white", line_alpha=0.8)
         fig.x_range.range_padding = fig.y_range.range_padding = 0
         figs.append(fig)
-    figs[-1].add_layout(ColorBar(color_mapper=mapper, width=8, title="deg"), "right")
+    figs[-1].add_layout(ColorBar(color_mapper=mapper, width=8, title=unit), "right")
     figs[-1].width += 60
     return row(*figs)
+
+
+def turning_pair(before, after, title: str):
+    """The :func:`turning_map` of the original and the improved patch, one colour scale."""
+    return _map_pair([turning_map(before), turning_map(after)], ("original", "improved"),
+                     title, "deg", ("turning", "@val{0.00}°"))
+
+
+def _edges(x: np.ndarray) -> np.ndarray:
+    """Cell edges around grid values ``x`` (midpoints, the ends extended)."""
+    mid = 0.5 * (x[1:] + x[:-1])
+    return np.concatenate([[x[0]], mid, [x[-1]]])
+
+
+def residual_pair(u: np.ndarray, v: np.ndarray, z: np.ndarray, surfaces: Mapping[str, Any],
+                  title: str):
+    """``|S(u_i, v_j) - z_ij|`` on a grid for two (scalar) surfaces, one colour scale, their
+    knot lines in white: where each fit misses the data."""
+    maps = []
+    for s in surfaces.values():
+        res = np.abs(s.evaluate(u, v)[..., 0] - z)
+        maps.append((_edges(u), _edges(v), res, s.interior_knots))
+    return _map_pair(maps, tuple(surfaces), title, "|residual|", ("|residual|", "@val{0.0000}"))
 
 
 def fit_figure(t: np.ndarray, points: np.ndarray, curves: Mapping[str, Any], title: str,
