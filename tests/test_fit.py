@@ -323,11 +323,13 @@ def test_knot_jacobian_matches_central_differences(rational):
     m, q = d.m, 2 + rational
     spans, vals = np.empty(m, dtype=np.int64), np.empty((m, 4))
     coef, res = np.empty(8 * q), np.empty((m, 2))
+    sc = FK.solve_scratch(8, 3, 2, rational)
+    jc = FK.jacobian_scratch(4, 3, 2, rational)
 
     def resid(th):
         r = np.empty((m, 2))
-        FK.evaluate(d.full_knots(th, 3), 3, d.u, d.y, prob.z, prob.lam0, 0.0, spans, vals,
-                    coef, r)
+        FK.solve_knots(d.full_knots(th, 3), 3, d.u, d.y, prob.z, prob.lam0, 0.0, spans, vals,
+                       coef, r, sc)
         return r.ravel()
 
     jac = np.empty((m * 2, 4))
@@ -335,9 +337,9 @@ def test_knot_jacobian_matches_central_differences(rational):
         e = np.zeros(4)
         e[j] = 1e-6
         jac[:, j] = (resid(theta + e) - resid(theta - e)) / 2e-6
-    lam = FK.evaluate(kn, 3, d.u, d.y, prob.z, prob.lam0, 0.0, spans, vals, coef, res)
-    jtj, jtr, colsum, _ = FK.knot_jacobian(kn, 3, d.u, d.y, prob.z, lam, 1e-7, spans, vals,
-                                           coef, res)
+    lam = FK.solve_knots(kn, 3, d.u, d.y, prob.z, prob.lam0, 0.0, spans, vals, coef, res, sc)
+    FK.knot_jacobian(kn, 3, d.u, d.y, prob.z, lam, 1e-7, spans, vals, coef, res, sc, jc)
+    jtj, jtr, colsum = jc.jtj, jc.jtr, jc.colsum
     np.testing.assert_allclose(jtj, jac.T @ jac, rtol=2e-4, atol=1e-6 * np.abs(jtj).max())
     np.testing.assert_allclose(jtr, jac.T @ res.ravel(), rtol=2e-3,
                                atol=1e-5 * np.abs(jac.T @ res.ravel()).max() + 1e-10)

@@ -203,22 +203,22 @@ class Weights(NamedTuple):
     solve: int  # one fixed-knot solve (B-spline, or Elsässer's for a NURBS)
     solve_bspline: int
     jacobian: int  # the knot Jacobian of the variable-projection problem
-    polish_cost: int
-    polish_normal: int
-    joint_cost: int
+    joint_cost: int  # a NURBS's true residual (polish, joint refinement)
     joint_normal: int
 
 
-def weights(degree: int, dim: int, n_knots: int, rational: bool) -> Weights:
-    """:class:`Weights` for one problem."""
+def weights(degree: int, dim: int, n_knots: int, rational: bool, n_free: int = 0) -> Weights:
+    """:class:`Weights` for one problem (``n_free`` free knots in the joint problem)."""
     p1 = degree + 1
     q = dim + 1
     bspline = 3 * p1 * (p1 + dim)
     nurbs = 2 * p1 * (p1 + 1) * q * q
     solve = nurbs if rational else bspline
-    jac = n_knots * 20 * p1 * q + nurbs * (p1 + 1) // 2 if rational else bspline * (2 * p1 + 2)
-    return Weights(solve, bspline, jac, 5 * p1 * q, 4 * p1 * p1 * dim + 16,
-                   p1 * p1 + 5 * p1 * q, 5 * (2 * degree + 3) ** 2 * dim + 2 * n_knots)
+    jac = n_knots * 20 * p1 * (q if rational else dim) + solve * (p1 + 1) // 2
+    e = p1 + min(n_free, p1 + 1)  # Jacobian entries of a point in the joint problem
+    return Weights(solve, bspline, jac, (p1 * p1 if n_free else 0) + 5 * p1 * q,
+                   5 * e * e * dim + 2 * n_free)
+
 
 class Step(NamedTuple):
     """One accepted iterate of a run: unit-interval knots, coefficients, rss (normalised units),
@@ -286,14 +286,22 @@ class LMRun:
             yield from got
 
 
-def _workspace(data: Data, n_knots: int, degree: int, n_coef: int, cnt: np.ndarray
-               ) -> FK.Workspace:
-    m = data.m
+def _workspace(data: Data, kn: np.ndarray, n_free: int, degree: int, rational: bool,
+               cnt: np.ndarray, joint: bool = False, spans: np.ndarray | None = None,
+               vals: np.ndarray | None = None) -> FK.Workspace:
+    """A pump's buffers: the knot pump's, or (``joint``) the joint pump's with ``n_free`` free
+    knots of the knot vector ``kn``."""
+    m, dim = data.m, data.dim
+    n_basis = kn.shape[0] - degree - 1
+    q = dim + (1 if rational else 0)
+    jac = FK.joint_scratch(n_basis, n_free, degree, dim) if joint else \
+        FK.jacobian_scratch(n_free, degree, dim, rational)
     return FK.Workspace(
-        data.full_knots(np.linspace(0, 1, n_knots + 2)[1:-1], degree), np.zeros(m, np.int64),
-        np.zeros((m, degree + 1)), np.zeros(n_coef), np.zeros((m, data.dim)),
-        np.zeros(n_knots), np.zeros(n_knots + 1), np.zeros(n_knots), np.zeros(n_knots),
-        np.zeros((n_knots, n_knots)), np.zeros(3), cnt)
+        kn.copy(), np.zeros(m, np.int64) if spans is None else spans,
+        np.zeros((m, degree + 1)) if vals is None else vals, np.zeros(n_basis * q),
+        np.zeros((m, dim)), np.zeros(n_free), np.zeros(n_free + 1), np.zeros(n_free),
+        np.zeros(n_free), np.zeros((n_free, n_free)), np.zeros(3), cnt,
+        FK.solve_scratch(1 if joint else n_basis, degree, dim, rational and not joint), jac)
 
 
 def _records(n_knots: int, n_coef: int, size: int) -> FK.Records:
@@ -322,9 +330,24 @@ def jupp_to_knots(z: np.ndarray) -> np.ndarray:
     return out
 
 
+def basis(data: Data, kn: np.ndarray, degree: int) -> tuple[np.ndarray, np.ndarray]:
+    """Spans ``(m,)`` and non-zero basis values ``(m, degree + 1)`` of the data at ``kn``."""
+    spans = np.empty(data.m, dtype=np.int64)
+    vals = np.empty((data.m, degree + 1))
+    FK.basis_rows(kn, degree, data.u, spans, vals, np.empty((2, degree + 1)))
+    return spans, vals
+
+
 def elsasser_lambda0(data: Data, kn: np.ndarray, degree: int) -> float:
-    """Starting ``lambda``: ``LAMBDA0 * trace(A) / trace(B)`` at the knot vector ``kn``."""
-    return float(FK.elsasser_lambda0(kn, degree, data.u, data.z(True), LAMBDA0))
+    """Starting ``lambda``: ``LAMBDA0 * trace(A) / trace(B)`` at the knot vector ``kn``.
+
+    ``trace(A) = sum_i sum_a N_a(u_i)^2 trace(Z_i)``, ``trace(B) = sum_i sum_a N_a(u_i)^2``.
+    """
+    _, vals = basis(data, kn, degree)
+    n2 = np.sum(vals**2, axis=1)
+    z = data.z(True)
+    tr_z = np.trace(z, axis1=1, axis2=2)
+    return LAMBDA0 * float(np.dot(n2, tr_z) / max(n2.sum(), 1e-300))
 
 
 class KnotProblem:
@@ -364,7 +387,8 @@ class KnotProblem:
             records: int = 64) -> LMRun:
         """Levenberg-Marquardt from ``x0``, stopping after ``max_solves`` solves in all."""
         d = self.data
-        ws = _workspace(d, self.n_knots, self.degree, self.n_coef, self.cnt)
+        equi = d.full_knots(np.linspace(0, 1, self.n_knots + 2)[1:-1], self.degree)
+        ws = _workspace(d, equi, self.n_knots, self.degree, self.rational, self.cnt)
         rec = _records(self.n_knots, self.n_coef, records)
         st = L.lm_state(x0, ftol=ftol, max_iter=max_iter)
         jupp = self.mode == "jupp"
@@ -397,8 +421,8 @@ def solve_fixed(data: Data, kn: np.ndarray, degree: int, rational: bool, lam0: f
     y = np.empty(n * (data.dim + (1 if rational else 0)))
     if rational and lam0 is None:
         lam0 = elsasser_lambda0(data, kn, degree)
-    lam = FK.evaluate(kn, degree, data.u, data.y, data.z(rational), lam0 or 0.0, WTOL, spans,
-                      vals, y, res)
+    lam = FK.solve_knots(kn, degree, data.u, data.y, data.z(rational), lam0 or 0.0, WTOL,
+                         spans, vals, y, res, FK.solve_scratch(n, degree, data.dim, rational))
     rss = float(np.sum(res**2)) if lam >= 0 else np.inf
     if not np.isfinite(rss):
         raise ValueError("the least-squares system is singular for these knots and parameters")
@@ -429,14 +453,16 @@ def polish(data: Data, kn: np.ndarray, degree: int, y0: np.ndarray, spans: np.nd
     v = np.concatenate([(c[:, :-1] / w[:, None]).ravel(), s - s.mean()])
     st = L.lm_state(v, ftol=1e-14, max_iter=max_iter, xtol=0.0, rss_floor=1e-30, mu0=1e-6,
                     nielsen=False)
-    y = data.y
-    w = weights(degree, dim, n - degree - 1, True)
+    ws = _workspace(data, kn, 0, degree, True, cnt, joint=True, spans=spans, vals=vals)
+    rec = _records(0, n * (dim + 1), 128)
+    u, y = data.u, data.y
+    wt = weights(degree, dim, n - degree - 1, True)
 
     def pump(state: L.LMState, budget: int) -> None:
-        FK.run_polish(state, cnt, spans, vals, degree, y, n, LOG_WMAX, w.polish_cost,
-                      w.polish_normal, budget)
+        FK.run_joint(state, ws, rec, u, y, degree, 0.0, 0.0, FD_STEP, LOG_WMAX, wt.joint_cost,
+                     wt.joint_normal, budget)
 
-    run = LMRun(pump, st)
+    run = LMRun(pump, st, rec)
     while not run.done:
         run.advance()
         if not run.done:
@@ -505,12 +531,12 @@ def joint_refine(data: Data, theta: np.ndarray, y0: np.ndarray, degree: int, alp
     s = np.log(w)
     v = np.concatenate([knots_to_jupp(theta), (c[:, :-1] / w[:, None]).ravel(), s - s.mean()])
     n_coef = n * (dim + 1)
-    ws = _workspace(data, k, degree, n_coef, cnt)
+    ws = _workspace(data, data.full_knots(theta, degree), k, degree, True, cnt, joint=True)
     rec = _records(k, n_coef, 16)
     st = L.lm_state(v, ftol=ftol, max_iter=max_iter, xtol=0.0,
                     rss_floor=1e-28 * data.m * dim, mu0=1e-6, nielsen=False)
     u, y = data.u, data.y
-    w = weights(degree, dim, k, True)
+    w = weights(degree, dim, k, True, n_free=k)
 
     def pump(state: L.LMState, budget: int) -> None:
         FK.run_joint(state, ws, rec, u, y, degree, alpha, eps, FD_STEP, LOG_WMAX, w.joint_cost,

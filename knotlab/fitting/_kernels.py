@@ -1,31 +1,36 @@
-"""Compiled kernels of the curve fit (numba): fixed-knot solves, knot Jacobians, the LM pumps.
+"""Compiled kernels of the curve fit (numba): fixed-knot solves, Jacobians, the two LM pumps.
 
 Private, trusted path (inputs validated by :mod:`knotlab.fitting.curve`): parameters ``u``
 sorted and inside the domain, knots non-decreasing, arrays float64 and C-contiguous. Basis
 values come from the one basis evaluator, :func:`knotlab.geometry._kernels.basis_funs`; the
-Levenberg-Marquardt steps from the one engine, :mod:`knotlab.fitting._lm`, driven by the three
-pumps at the end (:func:`run_knots`, :func:`run_polish`, :func:`run_joint`).
+Levenberg-Marquardt steps from the one engine, :mod:`knotlab.fitting._lm`, driven by the two
+pumps at the end: :func:`run_knots` (the knots, variable projection) and :func:`run_joint`
+(control points and log-weights of a NURBS on its true residual, with or without its knots:
+the polish and the joint refinement).
 
 B-spline or NURBS
 -----------------
 ``z`` is ``None`` for a B-spline and Elsässer's per-point blocks for a NURBS. Numba prunes the
-branch on ``z is None`` at compile time, so a B-spline fit compiles no NURBS code (and the other
-way round); every kernel here takes floats and ints of one type only (no literal or duplicate
-specialisations). ``error_model="numpy"``: a division by zero gives inf/NaN, which the engine
-treats as a rejected step, never an exception.
+branches on ``z is None`` at compile time, so one source serves both and a B-spline fit
+compiles no NURBS code. Kernels take arguments of one type each (no literal or duplicate
+specialisations) and allocate little; ``error_model="numpy"``: a division by zero gives
+inf/NaN, which the engine treats as a rejected step, never an exception. Small helpers are
+inlined (``inline="always"``) so that numba does not compile, and re-optimise at every level
+of the call tree, a function of their own.
 
 Unknowns
 --------
 Per basis function ``j`` there are ``q`` unknowns, stored at ``y[j*q : (j+1)*q]``:
 
-* B-spline: ``q = dim``, the control point; normal equations ``G c = N^T M`` with the Gram
-  matrix ``G`` of the basis (shared by the coordinates);
+* B-spline: ``q = dim``, the control point; the normal equations ``sum_i N_a(u_i) N_b(u_i) I``
+  (block ``(a, b)``), right-hand side ``sum_i N_a(u_i) M_i``;
 * NURBS: ``q = dim + 1``, the homogeneous control point ``(w*P, w)``; Elsässer's system (eq.
-  6-12) ``sum_i sum_ab N_a(u_i) N_b(u_i) Z_i`` (block ``(a, b)``) with
-  ``Z_i = I - c_i (M_i, 1)(M_i, 1)^T``, ``c_i = 1/(1 + |M_i|^2)``, plus ``lambda`` times the
-  Gram matrix on the weight entries; right-hand side ``lambda sum_i N_a(u_i)`` on the weights.
+  6-12) ``sum_i N_a(u_i) N_b(u_i) Z_i`` with ``Z_i = I - c_i (M_i, 1)(M_i, 1)^T``,
+  ``c_i = 1/(1 + |M_i|^2)``, plus ``lambda`` times the Gram matrix of the basis on the weight
+  entries; right-hand side ``lambda sum_i N_a(u_i)`` on the weights.
 
-Matrices are symmetric banded, stored lower: ``band[r, k] = M[r, r - k]``.
+Matrices are symmetric banded, stored lower: ``band[r, k] = M[r, r - k]``, bandwidth
+``(degree + 1) * q - 1``.
 """
 
 from __future__ import annotations
@@ -39,22 +44,43 @@ from ..geometry._kernels import basis_funs, find_span
 from . import _lm as L
 
 _RIDGE = 1e-13
+_OPTS = {"cache": True, "nogil": True, "error_model": "numpy"}
+_INLINE = {**_OPTS, "inline": "always"}
 
 
 # --------------------------------------------------------------------------------------------
 # basis and banded linear algebra
 # --------------------------------------------------------------------------------------------
-@njit(cache=True, nogil=True, error_model="numpy")
-def basis_rows(knots, degree, u, spans, vals):
-    """Spans ``(m,)`` and the ``degree + 1`` non-zero basis values ``(m, degree + 1)`` at ``u``."""
-    work = np.empty((2, degree + 1))
+@njit(**_OPTS)
+def basis_rows(knots, degree, u, spans, vals, work):
+    """Spans ``(m,)`` and the ``degree + 1`` non-zero basis values ``(m, degree + 1)`` at ``u``.
+
+    ``work`` ``(2, degree + 1)`` is scratch.
+    """
     for i in range(u.shape[0]):
         s = find_span(knots, degree, u[i])
         spans[i] = s
         basis_funs(knots, degree, s, u[i], vals[i], work)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_INLINE)
+def _fill(a, value):
+    """Every entry of the 1-d or 2-d array ``a`` set to ``value`` (loops: no shape checks)."""
+    b = a.reshape(a.size)
+    for i in range(b.shape[0]):
+        b[i] = value
+
+
+@njit(**_INLINE)
+def _copy(dst, src):
+    """``dst[...] = src`` for C-contiguous arrays of one size (loops: no shape checks)."""
+    d = dst.reshape(dst.size)
+    s = src.reshape(src.size)
+    for i in range(d.shape[0]):
+        d[i] = s[i]
+
+
+@njit(**_INLINE)
 def _first_at_least(u, v):
     """The first index ``i`` with ``u[i] >= v`` (``u`` sorted)."""
     lo, hi = 0, u.shape[0]
@@ -67,7 +93,7 @@ def _first_at_least(u, v):
     return lo
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_INLINE)
 def _first_above(u, v):
     """The first index ``i`` with ``u[i] > v`` (``u`` sorted)."""
     lo, hi = 0, u.shape[0]
@@ -80,7 +106,7 @@ def _first_above(u, v):
     return lo
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
 def band_chol(band, low):
     """Lower banded Cholesky factor of an SPD band matrix into ``low``; ``False`` if it fails.
 
@@ -117,7 +143,7 @@ def band_chol(band, low):
     return False
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
 def band_subst(low, rhs, out):
     """Solve ``L L^T x = rhs`` for one vector ``rhs`` ``(n,)`` into ``out`` ``(n,)``."""
     n, w = low.shape
@@ -134,257 +160,65 @@ def band_subst(low, rhs, out):
         out[i] = s / low[i, 0]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def _gram_solve(g, r, out):
-    """``G c = r`` for each coordinate (columns of ``r`` ``(n, dim)``) into ``out`` (n*dim,)."""
-    n, dim = r.shape
-    low = np.empty_like(g)
-    if not band_chol(g, low):
-        return False
-    col = np.empty(n)
-    res = np.empty(n)
-    for c in range(dim):
-        for a in range(n):
-            col[a] = r[a, c]
-        band_subst(low, col, res)
-        for a in range(n):
-            out[a * dim + c] = res[a]
-    return True
-
-
 # --------------------------------------------------------------------------------------------
-# B-spline: the Gram matrix G (n, degree + 1), shared by the coordinates
+# the linear system of one knot vector (B-spline or Elsässer's NURBS)
 # --------------------------------------------------------------------------------------------
-@njit(cache=True, nogil=True, error_model="numpy")
-def _gram_point(g, r, s, nv, degree, y_data, i, sign):
-    """Add (``sign=1``) or remove (``-1``) point ``i`` with basis ``nv`` on span ``s``."""
-    p = degree
-    dim = y_data.shape[1]
-    for a in range(p + 1):
-        ja = s - p + a
-        na = nv[a] * sign
-        for c in range(dim):
-            r[ja, c] += na * y_data[i, c]
-        for b in range(a + 1):
-            g[ja, a - b] += na * nv[b]
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def _bspline(knots, degree, u, y_data, spans, vals, y, res):
-    """Basis, Gram solve and residuals of a B-spline on ``knots``; ``False`` if it failed."""
-    p = degree
-    m, dim = y_data.shape
-    n = knots.shape[0] - p - 1
-    basis_rows(knots, p, u, spans, vals)
-    g = np.zeros((n, p + 1))
-    r = np.zeros((n, dim))
-    for i in range(m):
-        _gram_point(g, r, spans[i], vals[i], p, y_data, i, 1.0)
-    if not _gram_solve(g, r, y):
-        return False
-    for i in range(m):
-        s0 = spans[i] - p
-        for cc in range(dim):
-            acc = 0.0
-            for a in range(p + 1):
-                acc += vals[i, a] * y[(s0 + a) * dim + cc]
-            res[i, cc] = acc - y_data[i, cc]
-    return True
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def _fd_step(knots, j, h):
-    """Forward-difference step of knot ``j``: ``h``, or ``-h`` where the next knot is closer
-    than ``h``; ``0`` if neither keeps the knots ordered."""
-    if knots[j] + h > knots[j + 1]:
-        h = -h
-    if knots[j] + h < knots[j - 1]:
-        return 0.0
-    return h
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def _jacobian_bspline(knots, degree, u, y_data, h, spans, vals, y, res):
-    """Forward-difference knot Jacobian products of a B-spline, through ``J = N Delta + E``.
-
-    Moving interior knot ``k`` by ``h_k`` changes the coefficients by ``h_k Delta_k`` (a band
-    solve with the Gram matrix updated on the knot's support window) and the basis only inside
-    the window, where ``E_ik = (N'_i - N_i) c_k / h_k``. Hence
-    ``JtJ = Delta^T G Delta + Delta^T F + F^T Delta + E^T E`` with ``F = N^T E``; only window
-    entries are visited. ``spans, vals, y, res`` are the base state. Returns
-    ``(JtJ (K, K), Jtr (K,), colsum (K,), n_solves)``; a column whose solve failed is zero.
-    """
-    p = degree
-    m, dim = y_data.shape
-    n = knots.shape[0] - p - 1
-    nk = n - p - 1
-    g = np.zeros((n, p + 1))
-    rr = np.zeros((n, dim))
-    ntr = np.zeros((n, dim))  # N^T r
-    nt1 = np.zeros(n)  # N^T 1
-    for i in range(m):
-        _gram_point(g, rr, spans[i], vals[i], p, y_data, i, 1.0)
-        s0 = spans[i] - p
-        for a in range(p + 1):
-            nt1[s0 + a] += vals[i, a]
-            for c in range(dim):
-                ntr[s0 + a, c] += vals[i, a] * res[i, c]
-    lo = np.zeros(nk, dtype=np.int64)
-    hi = np.zeros(nk, dtype=np.int64)
-    for k in range(nk):
-        j = p + 1 + k
-        lo[k] = _first_at_least(u, min(knots[j - p - 1], knots[j]))
-        hi[k] = _first_above(u, knots[j + p + 1])
-    off = np.zeros(nk + 1, dtype=np.int64)
-    for k in range(nk):
-        off[k + 1] = off[k] + hi[k] - lo[k]
-    e_val = np.zeros((off[nk], dim))
-    delta = np.zeros((nk, n, dim))
-    fmat = np.zeros((nk, n, dim))  # F_k = N^T E_k
-    ok = np.zeros(nk, dtype=np.bool_)
-    wmax = 1
-    for k in range(nk):
-        wmax = max(wmax, hi[k] - lo[k])
-    wsp = np.empty(wmax, dtype=np.int64)
-    wv = np.empty((wmax, p + 1))
-    work = np.empty((2, p + 1))
-    ck = np.empty(n * dim)
-    jtr = np.zeros(nk)
-    colsum = np.zeros(nk)
-    kn = knots.copy()
-    n_solves = 0
-    for k in range(nk):
-        j = p + 1 + k
-        hk = _fd_step(knots, j, h)
-        if hk == 0.0:
-            continue
-        kn[j] = knots[j] + hk
-        g2 = g.copy()
-        r2 = rr.copy()
-        for ii in range(lo[k], hi[k]):
-            w = ii - lo[k]
-            _gram_point(g2, r2, spans[ii], vals[ii], p, y_data, ii, -1.0)
-            s = find_span(kn, p, u[ii])
-            wsp[w] = s
-            basis_funs(kn, p, s, u[ii], wv[w], work)
-            _gram_point(g2, r2, s, wv[w], p, y_data, ii, 1.0)
-        kn[j] = knots[j]
-        n_solves += 1
-        if not _gram_solve(g2, r2, ck):
-            continue
-        ok[k] = True
-        inv = 1.0 / hk
-        for a in range(n):
-            for c in range(dim):
-                delta[k, a, c] = (ck[a * dim + c] - y[a * dim + c]) * inv
-        for ii in range(lo[k], hi[k]):
-            w = ii - lo[k]
-            s_new = wsp[w] - p
-            s_old = spans[ii] - p
-            for c in range(dim):
-                v = 0.0
-                for a in range(p + 1):
-                    v += wv[w, a] * ck[(s_new + a) * dim + c] \
-                        - vals[ii, a] * ck[(s_old + a) * dim + c]
-                v *= inv
-                e_val[off[k] + w, c] = v
-                jtr[k] += v * res[ii, c]
-                colsum[k] += v
-                for a in range(p + 1):
-                    fmat[k, s_old + a, c] += vals[ii, a] * v
-    jtj = np.zeros((nk, nk))
-    gd = np.zeros((nk, n, dim))  # G Delta_k (G symmetric band)
-    for k in range(nk):
-        if not ok[k]:
-            continue
-        for c in range(dim):
-            for a in range(n):
-                acc = g[a, 0] * delta[k, a, c]
-                for b in range(max(0, a - p), a):
-                    acc += g[a, a - b] * delta[k, b, c]
-                for b in range(a + 1, min(n, a + p + 1)):
-                    acc += g[b, b - a] * delta[k, b, c]
-                gd[k, a, c] = acc
-    for k in range(nk):
-        if not ok[k]:
-            continue
-        for c in range(dim):
-            for a in range(n):
-                jtr[k] += delta[k, a, c] * ntr[a, c]
-                colsum[k] += delta[k, a, c] * nt1[a]
-        for ll in range(k + 1):
-            if not ok[ll]:
-                continue
-            acc = 0.0
-            for c in range(dim):
-                for a in range(n):
-                    acc += delta[k, a, c] * (gd[ll, a, c] + fmat[ll, a, c]) \
-                        + fmat[k, a, c] * delta[ll, a, c]
-            i0 = max(lo[k], lo[ll])
-            i1 = min(hi[k], hi[ll])
-            for ii in range(i0, i1):
-                for c in range(dim):
-                    acc += e_val[off[k] + ii - lo[k], c] * e_val[off[ll] + ii - lo[ll], c]
-            jtj[k, ll] = acc
-            jtj[ll, k] = acc
-    for k in range(nk):
-        if not ok[k]:
-            jtr[k] = 0.0
-            colsum[k] = 0.0
-    return jtj, jtr, colsum, n_solves
-
-
-# --------------------------------------------------------------------------------------------
-# NURBS: Elsässer's system
-# --------------------------------------------------------------------------------------------
-@njit(cache=True, nogil=True, error_model="numpy")
-def _add_point(a_band, b_band, rhs, s, nv, degree, z_data, i, q, sign):
+@njit(**_OPTS)
+def _add_point(a_band, b_band, rhs, s, nv, degree, y_data, z_data, i, q, sign):
     """Add (``sign=1``) or remove (``-1``) point ``i`` with basis ``nv`` on span ``s``."""
     p = degree
     for a in range(p + 1):
         ja = s - p + a
         na = nv[a] * sign
-        rhs[ja * q + q - 1] += na
-        for b in range(a + 1):
-            jb = s - p + b
-            nn = na * nv[b]
-            off = (ja - jb) * q
-            r0 = ja * q
-            for c1 in range(q):
-                r = r0 + c1
-                # columns jb*q + c2 <= r: all c2 off the diagonal block, c2 <= c1 on it
-                top = q - 1 if ja > jb else c1
-                for c2 in range(top + 1):
-                    a_band[r, off + c1 - c2] += nn * z_data[i, c1, c2]
-            b_band[r0 + q - 1, off] += nn
+        if z_data is None:
+            for c in range(q):
+                rhs[ja * q + c] += na * y_data[i, c]
+            for b in range(a + 1):
+                nn = na * nv[b]
+                off = (a - b) * q
+                for c in range(q):
+                    a_band[ja * q + c, off] += nn
+        else:
+            rhs[ja * q + q - 1] += na
+            for b in range(a + 1):
+                nn = na * nv[b]
+                off = (a - b) * q
+                r0 = ja * q
+                for c1 in range(q):
+                    # columns jb*q + c2 <= r: all c2 off the diagonal block, c2 <= c1 on it
+                    top = q - 1 if a > b else c1
+                    for c2 in range(top + 1):
+                        a_band[r0 + c1, off + c1 - c2] += nn * z_data[i, c1, c2]
+                b_band[r0 + q - 1, off] += nn
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def _assemble(spans, vals, degree, n_basis, z_data):
-    """Band matrices ``A``, ``B`` ``(n_basis*q, (degree+1)*q)`` and right-hand side ``r``."""
-    q = z_data.shape[1]
-    nq = n_basis * q
-    bw1 = (degree + 1) * q
-    a_band = np.zeros((nq, bw1))
-    b_band = np.zeros((nq, bw1))
-    rhs = np.zeros(nq)
+@njit(**_INLINE)
+def _assemble(spans, vals, degree, y_data, z_data, q, a_band, b_band, rhs):
+    """Band matrices ``A`` (and Elsässer's ``B``) and the right-hand side ``r`` (overwritten)."""
+    _fill(a_band, 0.0)
+    _fill(b_band, 0.0)
+    _fill(rhs, 0.0)
     for i in range(spans.shape[0]):
-        _add_point(a_band, b_band, rhs, spans[i], vals[i], degree, z_data, i, q, 1.0)
-    return a_band, b_band, rhs
+        _add_point(a_band, b_band, rhs, spans[i], vals[i], degree, y_data, z_data, i, q, 1.0)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def _elsasser_solve(a_band, b_band, rhs, q, lam0, wtol, y):
-    """Coefficients ``y`` of ``(A + lambda B) y = lambda r``; returns ``lambda`` (``-1`` failed).
+@njit(**_OPTS)
+def _solve(a_band, b_band, rhs, q, z_data, lam0, wtol, y, sc):
+    """Coefficients ``y``; returns the ``lambda`` used (``0`` for a B-spline), ``-1`` failed.
 
-    ``lambda`` starts at ``lam0`` and grows tenfold until every weight exceeds ``wtol`` times the
-    largest (as ``lambda -> inf`` the weights tend to the least-squares fit of 1, exactly 1).
+    For a NURBS, ``lambda`` starts at ``lam0`` and grows tenfold until every weight exceeds
+    ``wtol`` times the largest (as ``lambda -> inf`` the weights tend to the least-squares fit
+    of 1, which is exactly 1). ``sc``: :class:`SolveScratch` (its ``low``, ``mat``, ``rr``).
     """
+    low = sc.low
+    if z_data is None:
+        if band_chol(a_band, low):
+            band_subst(low, rhs, y)
+            return 0.0
+        return -1.0
     lam = lam0
     n = rhs.shape[0] // q
-    mat = np.empty_like(a_band)
-    low = np.empty_like(a_band)
-    r = np.empty_like(rhs)
+    mat, r = sc.mat, sc.rr
     for _ in range(40):
         for i in range(mat.shape[0]):
             r[i] = lam * rhs[i]
@@ -404,84 +238,144 @@ def _elsasser_solve(a_band, b_band, rhs, q, lam0, wtol, y):
     return -1.0
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def _point_value(s, nv, degree, y, q, out):
-    """The rational point ``(dim,)`` into ``out[:dim]`` from basis ``nv`` on span ``s``."""
+@njit(**_OPTS)
+def _point_value(s, nv, degree, y, q, z_data, out):
+    """The curve's point ``(dim,)`` into ``out[:dim]`` from basis ``nv`` on span ``s``."""
     p = degree
-    dim = q - 1
     for c in range(q):
         out[c] = 0.0
     base0 = (s - p) * q
     for a in range(p + 1):
-        base = base0 + a * q
         b = nv[a]
         for c in range(q):
-            out[c] += b * y[base + c]
-    inv = 1.0 / out[dim]
-    for c in range(dim):
-        out[c] *= inv
+            out[c] += b * y[base0 + a * q + c]
+    if z_data is not None:
+        inv = 1.0 / out[q - 1]
+        for c in range(q - 1):
+            out[c] *= inv
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def _nurbs(knots, degree, u, y_data, z_data, lam0, wtol, spans, vals, y, res):
-    """Basis, Elsässer's solve and residuals of a NURBS on ``knots``; ``lambda`` (-1 failed)."""
+class SolveScratch(NamedTuple):
+    """Buffers of :func:`solve_knots`: the band system ``a_band``, ``b_band`` (``(1, 1)`` for a
+    B-spline), ``rhs``, a Cholesky factor ``low``, ``mat``/``rr`` for Elsässer's ``lambda``
+    loop, a point ``buf`` ``(q,)``, basis scratch ``work`` ``(2, p + 1)`` and ``nv``
+    ``(p + 1,)``."""
+
+    a_band: np.ndarray
+    b_band: np.ndarray
+    rhs: np.ndarray
+    low: np.ndarray
+    mat: np.ndarray
+    rr: np.ndarray
+    buf: np.ndarray
+    work: np.ndarray
+    nv: np.ndarray
+
+
+def solve_scratch(n_basis: int, degree: int, dim: int, rational: bool) -> SolveScratch:
+    """:class:`SolveScratch` for ``n_basis`` basis functions."""
+    q = dim + (1 if rational else 0)
+    nq, bw1 = n_basis * q, (degree + 1) * q
+    big = (nq, bw1) if rational else (1, 1)
+    return SolveScratch(np.zeros((nq, bw1)), np.zeros(big), np.zeros(nq), np.zeros((nq, bw1)),
+                        np.zeros(big), np.zeros(nq if rational else 1), np.zeros(q),
+                        np.zeros((2, degree + 1)), np.zeros(degree + 1))
+
+
+@njit(**_OPTS)
+def solve_knots(knots, degree, u, y_data, z_data, lam0, wtol, spans, vals, y, res, sc):
+    """Basis, solve and residuals ``X(u_i) - M_i`` at one knot vector into ``spans, vals, y,
+    res`` (``sc``: :class:`SolveScratch`). Returns the ``lambda`` of Elsässer's solve (``0`` for
+    a B-spline), ``-1`` if it failed."""
     p = degree
     m, dim = y_data.shape
-    q = dim + 1
-    basis_rows(knots, p, u, spans, vals)
-    a_band, b_band, rhs = _assemble(spans, vals, p, knots.shape[0] - p - 1, z_data)
-    lam = _elsasser_solve(a_band, b_band, rhs, q, lam0, wtol, y)
+    q = dim if z_data is None else dim + 1
+    basis_rows(knots, p, u, spans, vals, sc.work)
+    _assemble(spans, vals, p, y_data, z_data, q, sc.a_band, sc.b_band, sc.rhs)
+    lam = _solve(sc.a_band, sc.b_band, sc.rhs, q, z_data, lam0, wtol, y, sc)
     if lam >= 0:
-        buf = np.empty(q)
+        buf = sc.buf
         for i in range(m):
-            _point_value(spans[i], vals[i], p, y, q, buf)
+            _point_value(spans[i], vals[i], p, y, q, z_data, buf)
             for c in range(dim):
                 res[i, c] = buf[c] - y_data[i, c]
     return lam
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def elsasser_lambda0(knots, degree, u, z_data, lam_rel):
-    """Starting ``lambda``: ``lam_rel * trace(A) / trace(B)`` at the knot vector ``knots``."""
-    m = u.shape[0]
-    spans = np.empty(m, dtype=np.int64)
-    vals = np.empty((m, degree + 1))
-    basis_rows(knots, degree, u, spans, vals)
-    a, b, _ = _assemble(spans, vals, degree, knots.shape[0] - degree - 1, z_data)
-    ta = 0.0
-    tb = 0.0
-    for i in range(a.shape[0]):
-        ta += a[i, 0]
-        tb += b[i, 0]
-    return lam_rel * ta / max(tb, 1e-300)
+@njit(**_INLINE)
+def _fd_step(knots, j, h):
+    """Forward-difference step of knot ``j``: ``h``, or ``-h`` where the next knot is closer
+    than ``h``; ``0`` if neither keeps the knots ordered."""
+    if knots[j] + h > knots[j + 1]:
+        h = -h
+    if knots[j] + h < knots[j - 1]:
+        return 0.0
+    return h
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def _jacobian_nurbs(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res):
-    """Forward-difference knot Jacobian products of Elsässer's NURBS (same returns as above).
+class JacobianScratch(NamedTuple):
+    """Buffers of :func:`knot_jacobian` for ``K`` interior knots: the updated system ``a2``,
+    ``b2``, ``r2``, the columns' coefficients ``ys`` ``(K, n_basis*q)``, ``ok``, ``lo``, ``hi``
+    (int), moved knot vectors ``kts``, ``step``, ``yk``, the outputs ``jtj`` ``(K, K)``,
+    ``jtr``, ``colsum`` ``(K,)`` and a row buffer ``row`` ``(K, dim)``."""
 
-    Each interior knot moves by ``h`` (sign chosen so the knots stay ordered); only the points in
-    the support window of the moved knot get new basis values, the band system is updated there
-    and solved again at the base state's ``lambda`` (the derivative of one smooth branch); then
-    one pass over the points accumulates ``JtJ``, ``Jtr`` and the column sums.
+    a2: np.ndarray
+    b2: np.ndarray
+    r2: np.ndarray
+    ys: np.ndarray
+    ok: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    kts: np.ndarray
+    step: np.ndarray
+    yk: np.ndarray
+    jtj: np.ndarray
+    jtr: np.ndarray
+    colsum: np.ndarray
+    row: np.ndarray
+
+
+def jacobian_scratch(n_knots: int, degree: int, dim: int, rational: bool) -> JacobianScratch:
+    """:class:`JacobianScratch` for ``n_knots`` interior knots."""
+    q = dim + (1 if rational else 0)
+    n_basis = n_knots + degree + 1
+    nq, bw1 = n_basis * q, (degree + 1) * q
+    k = n_knots
+    return JacobianScratch(
+        np.zeros((nq, bw1)), np.zeros((nq, bw1) if rational else (1, 1)), np.zeros(nq),
+        np.zeros((k, nq)), np.zeros(k, np.int64), np.zeros(k, np.int64), np.zeros(k, np.int64),
+        np.zeros((k, n_basis + degree + 1)), np.zeros(k), np.zeros(nq), np.zeros((k, k)),
+        np.zeros(k), np.zeros(k), np.zeros((k, dim)))
+
+
+@njit(**_OPTS)
+def knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res, sc, jc):
+    """Forward-difference Jacobian products of the residuals w.r.t. the interior knots.
+
+    Each interior knot moves by ``h`` (sign chosen so the knots stay ordered); only the points
+    in the support window of the moved knot get new basis values, the band system is updated
+    there and solved again (a NURBS at the base state's ``lambda``: the derivative of one smooth
+    branch); then one pass over the points accumulates ``JtJ (K, K)``, ``Jtr (K,)`` and the
+    column sums ``sum_i J_i (K,)`` into ``jc`` (:class:`JacobianScratch`) without storing
+    ``J``. ``spans, vals, y, res`` are the base state from :func:`solve_knots` (whose scratch
+    ``sc`` is reused). Returns the number of solves; a column whose solve failed is zero.
     """
     p = degree
     n_basis = knots.shape[0] - p - 1
     nk = n_basis - p - 1
     m, dim = y_data.shape
-    q = dim + 1
-    a_band, b_band, rhs = _assemble(spans, vals, p, n_basis, z_data)
-    ys = np.zeros((nk, n_basis * q))
-    ok = np.zeros(nk, dtype=np.bool_)
-    lo = np.zeros(nk, dtype=np.int64)
-    hi = np.zeros(nk, dtype=np.int64)
-    kts = np.empty((nk, knots.shape[0]))
-    step = np.zeros(nk)
-    work = np.empty((2, p + 1))
-    nv = np.empty(p + 1)
-    yk = np.empty(n_basis * q)
+    q = dim if z_data is None else dim + 1
+    nq = n_basis * q
+    _assemble(spans, vals, p, y_data, z_data, q, sc.a_band, sc.b_band, sc.rhs)
+    a2, b2, r2, ys, ok, lo, hi, kts, step, yk = (jc.a2, jc.b2, jc.r2, jc.ys, jc.ok, jc.lo,
+                                                  jc.hi, jc.kts, jc.step, jc.yk)
+    work, nv = sc.work, sc.nv
     n_solves = 0
     for k in range(nk):
+        ok[k] = 0
+        lo[k] = 0
+        hi[k] = 0
+        step[k] = 0.0
         j = p + 1 + k
         hk = _fd_step(knots, j, h)
         if hk == 0.0:
@@ -493,37 +387,35 @@ def _jacobian_nurbs(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, re
         step[k] = hk
         lo[k] = _first_at_least(u, kn[j - p - 1])
         hi[k] = _first_above(u, kn[j + p + 1])
-        a2 = a_band.copy()
-        b2 = b_band.copy()
-        r2 = rhs.copy()
+        _copy(a2, sc.a_band)
+        _copy(b2, sc.b_band)
+        _copy(r2, sc.rhs)
         for i in range(lo[k], hi[k]):
-            _add_point(a2, b2, r2, spans[i], vals[i], p, z_data, i, q, -1.0)
+            _add_point(a2, b2, r2, spans[i], vals[i], p, y_data, z_data, i, q, -1.0)
             s = find_span(kn, p, u[i])
             basis_funs(kn, p, s, u[i], nv, work)
-            _add_point(a2, b2, r2, s, nv, p, z_data, i, q, 1.0)
+            _add_point(a2, b2, r2, s, nv, p, y_data, z_data, i, q, 1.0)
         n_solves += 1
-        if _elsasser_solve(a2, b2, r2, q, lam, 0.0, yk) >= 0:
-            for r in range(n_basis * q):
+        if _solve(a2, b2, r2, q, z_data, lam, 0.0, yk, sc) >= 0:
+            for r in range(nq):
                 ys[k, r] = yk[r]
-            ok[k] = True
-    jtj = np.zeros((nk, nk))
-    jtr = np.zeros(nk)
-    colsum = np.zeros(nk)
-    row = np.empty((nk, dim))
-    buf = np.empty(q)
+            ok[k] = 1
+    jtj, jtr, colsum, row, buf = jc.jtj, jc.jtr, jc.colsum, jc.row, sc.buf
+    _fill(jtj, 0.0)
+    _fill(jtr, 0.0)
+    _fill(colsum, 0.0)
+    _fill(row, 0.0)
     for i in range(m):
         for k in range(nk):
-            if not ok[k]:
-                for c in range(dim):
-                    row[k, c] = 0.0
+            if ok[k] == 0:
                 continue
             if lo[k] <= i < hi[k]:
                 kn = kts[k]
                 s = find_span(kn, p, u[i])
                 basis_funs(kn, p, s, u[i], nv, work)
-                _point_value(s, nv, p, ys[k], q, buf)
+                _point_value(s, nv, p, ys[k], q, z_data, buf)
             else:
-                _point_value(spans[i], vals[i], p, ys[k], q, buf)
+                _point_value(spans[i], vals[i], p, ys[k], q, z_data, buf)
             inv = 1.0 / step[k]
             for c in range(dim):
                 row[k, c] = (buf[c] - y_data[i, c] - res[i, c]) * inv
@@ -537,35 +429,13 @@ def _jacobian_nurbs(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, re
     for a in range(nk):
         for b in range(a):
             jtj[b, a] = jtj[a, b]
-    return jtj, jtr, colsum, n_solves
+    return n_solves
 
 
 # --------------------------------------------------------------------------------------------
-# one knot vector: B-spline or NURBS (pruned at compile time on ``z is None``)
+# a NURBS on its true residual, variables (knots, P, s = log w)
 # --------------------------------------------------------------------------------------------
-@njit(cache=True, nogil=True, error_model="numpy")
-def evaluate(knots, degree, u, y_data, z_data, lam0, wtol, spans, vals, y, res):
-    """Basis, solve and residuals at one knot vector into ``spans, vals, y, res``.
-
-    Returns the ``lambda`` of Elsässer's solve (``0`` for a B-spline), ``-1`` if it failed.
-    """
-    if z_data is None:
-        return 0.0 if _bspline(knots, degree, u, y_data, spans, vals, y, res) else -1.0
-    return _nurbs(knots, degree, u, y_data, z_data, lam0, wtol, spans, vals, y, res)
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res):
-    """``(JtJ, Jtr, colsum, n_solves)`` of the residuals w.r.t. the interior knots."""
-    if z_data is None:
-        return _jacobian_bspline(knots, degree, u, y_data, h, spans, vals, y, res)
-    return _jacobian_nurbs(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res)
-
-
-# --------------------------------------------------------------------------------------------
-# NURBS on the true residual, variables (P, s = log w)
-# --------------------------------------------------------------------------------------------
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
 def _rational_point(nb, p, w, pts, s0, nw, x):
     """The NURBS point ``x`` ``(dim,)`` from the basis ``nb`` ``(p + 1,)`` of the span whose
     first control point is ``s0``; ``nw`` gets the rational basis ``nb * w / W``.
@@ -587,75 +457,91 @@ def _rational_point(nb, p, w, pts, s0, nw, x):
     return big_w
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def polish_normal(spans, vals, degree, pts, logw, y_data, want_jac):
-    """Cost ``sum |X_i - M_i|^2`` and, if ``want_jac``, ``(JtJ, Jtr)`` w.r.t. ``(P, log w)``.
+@njit(**_OPTS)
+def _rational_cost(spans, vals, degree, pts, logw, y_data, w, nw, x):
+    """``(sum |X_i - M_i|^2, sum (X_i - M_i))``; ``inf`` where a weight sum is not positive.
 
-    Columns: ``P[a, c]`` at ``a*dim + c``, ``log w[a]`` at ``n*dim + a``. Returns
-    ``(cost, JtJ, Jtr, ressum)``; ``cost`` is ``inf`` where a weight sum is not positive.
+    ``w`` ``(n,)``, ``nw`` ``(p + 1,)``, ``x`` ``(dim,)`` are scratch.
     """
     p = degree
     m, dim = y_data.shape
-    n = pts.shape[0]
-    nv = n * (dim + 1)
-    w = np.exp(logw)
-    jtj = np.zeros((nv, nv)) if want_jac else np.zeros((1, 1))
-    jtr = np.zeros(nv) if want_jac else np.zeros(1)
-    cols = np.empty(2 * (p + 1), dtype=np.int64)
-    jv = np.empty(2 * (p + 1))
-    nw = np.empty(p + 1)
-    x = np.empty(dim)
+    for a in range(w.shape[0]):
+        w[a] = np.exp(logw[a])
     cost = 0.0
     ressum = 0.0
     for i in range(m):
-        s0 = spans[i] - p
-        if not _rational_point(vals[i], p, w, pts, s0, nw, x) > 0:
-            return np.inf, jtj, jtr, 0.0
+        if not _rational_point(vals[i], p, w, pts, spans[i] - p, nw, x) > 0:
+            return np.inf, 0.0
         for c in range(dim):
             r = x[c] - y_data[i, c]
             cost += r * r
             ressum += r
-            if not want_jac:
-                continue
-            for a in range(p + 1):
-                cols[a] = (s0 + a) * dim + c
-                jv[a] = nw[a]
-                cols[p + 1 + a] = n * dim + s0 + a
-                jv[p + 1 + a] = nw[a] * (pts[s0 + a, c] - x[c])
-            for e in range(2 * (p + 1)):
-                ce = cols[e]
-                ve = jv[e]
-                jtr[ce] += ve * r
-                for f in range(2 * (p + 1)):
-                    jtj[ce, cols[f]] += ve * jv[f]
-    return cost, jtj, jtr, ressum
+    return cost, ressum
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def joint_normal(knots, degree, u, h, pts, logw, y_data):
+class JointScratch(NamedTuple):
+    """Buffers of :func:`joint_normal` and the joint pump's cost: the outputs ``jtj``, ``jtr``,
+    ``colsum``, the knot columns' ``lo``, ``hi`` (int), ``step``, ``kts``, basis ``work``,
+    ``nb``, ``nw``, points ``x``, ``xk``, a row's columns ``cols`` (int) and entries ``jv``,
+    the weights ``w``."""
+
+    jtj: np.ndarray
+    jtr: np.ndarray
+    colsum: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    step: np.ndarray
+    kts: np.ndarray
+    work: np.ndarray
+    nb: np.ndarray
+    nw: np.ndarray
+    x: np.ndarray
+    xk: np.ndarray
+    cols: np.ndarray
+    jv: np.ndarray
+    w: np.ndarray
+
+
+def joint_scratch(n_basis: int, n_free: int, degree: int, dim: int) -> JointScratch:
+    """:class:`JointScratch` for ``n_basis`` basis functions and ``n_free`` free knots."""
+    nvar = n_free + n_basis * (dim + 1)
+    p1 = degree + 1
+    ne = 2 * p1 + n_free
+    return JointScratch(
+        np.zeros((nvar, nvar)), np.zeros(nvar), np.zeros(nvar), np.zeros(n_free, np.int64),
+        np.zeros(n_free, np.int64), np.zeros(n_free), np.zeros((n_free, n_basis + p1)),
+        np.zeros((2, p1)), np.zeros(p1), np.zeros(p1), np.zeros(dim), np.zeros(dim),
+        np.zeros(ne, np.int64), np.zeros((ne, dim)), np.zeros(n_basis))
+
+
+@njit(**_OPTS)
+def joint_normal(knots, degree, u, n_free, h, pts, logw, y_data, js):
     """Cost, ``JtJ``, ``Jtr``, column sums and residual sum of the true NURBS residuals.
 
-    Unknowns, in column order: the interior knots (K), ``P[a, c]`` at ``K + a*dim + c``,
-    ``log w[a]`` at ``K + n*dim + a``. Knot columns are forward differences (step ``h``, sign
-    flipped where the next knot is closer) over the support window of the moved knot only;
-    control point and weight columns are analytic. Returns
-    ``(cost, JtJ, Jtr, colsum, ressum)``; ``cost`` is ``inf`` if a weight sum is not positive.
+    Unknowns, in column order: the first ``n_free`` interior knots (0: knots fixed, the
+    polish), ``P[a, c]`` at ``K + a*dim + c``, ``log w[a]`` at ``K + n*dim + a``. Knot columns are
+    forward differences (step ``h``, sign flipped where the next knot is closer) over the
+    support window of the moved knot only; control point and weight columns are analytic.
+    ``JtJ``, ``Jtr`` and the column sums go to ``js`` (:class:`JointScratch`). Returns
+    ``(cost, ressum)``; ``cost`` is ``inf`` if a weight sum is not positive.
     """
     p = degree
     m, dim = y_data.shape
     n = pts.shape[0]
-    nk = n - p - 1
-    nvar = nk + n * (dim + 1)
-    w = np.exp(logw)
-    jtj = np.zeros((nvar, nvar))
-    jtr = np.zeros(nvar)
-    colsum = np.zeros(nvar)
+    nk = n_free
+    jtj, jtr, colsum, lo, hi, step, kts = js.jtj, js.jtr, js.colsum, js.lo, js.hi, js.step, \
+        js.kts
+    work, nb, nw, x, xk, cols, jv, w = js.work, js.nb, js.nw, js.x, js.xk, js.cols, js.jv, js.w
+    _fill(jtj, 0.0)
+    _fill(jtr, 0.0)
+    _fill(colsum, 0.0)
+    for a in range(n):
+        w[a] = np.exp(logw[a])
     ressum = 0.0
-    lo = np.zeros(nk, dtype=np.int64)
-    hi = np.zeros(nk, dtype=np.int64)
-    step = np.zeros(nk)
-    kts = np.empty((nk, knots.shape[0]))
     for k in range(nk):
+        lo[k] = 0
+        hi[k] = 0
+        step[k] = 0.0
         j = p + 1 + k
         hk = _fd_step(knots, j, h)
         if hk == 0.0:
@@ -666,21 +552,13 @@ def joint_normal(knots, degree, u, h, pts, logw, y_data):
         step[k] = hk
         lo[k] = _first_at_least(u, kts[k, j - p - 1])
         hi[k] = _first_above(u, kts[k, j + p + 1])
-    work = np.empty((2, p + 1))
-    nb = np.empty(p + 1)
-    nw = np.empty(p + 1)
-    x = np.empty(dim)
-    xk = np.empty(dim)
-    ne = 2 * (p + 1) + nk
-    cols = np.empty(ne, dtype=np.int64)
-    jv = np.empty((ne, dim))
     cost = 0.0
     for i in range(m):
         s = find_span(knots, p, u[i])
         basis_funs(knots, p, s, u[i], nb, work)
         s0 = s - p
         if not _rational_point(nb, p, w, pts, s0, nw, x) > 0:
-            return np.inf, jtj, jtr, colsum, ressum
+            return np.inf, ressum
         # entries of this point's Jacobian rows (one row per coordinate)
         e = 0
         for a in range(p + 1):
@@ -728,7 +606,7 @@ def joint_normal(knots, degree, u, h, pts, logw, y_data):
                 colsum[cf] += vf
                 for g in range(e):
                     jtj[cf, cols[g]] += vf * jv[g, c]
-    return cost, jtj, jtr, colsum, ressum
+    return cost, ressum
 
 
 # --------------------------------------------------------------------------------------------
@@ -738,7 +616,7 @@ class Records(NamedTuple):
     """Accepted iterates of a pump call: rows ``0 .. n[0]`` are filled.
 
     ``theta`` (R, K) unit-interval interior knots, ``coef`` (R, n_coef) coefficients (as
-    :func:`evaluate` returns them; homogeneous for a NURBS), ``rss`` (R,), ``solves`` (R,)
+    :func:`solve_knots` returns them; homogeneous for a NURBS), ``rss`` (R,), ``solves`` (R,)
     running count of linear solves, ``work`` (R,) running work, ``n`` (1,) rows filled.
     """
 
@@ -754,9 +632,11 @@ class Workspace(NamedTuple):
     """A pump's buffers at the last point it evaluated (so a run resumes where it stopped).
 
     ``kn`` full knot vector, ``spans, vals, coef, res`` its basis, coefficients and residuals,
-    ``theta`` interior knots, ``gaps`` Jupp's gaps, ``tgrad`` grad Tail in the knots,
+    ``theta`` the free interior knots, ``gaps`` Jupp's gaps, ``tgrad`` grad Tail in the knots,
     ``tgrad_vars`` in the variables, ``dmat`` d knots / d variables, ``sc`` floats
-    (lambda, Tail, residual sum), ``cnt`` ints (linear solves, work).
+    (lambda, Tail, residual sum), ``cnt`` ints (linear solves, work), and the kernels'
+    scratch: ``solve`` (:class:`SolveScratch`) and ``jac`` (:class:`JacobianScratch` for the
+    knot pump, :class:`JointScratch` for the joint pump).
     """
 
     kn: np.ndarray
@@ -771,13 +651,15 @@ class Workspace(NamedTuple):
     dmat: np.ndarray
     sc: np.ndarray
     cnt: np.ndarray
+    solve: SolveScratch
+    jac: JacobianScratch | JointScratch
 
 
 LAM, TL, SSUM = 0, 1, 2
 SOLVES, WORK = 0, 1
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
 def _record(rec, theta, coef, rss, cnt):
     r = rec.n[0]
     for j in range(theta.shape[0]):
@@ -791,14 +673,14 @@ def _record(rec, theta, coef, rss, cnt):
     return r + 1 >= rec.rss.shape[0]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
 def run_knots(st, ws, rec, u, y_data, z_data, degree, jupp, alpha, eps, lam0, wtol, h,
               max_solves, w_cost, w_normal, budget):
     """Levenberg-Marquardt over the interior knots (variable projection) for ``budget`` work.
 
     The variables are Jupp's log gaps (``jupp``) or the paper's raw knots (sorted and clipped
     for the basis while ``Tail`` sees them as they are); residuals ``S + alpha Tail`` (eq. 17)
-    of the coefficients that :func:`evaluate` solves for. Stops when the run ends, after
+    of the coefficients that :func:`solve_knots` solves for. Stops when the run ends, after
     ``max_solves`` linear solves in all (``BUDGET``), when ``rec`` is full, or once ``budget``
     work units were spent in this call (then a later call resumes exactly); a cost evaluation
     costs ``w_cost`` units per point, the normal equations ``w_normal``.
@@ -823,8 +705,10 @@ def run_knots(st, ws, rec, u, y_data, z_data, degree, jupp, alpha, eps, lam0, wt
                 L.raw_knots(x, ws.theta)
             for j in range(ws.theta.shape[0]):
                 ws.kn[p + 1 + j] = ws.theta[j]
-            lam = evaluate(ws.kn, p, u, y_data, z_data, lam0, wtol, ws.spans, ws.vals,
-                           ws.coef, ws.res)
+            lam = -1.0
+            if L.finite(ws.theta):
+                lam = solve_knots(ws.kn, p, u, y_data, z_data, lam0, wtol, ws.spans, ws.vals,
+                                  ws.coef, ws.res, ws.solve)
             cnt[SOLVES] += 1
             cnt[WORK] += w_cost * m
             spent += w_cost * m
@@ -834,20 +718,19 @@ def run_knots(st, ws, rec, u, y_data, z_data, degree, jupp, alpha, eps, lam0, wt
             ssum = 0.0
             if lam >= 0:
                 rss = 0.0
-                ssum = 0.0
                 for i in range(m):
                     for c in range(dim):
                         rss += ws.res[i, c] ** 2
                         ssum += ws.res[i, c]
                 tl = L.tail(ws.theta if jupp else x, eps, ws.tgrad)
                 cost = L.penalised_cost(rss, ssum, n_res, tl, alpha)
-            if L.lm_take_cost(st, cost, rss):
+            if L.lm_next(st, cost, rss):
                 x_sc[LAM], x_sc[TL], x_sc[SSUM] = lam, tl, ssum
                 if _record(rec, ws.theta, ws.coef, rss, cnt):
                     break
         else:
-            jtj, jtr, colsum, nj = knot_jacobian(ws.kn, p, u, y_data, z_data, x_sc[LAM], h,
-                                                 ws.spans, ws.vals, ws.coef, ws.res)
+            nj = knot_jacobian(ws.kn, p, u, y_data, z_data, x_sc[LAM], h, ws.spans, ws.vals,
+                               ws.coef, ws.res, ws.solve, ws.jac)
             cnt[SOLVES] += nj
             cnt[WORK] += w_normal * m
             spent += w_normal * m
@@ -857,12 +740,12 @@ def run_knots(st, ws, rec, u, y_data, z_data, degree, jupp, alpha, eps, lam0, wt
                 L.raw_chain(st.x, ws.dmat)
                 for j in range(ws.tgrad.shape[0]):
                     ws.tgrad_vars[j] = ws.tgrad[j]
-            L.normal_equations(jtj, jtr, colsum, x_sc[SSUM], st.f[L.RSS], n_res, ws.dmat,
-                               x_sc[TL], ws.tgrad_vars, alpha, st.h, st.g)
-            L.lm_take_normal(st)
+            L.normal_equations(st, ws.jac.jtj, ws.jac.jtr, ws.jac.colsum, x_sc[SSUM],
+                               st.f[L.RSS], n_res, ws.dmat, x_sc[TL], ws.tgrad_vars, alpha)
+            L.lm_next(st, 0.0, 0.0)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
 def _centre_clip(v, start, log_wmax):
     """Centre ``v[start:]`` (log-weights) at zero mean and clip it to ``+-log_wmax``."""
     n = v.shape[0] - start
@@ -874,62 +757,24 @@ def _centre_clip(v, start, log_wmax):
         v[r] = min(max(v[r] - mean, -log_wmax), log_wmax)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def run_polish(st, cnt, spans, vals, degree, y_data, n, log_wmax, w_cost, w_normal, budget):
-    """Levenberg-Marquardt on ``(P, log w)`` for the true NURBS residual (knots fixed).
-
-    ``st.x`` ``(n*(dim+1),)``: control points (row-major) then log-weights; a trial point's
-    log-weights are centred and clipped to ``+-log_wmax`` (so no weight degenerates). The cost
-    never increases. ``cnt`` ints (evaluations, work) as :class:`Workspace`.
-    """
-    m, dim = y_data.shape
-    w0 = n * dim
-    no_knots = np.zeros((0, 0))
-    no_grad = np.zeros(0)
-    spent = 0
-    while spent < budget:
-        status = st.i[L.STATUS]
-        if status == L.NEED_COST:
-            v = st.trial
-            if st.i[L.STARTED]:
-                _centre_clip(v, w0, log_wmax)
-            cost = polish_normal(spans, vals, degree, v[:w0].reshape((n, dim)), v[w0:],
-                                 y_data, False)[0]
-            cnt[SOLVES] += 1
-            cnt[WORK] += w_cost * m
-            spent += w_cost * m
-            L.lm_take_cost(st, cost, cost)
-        elif status == L.NEED_NORMAL:
-            v = st.x
-            cost, jtj, jtr, ressum = polish_normal(spans, vals, degree,
-                                                   v[:w0].reshape((n, dim)), v[w0:], y_data,
-                                                   True)
-            cnt[SOLVES] += 1
-            cnt[WORK] += w_normal * m
-            spent += w_normal * m
-            L.normal_equations(jtj, jtr, jtr, ressum, cost, m * dim, no_knots, 0.0, no_grad,
-                               0.0, st.h, st.g)
-            L.lm_take_normal(st)
-        else:
-            break
-
-
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
 def run_joint(st, ws, rec, u, y_data, degree, alpha, eps, h, log_wmax, w_cost, w_normal,
               budget):
-    """Levenberg-Marquardt on knots (Jupp's log gaps), control points and log-weights together.
+    """Levenberg-Marquardt on a NURBS's true residual ``S_i = X(t_i) - M_i``.
 
-    The true residual ``S_i = X(t_i) - M_i`` of the NURBS, penalised as in eq. 17. Variables
-    ``(z (K), P (n*dim), log w (n))``; log-weights stay within ``log_wmax`` of their mean.
+    Variables ``(z (K), P (n*dim), log w (n))``: Jupp's log gaps of the ``K = len(ws.theta)``
+    free interior knots (``K = 0``: knots fixed, the polish; ``ws.kn``, ``ws.spans`` and
+    ``ws.vals`` then hold the fixed basis), the control points and the log-weights, which stay
+    within ``log_wmax`` of their mean. With free knots the residuals are penalised as in eq. 17.
     Records carry the homogeneous coefficients ``(w P, w)``.
     """
     m, dim = y_data.shape
     p = degree
     k = ws.theta.shape[0]
-    n = k + p + 1
+    n = ws.kn.shape[0] - p - 1
     w0 = k + n * dim
     n_res = m * dim
-    x_sc, cnt = ws.sc, ws.cnt
+    x_sc, cnt, js = ws.sc, ws.cnt, ws.jac
     spent = 0
     while spent < budget:
         status = st.i[L.STATUS]
@@ -937,18 +782,21 @@ def run_joint(st, ws, rec, u, y_data, degree, alpha, eps, h, log_wmax, w_cost, w
             v = st.trial
             if st.i[L.STARTED]:
                 _centre_clip(v, w0, log_wmax)
-            L.jupp_to_knots(v[:k], ws.theta, ws.gaps)
-            for j in range(k):
-                ws.kn[p + 1 + j] = ws.theta[j]
-            basis_rows(ws.kn, p, u, ws.spans, ws.vals)
-            rss, _, _, ssum = polish_normal(ws.spans, ws.vals, p, v[k:w0].reshape((n, dim)),
-                                            v[w0:], y_data, False)
-            tl = L.tail(ws.theta, eps, ws.tgrad)
+            rss, ssum, tl = np.inf, 0.0, 0.0
+            if L.finite(v):
+                if k > 0:
+                    L.jupp_to_knots(v[:k], ws.theta, ws.gaps)
+                    for j in range(k):
+                        ws.kn[p + 1 + j] = ws.theta[j]
+                    basis_rows(ws.kn, p, u, ws.spans, ws.vals, js.work)
+                    tl = L.tail(ws.theta, eps, ws.tgrad)
+                rss, ssum = _rational_cost(ws.spans, ws.vals, p, v[k:w0].reshape((n, dim)),
+                                           v[w0:], y_data, js.w, js.nw, js.x)
             cost = L.penalised_cost(rss, ssum, n_res, tl, alpha)
             cnt[SOLVES] += 1
             cnt[WORK] += w_cost * m
             spent += w_cost * m
-            if L.lm_take_cost(st, cost, rss):
+            if L.lm_next(st, cost, rss):
                 x_sc[TL], x_sc[SSUM] = tl, ssum
                 mean = 0.0
                 for a in range(n):
@@ -963,15 +811,15 @@ def run_joint(st, ws, rec, u, y_data, degree, alpha, eps, h, log_wmax, w_cost, w
                     break
         elif status == L.NEED_NORMAL:
             v = st.x
-            rss, jtj, jtr, colsum, ressum = joint_normal(ws.kn, p, u, h,
-                                                         v[k:w0].reshape((n, dim)), v[w0:],
-                                                         y_data)
-            cnt[SOLVES] += k
+            rss, ressum = joint_normal(ws.kn, p, u, k, h, v[k:w0].reshape((n, dim)), v[w0:],
+                                       y_data, js)
+            cnt[SOLVES] += max(k, 1)
             cnt[WORK] += w_normal * m
             spent += w_normal * m
-            L.jupp_chain(ws.gaps, ws.tgrad, ws.dmat, ws.tgrad_vars)
-            L.normal_equations(jtj, jtr, colsum, ressum, rss, n_res, ws.dmat, x_sc[TL],
-                               ws.tgrad_vars, alpha, st.h, st.g)
-            L.lm_take_normal(st)
+            if k > 0:
+                L.jupp_chain(ws.gaps, ws.tgrad, ws.dmat, ws.tgrad_vars)
+            L.normal_equations(st, js.jtj, js.jtr, js.colsum, ressum, rss, n_res, ws.dmat,
+                               x_sc[TL], ws.tgrad_vars, alpha)
+            L.lm_next(st, 0.0, 0.0)
         else:
             break

@@ -18,8 +18,8 @@ asks the state what it needs next and answers::
             if lm_take_cost(st, cost, rss):
                 ...                 # accepted: st.x is the new iterate; record it
         elif need == NEED_NORMAL:   # Jacobian products at st.x (the last point evaluated)
-            cost = normal_equations(jtj, jtr, colsum, ressum, rss, n_res, dmat, tl, tgrad,
-                                    alpha, st.h, st.g)
+            cost = normal_equations(st, jtj, jtr, colsum, ressum, rss, n_res, dmat, tl,
+                                    tgrad, alpha)
             lm_take_normal(st)
         else:
             break                   # CONVERGED, STALLED, MAX_ITER, FAILED or BUDGET
@@ -69,8 +69,10 @@ __all__ = [
     "NEED_NORMAL",
     "STALLED",
     "LMState",
+    "finite",
     "jupp_chain",
     "jupp_to_knots",
+    "lm_next",
     "lm_state",
     "lm_take_cost",
     "lm_take_normal",
@@ -79,6 +81,9 @@ __all__ = [
     "raw_chain",
     "tail",
 ]
+
+_OPTS = {"cache": True, "nogil": True, "error_model": "numpy"}
+_INLINE = {**_OPTS, "inline": "always"}
 
 # what the engine needs next (st.i[STATUS]); the last five end the run
 NEED_COST, NEED_NORMAL, CONVERGED, STALLED, MAX_ITER, FAILED, BUDGET = range(7)
@@ -108,11 +113,15 @@ class LMState(NamedTuple):
         Scratch for the Cholesky factor.
     step : ndarray, shape (n,)
         The last step.
+    jd : ndarray, shape (n, n)
+        Scratch of :func:`normal_equations`.
+    cs, tv : ndarray, shape (n,)
+        Scratch of :func:`normal_equations`.
     f : ndarray, shape (10,)
-        Floats: cost, rss, mu, nu, predicted decrease, trial cost, trial rss, ftol, xtol,
-        rss_floor.
+        Floats: cost, rss, mu, nu, predicted decrease, Nielsen's update (1) or not (0),
+        the smallest mu, ftol, xtol, rss_floor.
     i : ndarray, shape (5,)
-        Integers: status, accepted steps, max_iter, converge-after-this-step flag, started.
+        Integers: status, accepted steps, max_iter, (unused), started.
     """
 
     x: np.ndarray
@@ -122,6 +131,9 @@ class LMState(NamedTuple):
     diag: np.ndarray
     low: np.ndarray
     step: np.ndarray
+    jd: np.ndarray
+    cs: np.ndarray
+    tv: np.ndarray
     f: np.ndarray
     i: np.ndarray
 
@@ -156,10 +168,11 @@ def lm_state(x0: np.ndarray, *, ftol: float, max_iter: int, xtol: float = 1e-9,
     i = np.zeros(5, dtype=np.int64)
     i[STATUS], i[MAX_ITERS] = NEED_COST, max_iter
     return LMState(x0.copy(), x0.copy(), np.zeros((n, n)), np.zeros(n), np.ones(n),
-                   np.zeros((n, n)), np.zeros(n), f, i)
+                   np.zeros((n, n)), np.zeros(n), np.zeros((n, n)), np.zeros(n), np.zeros(n),
+                   f, i)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_INLINE)
 def _propose(st):
     """Solve ``(H + mu D) dx = -g`` for the next trial point, raising ``mu`` until it works."""
     h, g, d, low, step = st.h, st.g, st.diag, st.low, st.step
@@ -214,33 +227,32 @@ def _propose(st):
     st.i[STATUS] = STALLED
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def lm_take_normal(st):
-    """The pump has written ``st.h`` and ``st.g`` at ``st.x``: set the scaling, propose a step."""
-    n = st.g.shape[0]
-    dmax = 0.0
-    for r in range(n):
-        if st.h[r, r] > dmax:
-            dmax = st.h[r, r]
-    floor = 1e-12 * max(dmax, 1e-300)
-    for r in range(n):
-        v = st.h[r, r]
-        st.diag[r] = v if v > floor else floor
-    if not np.isfinite(dmax):
-        st.i[STATUS] = STALLED
-        return
-    _propose(st)
+@njit(**_OPTS)
+def lm_next(st, cost, rss):
+    """The pump has answered the engine's request: advance the state machine.
 
-
-@njit(cache=True, nogil=True, error_model="numpy")
-def lm_take_cost(st, cost, rss):
-    """The pump has evaluated ``st.trial``: accept or reject it. Returns ``True`` if accepted.
-
-    The first call (the start point) is always accepted when finite; a start point with a
-    non-finite cost ends the run (``FAILED``).
+    ``NEED_NORMAL`` answered (the pump wrote ``st.h``, ``st.g`` at ``st.x``; ``cost``, ``rss``
+    unused): set the scaling, propose a step. ``NEED_COST`` answered with the penalised
+    ``cost`` and the ``rss`` at ``st.trial``: accept it (returns ``True``) or reject it and
+    propose a more damped step. The first cost (the start point) is always accepted when
+    finite; a start point with a non-finite cost ends the run (``FAILED``).
     """
     f, i = st.f, st.i
     n = st.x.shape[0]
+    if i[STATUS] == NEED_NORMAL:
+        dmax = 0.0
+        for r in range(n):
+            if st.h[r, r] > dmax:
+                dmax = st.h[r, r]
+        floor = 1e-12 * max(dmax, 1e-300)
+        for r in range(n):
+            v = st.h[r, r]
+            st.diag[r] = v if v > floor else floor
+        if not np.isfinite(dmax):
+            i[STATUS] = STALLED
+        else:
+            _propose(st)
+        return False
     if i[STARTED] == 0:
         i[STARTED] = 1
         if not np.isfinite(cost):
@@ -284,21 +296,36 @@ def lm_take_cost(st, cost, rss):
     return False
 
 
+@njit(**_INLINE)
+def lm_take_normal(st):
+    """The pump has written ``st.h`` and ``st.g`` at ``st.x``: set the scaling, propose a step."""
+    lm_next(st, 0.0, 0.0)
+
+
+@njit(**_INLINE)
+def lm_take_cost(st, cost, rss):
+    """The pump has evaluated ``st.trial``: accept (``True``) or reject it."""
+    return lm_next(st, cost, rss)
+
+
 # --------------------------------------------------------------------------------------------
 # the normal equations with the order penalty
 # --------------------------------------------------------------------------------------------
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
 def penalised_cost(rss, ressum, n_res, tl, alpha):
     """``sum (S_i + alpha Tail)^2`` from ``rss = sum S_i^2`` and ``ressum = sum S_i``."""
     return rss + 2.0 * alpha * tl * ressum + n_res * (alpha * tl) ** 2
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def normal_equations(jtj, jtr, colsum, ressum, rss, n_res, dmat, tl, tgrad, alpha, h, g):
+@njit(**_OPTS)
+def normal_equations(st, jtj, jtr, colsum, ressum, rss, n_res, dmat, tl, tgrad, alpha):
     """The penalised Gauss-Newton system in the LM variables; returns the penalised cost.
 
     Parameters
     ----------
+    st : LMState
+        Receives ``st.h`` (``D^T J^T J D`` plus the penalty terms, module docstring) and
+        ``st.g`` (the gradient); ``st.jd``, ``st.cs``, ``st.tv`` are scratch.
     jtj : ndarray, shape (nv, nv)
         ``J^T J`` of the residuals ``S`` with respect to the model unknowns, whose first
         ``nk = dmat.shape[0]`` are knots (any number, also 0), the rest linear unknowns.
@@ -315,16 +342,12 @@ def normal_equations(jtj, jtr, colsum, ressum, rss, n_res, dmat, tl, tgrad, alph
         ``d Tail / d variables`` (already in the LM variables).
     alpha : float
         Penalty weight (0: no penalty).
-    h : ndarray, shape (nv, nv)
-        Output: ``D^T J^T J D`` plus the penalty terms (module docstring).
-    g : ndarray, shape (nv,)
-        Output: the gradient.
     """
+    h, g, jd, cs, tv = st.h, st.g, st.jd, st.cs, st.tv
     nv = jtr.shape[0]
     nk = dmat.shape[0]
     # chain rule on the knot block: column a < nk of J becomes sum_j J_j dmat[j, a]
-    jd = np.empty((nv, nk))  # (J^T J)[:, :nk] dmat
-    for a in range(nv):
+    for a in range(nv):  # jd = (J^T J)[:, :nk] dmat
         for b in range(nk):
             s = 0.0
             for c in range(nk):
@@ -341,9 +364,8 @@ def normal_equations(jtj, jtr, colsum, ressum, rss, n_res, dmat, tl, tgrad, alph
                 h[a, b] = jd[a, b]
             else:
                 h[a, b] = jtj[a, b]
-    cs = np.empty(nv)  # J^T 1 in the variables
-    tv = np.zeros(nv)  # grad Tail in the variables (zero beyond the knots)
-    for a in range(nv):
+    for a in range(nv):  # cs = J^T 1 and tv = grad Tail in the variables (0 beyond the knots)
+        tv[a] = 0.0
         if a < nk:
             sg = 0.0
             sc = 0.0
@@ -370,7 +392,7 @@ def normal_equations(jtj, jtr, colsum, ressum, rss, n_res, dmat, tl, tgrad, alph
 # --------------------------------------------------------------------------------------------
 # knot variables: the order penalty and Jupp's log gaps
 # --------------------------------------------------------------------------------------------
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
 def tail(raw, eps, grad):
     """``Tail`` (eq. 18) of the interior knots ``raw`` with the ends 0, 1; gradient into ``grad``.
 
@@ -394,11 +416,17 @@ def tail(raw, eps, grad):
     return total
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+#: Jupp's gaps never fall below this fraction of the domain (knots stay strictly inside)
+GAP_MIN = 1e-12
+
+
+@njit(**_OPTS)
 def jupp_to_knots(z, out, gaps):
     """Interior knots in (0, 1) into ``out`` from Jupp's log gaps ``z_j = log(g_j / g_{j-1})``.
 
-    ``gaps`` ``(n + 1,)`` receives the normalised gaps (for :func:`jupp_chain`).
+    ``gaps`` ``(n + 1,)`` receives the normalised gaps (for :func:`jupp_chain`). Gaps that
+    would fall below :data:`GAP_MIN` (exp underflow for large ``|z|``) are raised to it, so
+    the knots increase strictly and stay inside (0, 1); non-finite ``z`` give NaN knots.
     """
     k = z.shape[0]
     gaps[0] = 0.0
@@ -410,15 +438,34 @@ def jupp_to_knots(z, out, gaps):
     for j in range(k + 1):
         gaps[j] = np.exp(gaps[j] - top)
         total += gaps[j]
-    acc = 0.0
+    small = 0
+    rest = 0.0
     for j in range(k + 1):
         gaps[j] /= total
+        if gaps[j] < GAP_MIN:
+            small += 1
+        else:
+            rest += gaps[j]
+    if small > 0:  # rare: only far outside the region any penalty allows
+        scale = (1.0 - small * GAP_MIN) / rest
+        for j in range(k + 1):
+            gaps[j] = GAP_MIN if gaps[j] < GAP_MIN else gaps[j] * scale
+    acc = 0.0
     for j in range(k):
         acc += gaps[j]
         out[j] = acc
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
+def finite(a):
+    """Whether every entry of the 1-d array ``a`` is finite."""
+    for v in a:
+        if not np.isfinite(v):
+            return False
+    return True
+
+
+@njit(**_OPTS)
 def jupp_chain(gaps, tgrad_knots, dmat, tgrad_vars):
     """``d theta / d z`` into ``dmat`` ``(n, n)`` and ``d Tail / d z`` into ``tgrad_vars``.
 
@@ -441,7 +488,7 @@ def jupp_chain(gaps, tgrad_knots, dmat, tgrad_vars):
         tgrad_vars[ll] = s
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
 def raw_knots(x, out):
     """The paper's raw variables as basis knots: ``x`` clipped to [0, 1] and sorted into ``out``.
 
@@ -459,7 +506,7 @@ def raw_knots(x, out):
         out[r + 1] = v
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
 def raw_chain(x, dmat):
     """``d sorted(clip(x)) / d x``: a permutation, zero where ``x`` is clipped (ties: by index)."""
     k = x.shape[0]

@@ -492,14 +492,14 @@ class FitRun(Iterator[FitState]):
         state = FitState(self._iteration, rss, data.knots_units(rec.theta), rec.n_solves,
                          rec.start, best_rss, count.n_knots, rec.n_points, int(self._cnt[1]),
                          build)
+        if not rss < (group.rss if group is not None else np.inf):
+            return state
         if full:
-            fk = state.free_knots
-            admissible = fk.size == 0 or (
-                bool(np.all(np.diff(fk) > 0)) and fk[0] > data.a
-                and fk[-1] < data.a + data.width)
-            if admissible and np.isfinite(rss) and (count.best is None or rss < count.best.rss):
+            fk = state.free_knots  # the fit's knots increase strictly inside the domain
+            if fk.size == 0 or (bool(np.all(fk[1:] > fk[:-1])) and fk[0] > data.a
+                                and fk[-1] < data.a + data.width):
                 count.best = state
-        elif np.isfinite(rss) and (count.best_coarse is None or rss < count.best_coarse.rss):
+        else:
             count.best_coarse = state
         return state
 
