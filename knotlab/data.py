@@ -10,6 +10,8 @@ from typing import Any
 
 import numpy as np
 
+from . import _checks
+
 __all__ = ["read_csv", "titanium", "w_form"]
 
 
@@ -41,18 +43,23 @@ def w_form(n: int = 75, noise: float = 0.1, rng: Any = None) -> tuple[np.ndarray
     n : int
         Number of samples, ``>= 2``; parameters ``u = linspace(0, 1, n)``.
     noise : float
-        Noise amplitude, ``>= 0``.
+        Noise amplitude, finite and ``>= 0``.
     rng : numpy.random.Generator, int or None
 
     Returns
     -------
     t : ndarray, shape (n,)
     points : ndarray, shape (n, 2)
+
+    Raises
+    ------
+    TypeError
+        ``n`` not an integer, ``noise`` not a number.
+    ValueError
+        ``n < 2``, ``noise`` negative or not finite.
     """
-    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 2:
-        raise ValueError(f"n must be an integer >= 2, got {n!r}")
-    if not (isinstance(noise, int | float | np.floating) and math.isfinite(noise) and noise >= 0):
-        raise ValueError(f"noise must be a finite number >= 0, got {noise!r}")
+    n = _checks.integer("n", n, low=2)
+    noise = _checks.number("noise", noise, low=0.0)
     gen = np.random.default_rng(rng)
     t = np.linspace(0.0, 1.0, int(n))
     x = 4.0 * t - 2.0

@@ -33,14 +33,17 @@ def test_w_form_shape_noise_and_seed():
     assert w_form(n=10, noise=0.5, rng=1)[1].shape == (10, 2)
 
 
-@pytest.mark.parametrize(("kwargs", "match"), [
-    ({"n": 1}, "n must be an integer >= 2"),
-    ({"n": 5.0}, "n must be an integer >= 2"),
-    ({"noise": -0.1}, "noise must be a finite number >= 0"),
-    ({"noise": float("nan")}, "noise must be a finite number >= 0"),
+@pytest.mark.parametrize(("kwargs", "exc", "match"), [
+    ({"n": 1}, ValueError, "n must be >= 2, got 1"),
+    ({"n": 5.0}, TypeError, "n must be an integer, got 5.0"),
+    ({"n": True}, TypeError, "n must be an integer, got True"),
+    ({"noise": -0.1}, ValueError, "noise must be >= 0, got -0.1"),
+    ({"noise": float("nan")}, ValueError, "noise must be a number, got nan"),
+    ({"noise": float("inf")}, ValueError, "noise must be finite, got inf"),
+    ({"noise": "0.1"}, TypeError, "noise must be a number, got '0.1'"),
 ])
-def test_w_form_bad_input(kwargs, match):
-    with pytest.raises(ValueError, match=match):
+def test_w_form_bad_input(kwargs, exc, match):
+    with pytest.raises(exc, match=match):
         w_form(**kwargs)
 
 

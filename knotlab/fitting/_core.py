@@ -391,13 +391,13 @@ class KnotProblem:
         ws = _workspace(d, equi, self.n_knots, self.degree, self.rational, self.cnt)
         rec = _records(self.n_knots, self.n_coef, records)
         st = L.lm_state(x0, ftol=ftol, max_iter=max_iter)
-        jupp = self.mode == "jupp"
+        raw = None if self.mode == "jupp" else True
         z, p, alpha, eps, lam0 = self.z, self.degree, self.alpha, self.eps, self.lam0
 
         w = weights(p, d.dim, self.n_knots, self.rational)
 
         def pump(state: L.LMState, budget: int) -> None:
-            FK.run_knots(state, ws, rec, d.u, d.y, z, p, jupp, alpha, eps, lam0, WTOL, FD_STEP,
+            FK.run_knots(state, ws, rec, d.u, d.y, z, p, raw, alpha, eps, lam0, WTOL, FD_STEP,
                          max_solves, w.solve, w.jacobian, budget)
 
         return LMRun(pump, st, rec)

@@ -674,12 +674,13 @@ def _record(rec, theta, coef, rss, cnt):
 
 
 @njit(**_OPTS)
-def run_knots(st, ws, rec, u, y_data, z_data, degree, jupp, alpha, eps, lam0, wtol, h,
+def run_knots(st, ws, rec, u, y_data, z_data, degree, raw, alpha, eps, lam0, wtol, h,
               max_solves, w_cost, w_normal, budget):
     """Levenberg-Marquardt over the interior knots (variable projection) for ``budget`` work.
 
-    The variables are Jupp's log gaps (``jupp``) or the paper's raw knots (sorted and clipped
-    for the basis while ``Tail`` sees them as they are); residuals ``S + alpha Tail`` (eq. 17)
+    The variables are Jupp's log gaps (``raw=None``) or the paper's raw knots (``raw=True``;
+    sorted and clipped for the basis while ``Tail`` sees them as they are; pruned at compile
+    time like ``z``); residuals ``S + alpha Tail`` (eq. 17)
     of the coefficients that :func:`solve_knots` solves for. Stops when the run ends, after
     ``max_solves`` linear solves in all (``BUDGET``), when ``rec`` is full, or once ``budget``
     work units were spent in this call (then a later call resumes exactly); a cost evaluation
@@ -699,7 +700,7 @@ def run_knots(st, ws, rec, u, y_data, z_data, degree, jupp, alpha, eps, lam0, wt
             break
         if status == L.NEED_COST:
             x = st.trial
-            if jupp:
+            if raw is None:
                 L.jupp_to_knots(x, ws.theta, ws.gaps)
             else:
                 L.raw_knots(x, ws.theta)
@@ -722,7 +723,7 @@ def run_knots(st, ws, rec, u, y_data, z_data, degree, jupp, alpha, eps, lam0, wt
                     for c in range(dim):
                         rss += ws.res[i, c] ** 2
                         ssum += ws.res[i, c]
-                tl = L.tail(ws.theta if jupp else x, eps, ws.tgrad)
+                tl = L.tail(ws.theta if raw is None else x, eps, ws.tgrad)
                 cost = L.penalised_cost(rss, ssum, n_res, tl, alpha)
             if L.lm_next(st, cost, rss):
                 x_sc[LAM], x_sc[TL], x_sc[SSUM] = lam, tl, ssum
@@ -734,7 +735,7 @@ def run_knots(st, ws, rec, u, y_data, z_data, degree, jupp, alpha, eps, lam0, wt
             cnt[SOLVES] += nj
             cnt[WORK] += w_normal * m
             spent += w_normal * m
-            if jupp:
+            if raw is None:
                 L.jupp_chain(ws.gaps, ws.tgrad, ws.dmat, ws.tgrad_vars)
             else:
                 L.raw_chain(st.x, ws.dmat)
