@@ -338,7 +338,8 @@ def test_knot_jacobian_matches_central_differences(rational):
         e[j] = 1e-6
         jac[:, j] = (resid(theta + e) - resid(theta - e)) / 2e-6
     lam = FK.solve_knots(kn, 3, d.u, d.y, prob.z, prob.lam0, 0.0, spans, vals, coef, res, sc)
-    FK.knot_jacobian(kn, 3, d.u, d.y, prob.z, lam, 1e-7, spans, vals, coef, res, sc, jc)
+    assert FK.knot_jacobian(kn, 3, d.u, d.y, prob.z, lam, 1e-7, spans, vals, coef, res, sc, jc,
+                            1, 1, 10**9)[0]
     jtj, jtr, colsum = jc.jtj, jc.jtr, jc.colsum
     np.testing.assert_allclose(jtj, jac.T @ jac, rtol=2e-4, atol=1e-6 * np.abs(jtj).max())
     np.testing.assert_allclose(jtr, jac.T @ res.ravel(), rtol=2e-3,

@@ -151,14 +151,16 @@ def test_chunks_never_change_the_computation(monkeypatch, name, options):
 
 
 def test_states_come_after_bounded_work_on_large_data():
-    # issue 11 item 5: a state at least every CHUNK_WORK work units plus one LM step, whatever
-    # the data size (the work of a step is linear in the points; a unit is about 1 ns)
+    # issue 11 item 5: the next state comes after at most CHUNK_WORK work units (about 0.1 s)
+    # plus one uninterruptible step (a cost evaluation, one Jacobian column, a joint normal
+    # matrix) and a few fixed-knot solves, whatever the data size
     t, p = _smooth(100_000, seed=3)
     n_knots, degree = 10, 3
     for rational in (False, True):
         run = kl.fit_states(t, p, n_knots=n_knots, rational=rational, rng=0, n_starts=1)
         work = [s.work for s in run]
-        step = max(C.weights(degree, 1, n_knots, rational)) * t.size
+        w = C.weights(degree, 1, n_knots, rational, n_free=n_knots)
+        bound = C.CHUNK_WORK + (max(w) + 3 * w.solve) * t.size
         gaps = np.diff(np.r_[0, work])
-        assert gaps.max() <= C.CHUNK_WORK + step, (rational, gaps.max())
+        assert gaps.max() <= bound, (rational, gaps.max(), bound)
         assert work[-1] > 2 * C.CHUNK_WORK  # the bound is not trivially met

@@ -4,8 +4,8 @@ chunks of bounded work, the fixed-knot fit, the polish and the joint refinement 
 Private. Inside, parameters are mapped to the unit interval (the paper's domain, Remark 1) and
 the points to zero mean and unit RMS; ``alpha`` and ``eps`` act in these units.
 
-Every iterative piece is a generator that yields :data:`PROGRESS` after each chunk of at most
-about :data:`CHUNK_WORK` work units (one unit: one data point visited by one linear solve), so a
+Every iterative piece is a generator that yields :data:`PROGRESS` whenever :data:`CHUNK_WORK`
+work units (about a nanosecond each) were done since the search last yielded a state, so a
 caller can stop between two chunks, and returns its result (``y = yield from ...``). The chunks
 never change the computation: a run resumes exactly where it stopped.
 """
@@ -202,7 +202,8 @@ class Weights(NamedTuple):
 
     solve: int  # one fixed-knot solve (B-spline, or Elsässer's for a NURBS)
     solve_bspline: int
-    jacobian: int  # the knot Jacobian of the variable-projection problem
+    jac_window: int  # the knot Jacobian: per point of a column's support window ...
+    jac_point: int  # ... and per point and column of the accumulation
     joint_cost: int  # a NURBS's true residual (polish, joint refinement)
     joint_normal: int
 
@@ -214,10 +215,9 @@ def weights(degree: int, dim: int, n_knots: int, rational: bool, n_free: int = 0
     bspline = 3 * p1 * (p1 + dim)
     nurbs = 2 * p1 * (p1 + 1) * q * q
     solve = nurbs if rational else bspline
-    jac = n_knots * 20 * p1 * (q if rational else dim) + solve * (p1 + 1) // 2
     e = p1 + min(n_free, p1 + 1)  # Jacobian entries of a point in the joint problem
-    return Weights(solve, bspline, jac, (p1 * p1 if n_free else 0) + 5 * p1 * q,
-                   5 * e * e * dim + 2 * n_free)
+    return Weights(solve, bspline, solve, 20 * p1 * (q if rational else dim),
+                   (p1 * p1 if n_free else 0) + 5 * p1 * q, 5 * e * e * dim + 2 * n_free)
 
 
 class Step(NamedTuple):
@@ -241,13 +241,15 @@ class LMRun:
         most ``budget`` work units (a closure over the problem's arrays).
     state : LMState
         From :func:`._lm.lm_state`.
-    records : Records or None
-        The pump's record buffer (``None``: the run records nothing, e.g. the polish).
+    records : Records
+        The pump's record buffer.
+    cnt : ndarray
+        The search's running count (:func:`counter`) that the pump advances.
     """
 
     def __init__(self, pump: Callable[[L.LMState, int], None], state: L.LMState,
-                 records: FK.Records | None = None):
-        self._pump, self.state, self._rec = pump, state, records
+                 records: FK.Records, cnt: np.ndarray):
+        self._pump, self.state, self._rec, self._cnt = pump, state, records, cnt
 
     @property
     def done(self) -> bool:
@@ -255,35 +257,48 @@ class LMRun:
         return int(self.state.i[L.STATUS]) not in (L.NEED_COST, L.NEED_NORMAL)
 
     @property
-    def failed(self) -> bool:
-        """Whether the start point had no finite cost."""
-        return int(self.state.i[L.STATUS]) == L.FAILED
-
-    @property
     def cost(self) -> float:
         """Cost of the current iterate."""
         return float(self.state.f[L.COST])
 
-    def advance(self, budget: int | None = None) -> list[Step]:
-        """Run for ``budget`` work units (default :data:`CHUNK_WORK`) and at most one step
-        more; the iterates accepted meanwhile."""
+    def advance(self) -> list[Step]:
+        """Run for the work left until the next state is due (:func:`budget`) and at most one
+        step more; the iterates accepted meanwhile."""
         rec = self._rec
-        if rec is not None:
-            rec.n[0] = 0
-        self._pump(self.state, CHUNK_WORK if budget is None else budget)
-        if rec is None:
-            return []
+        rec.n[0] = 0
+        self._pump(self.state, budget(self._cnt))
         n = int(rec.n[0])
         return [Step(rec.theta[r].copy(), rec.coef[r].copy(), float(rec.rss[r]),
                      int(rec.solves[r]), int(rec.work[r])) for r in range(n)]
 
-    def steps(self, budget: int | None = None) -> Generator[Step | None, None, None]:
-        """Every accepted iterate, and :data:`PROGRESS` after a chunk that accepted none."""
+    def steps(self) -> Generator[Step | None, None, None]:
+        """Every accepted iterate, and :data:`PROGRESS` whenever a state is due (:func:`due`)."""
         while not self.done:
-            got = self.advance(budget)
-            if not got and not self.done:
+            got = self.advance()
+            if not got and due(self._cnt):
                 yield PROGRESS
             yield from got
+
+
+def counter(n_solves: int = 0, work: int = 0) -> np.ndarray:
+    """A running count ``[linear solves, work, work when the last state was yielded]`` shared
+    by the runs of one search."""
+    return np.array([n_solves, work, work], dtype=np.int64)
+
+
+def budget(cnt: np.ndarray) -> int:
+    """Work left before the next state is due: :data:`CHUNK_WORK` after the last one."""
+    return max(1, int(CHUNK_WORK - (cnt[1] - cnt[2])))
+
+
+def due(cnt: np.ndarray) -> bool:
+    """Whether :data:`CHUNK_WORK` work units were done since the last state was yielded."""
+    return bool(cnt[1] - cnt[2] >= CHUNK_WORK)
+
+
+def mark(cnt: np.ndarray) -> None:
+    """Note that a state is yielded now."""
+    cnt[2] = cnt[1]
 
 
 def _workspace(data: Data, kn: np.ndarray, n_free: int, degree: int, rational: bool,
@@ -307,11 +322,6 @@ def _workspace(data: Data, kn: np.ndarray, n_free: int, degree: int, rational: b
 def _records(n_knots: int, n_coef: int, size: int) -> FK.Records:
     return FK.Records(np.zeros((size, n_knots)), np.zeros((size, n_coef)), np.zeros(size),
                       np.zeros(size, np.int64), np.zeros(size, np.int64), np.zeros(1, np.int64))
-
-
-def counter(n_solves: int = 0, work: int = 0) -> np.ndarray:
-    """A running count ``[linear solves, work]`` shared by the runs of one search."""
-    return np.array([n_solves, work], dtype=np.int64)
 
 
 # --------------------------------------------------------------------------------------------
@@ -398,9 +408,9 @@ class KnotProblem:
 
         def pump(state: L.LMState, budget: int) -> None:
             FK.run_knots(state, ws, rec, d.u, d.y, z, p, raw, alpha, eps, lam0, WTOL, FD_STEP,
-                         max_solves, w.solve, w.jacobian, budget)
+                         max_solves, w.solve, w.jac_window, w.jac_point, budget)
 
-        return LMRun(pump, st, rec)
+        return LMRun(pump, st, rec, self.cnt)
 
 
 # --------------------------------------------------------------------------------------------
@@ -462,10 +472,10 @@ def polish(data: Data, kn: np.ndarray, degree: int, y0: np.ndarray, spans: np.nd
         FK.run_joint(state, ws, rec, u, y, degree, 0.0, 0.0, FD_STEP, LOG_WMAX, wt.joint_cost,
                      wt.joint_normal, budget)
 
-    run = LMRun(pump, st, rec)
+    run = LMRun(pump, st, rec, cnt)
     while not run.done:
         run.advance()
-        if not run.done:
+        if due(cnt):
             yield PROGRESS
     v = st.x
     pts = v[: n * dim].reshape(n, dim)
@@ -486,12 +496,12 @@ def fixed(data: Data, theta: np.ndarray, degree: int, rational: bool, cnt: np.nd
     kn = data.full_knots(theta, degree)
     w = weights(degree, data.dim, theta.shape[0], rational)
     yb, rb, spans, vals = solve_fixed(data, kn, degree, False)
-    cnt += (1, w.solve_bspline * data.m)
+    cnt[:2] += (1, w.solve_bspline * data.m)
     if not rational:
         return yb, rb
     hb = homogeneous(yb, data.dim)
     try:
-        cnt += (1, 2 * w.solve * data.m)  # lambda0, then the solve
+        cnt[:2] += (1, 2 * w.solve * data.m)  # lambda0, then the solve
         ye, re, _, _ = solve_fixed(data, kn, degree, True)
     except ValueError:
         ye, re = hb, rb
@@ -542,4 +552,4 @@ def joint_refine(data: Data, theta: np.ndarray, y0: np.ndarray, degree: int, alp
         FK.run_joint(state, ws, rec, u, y, degree, alpha, eps, FD_STEP, LOG_WMAX, w.joint_cost,
                      w.joint_normal, budget)
 
-    yield from LMRun(pump, st, rec).steps()
+    yield from LMRun(pump, st, rec, cnt).steps()

@@ -317,7 +317,8 @@ class JacobianScratch(NamedTuple):
     """Buffers of :func:`knot_jacobian` for ``K`` interior knots: the updated system ``a2``,
     ``b2``, ``r2``, the columns' coefficients ``ys`` ``(K, n_basis*q)``, ``ok``, ``lo``, ``hi``
     (int), moved knot vectors ``kts``, ``step``, ``yk``, the outputs ``jtj`` ``(K, K)``,
-    ``jtr``, ``colsum`` ``(K,)`` and a row buffer ``row`` ``(K, dim)``."""
+    ``jtr``, ``colsum`` ``(K,)``, a row buffer ``row`` ``(K, dim)`` and the progress ``prog``
+    (next column, next point) of a Jacobian computed over several calls."""
 
     a2: np.ndarray
     b2: np.ndarray
@@ -333,6 +334,7 @@ class JacobianScratch(NamedTuple):
     jtr: np.ndarray
     colsum: np.ndarray
     row: np.ndarray
+    prog: np.ndarray
 
 
 def jacobian_scratch(n_knots: int, degree: int, dim: int, rational: bool) -> JacobianScratch:
@@ -345,11 +347,12 @@ def jacobian_scratch(n_knots: int, degree: int, dim: int, rational: bool) -> Jac
         np.zeros((nq, bw1)), np.zeros((nq, bw1) if rational else (1, 1)), np.zeros(nq),
         np.zeros((k, nq)), np.zeros(k, np.int64), np.zeros(k, np.int64), np.zeros(k, np.int64),
         np.zeros((k, n_basis + degree + 1)), np.zeros(k), np.zeros(nq), np.zeros((k, k)),
-        np.zeros(k), np.zeros(k), np.zeros((k, dim)))
+        np.zeros(k), np.zeros(k), np.zeros((k, dim)), np.zeros(2, np.int64))
 
 
 @njit(**_OPTS)
-def knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res, sc, jc):
+def knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res, sc, jc,
+                  w_window, w_point, budget):
     """Forward-difference Jacobian products of the residuals w.r.t. the interior knots.
 
     Each interior knot moves by ``h`` (sign chosen so the knots stay ordered); only the points
@@ -358,7 +361,12 @@ def knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res,
     branch); then one pass over the points accumulates ``JtJ (K, K)``, ``Jtr (K,)`` and the
     column sums ``sum_i J_i (K,)`` into ``jc`` (:class:`JacobianScratch`) without storing
     ``J``. ``spans, vals, y, res`` are the base state from :func:`solve_knots` (whose scratch
-    ``sc`` is reused). Returns the number of solves; a column whose solve failed is zero.
+    ``sc`` is reused).
+
+    Resumable: ``jc.prog`` holds the next column and the next point; the call stops once it has
+    spent ``budget`` work units (``w_window`` per point of a column's window, ``w_point`` per
+    point and column of the accumulation) and a later call continues. Returns
+    ``(done, n_solves, work)``; a column whose solve failed is zero.
     """
     p = degree
     n_basis = knots.shape[0] - p - 1
@@ -366,12 +374,21 @@ def knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res,
     m, dim = y_data.shape
     q = dim if z_data is None else dim + 1
     nq = n_basis * q
-    _assemble(spans, vals, p, y_data, z_data, q, sc.a_band, sc.b_band, sc.rhs)
     a2, b2, r2, ys, ok, lo, hi, kts, step, yk = (jc.a2, jc.b2, jc.r2, jc.ys, jc.ok, jc.lo,
                                                   jc.hi, jc.kts, jc.step, jc.yk)
+    jtj, jtr, colsum, row, buf, prog = jc.jtj, jc.jtr, jc.colsum, jc.row, sc.buf, jc.prog
     work, nv = sc.work, sc.nv
     n_solves = 0
-    for k in range(nk):
+    spent = 0
+    if prog[0] == 0 and prog[1] == 0:
+        _assemble(spans, vals, p, y_data, z_data, q, sc.a_band, sc.b_band, sc.rhs)
+        _fill(jtj, 0.0)
+        _fill(jtr, 0.0)
+        _fill(colsum, 0.0)
+        _fill(row, 0.0)
+    while prog[0] < nk and spent < budget:
+        k = prog[0]
+        prog[0] = k + 1
         ok[k] = 0
         lo[k] = 0
         hi[k] = 0
@@ -396,16 +413,15 @@ def knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res,
             basis_funs(kn, p, s, u[i], nv, work)
             _add_point(a2, b2, r2, s, nv, p, y_data, z_data, i, q, 1.0)
         n_solves += 1
+        spent += w_window * (hi[k] - lo[k])
         if _solve(a2, b2, r2, q, z_data, lam, 0.0, yk, sc) >= 0:
             for r in range(nq):
                 ys[k, r] = yk[r]
             ok[k] = 1
-    jtj, jtr, colsum, row, buf = jc.jtj, jc.jtr, jc.colsum, jc.row, sc.buf
-    _fill(jtj, 0.0)
-    _fill(jtr, 0.0)
-    _fill(colsum, 0.0)
-    _fill(row, 0.0)
-    for i in range(m):
+    while prog[0] == nk and prog[1] < m and spent < budget:
+        i = prog[1]
+        prog[1] = i + 1
+        spent += w_point * nk
         for k in range(nk):
             if ok[k] == 0:
                 continue
@@ -426,10 +442,14 @@ def knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res,
                 colsum[a] += ra
                 for b in range(a + 1):
                     jtj[a, b] += ra * row[b, c]
+    if prog[0] < nk or prog[1] < m:
+        return False, n_solves, spent
     for a in range(nk):
         for b in range(a):
             jtj[b, a] = jtj[a, b]
-    return n_solves
+    prog[0] = 0
+    prog[1] = 0
+    return True, n_solves, spent
 
 
 # --------------------------------------------------------------------------------------------
@@ -675,7 +695,7 @@ def _record(rec, theta, coef, rss, cnt):
 
 @njit(**_OPTS)
 def run_knots(st, ws, rec, u, y_data, z_data, degree, raw, alpha, eps, lam0, wtol, h,
-              max_solves, w_cost, w_normal, budget):
+              max_solves, w_cost, w_window, w_point, budget):
     """Levenberg-Marquardt over the interior knots (variable projection) for ``budget`` work.
 
     The variables are Jupp's log gaps (``raw=None``) or the paper's raw knots (``raw=True``;
@@ -683,8 +703,9 @@ def run_knots(st, ws, rec, u, y_data, z_data, degree, raw, alpha, eps, lam0, wto
     time like ``z``); residuals ``S + alpha Tail`` (eq. 17)
     of the coefficients that :func:`solve_knots` solves for. Stops when the run ends, after
     ``max_solves`` linear solves in all (``BUDGET``), when ``rec`` is full, or once ``budget``
-    work units were spent in this call (then a later call resumes exactly); a cost evaluation
-    costs ``w_cost`` units per point, the normal equations ``w_normal``.
+    work units were spent in this call (then a later call resumes exactly, also in the middle
+    of a Jacobian); a cost evaluation costs ``w_cost`` units per point, the Jacobian as
+    :func:`knot_jacobian` counts it.
     """
     m, dim = y_data.shape
     p = degree
@@ -695,8 +716,8 @@ def run_knots(st, ws, rec, u, y_data, z_data, degree, raw, alpha, eps, lam0, wto
         status = st.i[L.STATUS]
         if status != L.NEED_COST and status != L.NEED_NORMAL:
             break
-        if cnt[SOLVES] >= max_solves:
-            st.i[L.STATUS] = L.BUDGET
+        if cnt[SOLVES] >= max_solves and ws.jac.prog[0] + ws.jac.prog[1] == 0:
+            st.i[L.STATUS] = L.BUDGET  # (never in the middle of a Jacobian)
             break
         if status == L.NEED_COST:
             x = st.trial
@@ -730,11 +751,14 @@ def run_knots(st, ws, rec, u, y_data, z_data, degree, raw, alpha, eps, lam0, wto
                 if _record(rec, ws.theta, ws.coef, rss, cnt):
                     break
         else:
-            nj = knot_jacobian(ws.kn, p, u, y_data, z_data, x_sc[LAM], h, ws.spans, ws.vals,
-                               ws.coef, ws.res, ws.solve, ws.jac)
+            done, nj, w = knot_jacobian(ws.kn, p, u, y_data, z_data, x_sc[LAM], h, ws.spans,
+                                        ws.vals, ws.coef, ws.res, ws.solve, ws.jac, w_window,
+                                        w_point, budget - spent)
             cnt[SOLVES] += nj
-            cnt[WORK] += w_normal * m
-            spent += w_normal * m
+            cnt[WORK] += w
+            spent += w
+            if not done:  # the rest of the Jacobian in the next call
+                break
             if raw is None:
                 L.jupp_chain(ws.gaps, ws.tgrad, ws.dmat, ws.tgrad_vars)
             else:

@@ -117,10 +117,12 @@ class _Search:
         self.n_starts, self.max_evaluations, self.cnt = n_starts, max_evaluations, cnt
 
     def progress(self, start: int) -> Record:
+        C.mark(self.cnt)
         return Record(start, None, None, np.nan, int(self.cnt[0]), int(self.cnt[1]),
                       self.data.m, True)
 
     def record(self, start: int, theta: np.ndarray, coef: np.ndarray, rss: float) -> Record:
+        C.mark(self.cnt)
         return Record(start, theta, coef, float(rss), int(self.cnt[0]), int(self.cnt[1]),
                       self.data.m)
 
@@ -136,6 +138,7 @@ class _Search:
                 last = s
                 continue
             last = s
+            C.mark(self.cnt)
             yield Record(start, s.theta, s.coef, s.rss, s.n_solves, s.work, self.data.m)
         return last
 
