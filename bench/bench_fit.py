@@ -1,7 +1,9 @@
 """Free-knot fit benchmarks: quality and speed against SciPy peers measured in the same run.
 
-Run: ``.venv/bin/python bench/bench_fit.py`` (add ``--quick`` to skip the 1e6-point case).
-Prints a README-ready Markdown table and the scaling figures; asserts nothing.
+Run: ``.venv/bin/python bench/bench_fit.py`` (add ``--quick`` to skip the 1e6-point case, and
+``--cold`` for the cold-start figures only). Prints README-ready Markdown tables, the scaling
+figures, the seconds between two states of a large fit (how soon a Stop takes effect) and the
+cold-start times of ``knotlab fit`` in fresh, empty ``NUMBA_CACHE_DIR``s; asserts nothing.
 
 Peers
 -----
@@ -15,8 +17,13 @@ Peers
 
 from __future__ import annotations
 
+import os
+import resource
+import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import generate_knots, make_lsq_spline
@@ -79,6 +86,77 @@ def smooth_data(m, rng):
     y = (np.sin(12 * t) * np.exp(-2 * t) + 10 * np.maximum(t - 0.6, 0) ** 2
          + rng.normal(0, 0.05, m))
     return t, y
+
+
+def _child_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def _run(args, cache) -> tuple[float, float, str]:
+    """(wall seconds, CPU seconds, stdout) of a fresh Python process with its own numba cache."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+    c0, t0 = _child_cpu(), time.perf_counter()
+    out = subprocess.run([sys.executable, *args], env=env, capture_output=True, text=True,
+                         check=True).stdout
+    return time.perf_counter() - t0, _child_cpu() - c0, out
+
+
+def cold_start(repeat=2):
+    """``knotlab fit titanium.csv --knots 5`` (NURBS, and ``--bspline``) in empty caches."""
+    print("\n## Cold start: `knotlab fit titanium.csv --knots 5`, empty NUMBA_CACHE_DIR\n")
+    with tempfile.TemporaryDirectory() as tmp:
+        csv = Path(tmp) / "titanium.csv"
+        x, y = kl.data.titanium()
+        np.savetxt(csv, np.column_stack([x, y]), delimiter=",", header="t,y", comments="")
+        print("| call | cold wall s | cold CPU s | warm wall s | warm CPU s | load |")
+        print("|---|---:|---:|---:|---:|---:|")
+        for label, extra in (("NURBS (default)", []), ("B-spline `--bspline`", ["--bspline"])):
+            best = None
+            for i in range(repeat):
+                cache = tempfile.mkdtemp(dir=tmp, prefix=f"cache{i}")
+                args = ["-m", "knotlab", "fit", str(csv), "--knots", "5", *extra]
+                cold = _run(args, cache)
+                warm = _run(args, cache)
+                if best is None or cold[1] < best[0][1]:
+                    best = (cold, warm)
+            (cw, cc, _), (ww, wc, _) = best
+            print(f"| {label} | {cw:.1f} | {cc:.1f} | {ww:.2f} | {wc:.2f} | "
+                  f"{os.getloadavg()[0]:.1f} |")
+        code = "\n".join([
+            "import time", "t = time.perf_counter()", "import knotlab as kl",
+            "x, y = kl.data.titanium()", "print('import', time.perf_counter() - t)",
+            "for r in (False, True):",
+            "    kl.fit(x, y, n_knots=5, rational=r, rng=0)",
+            "    print(r, time.perf_counter() - t)"])
+        cache = tempfile.mkdtemp(dir=tmp, prefix="first")
+        _run(["-c", code], cache)  # fill the cache
+        _, _, out = _run(["-c", code], cache)
+        stamps = dict(line.split() for line in out.splitlines())
+        t_imp, t_b, t_n = (float(stamps[k]) for k in ("import", "False", "True"))
+        print(f"\nwarm cache, fresh process: import {t_imp:.2f} s, first B-spline fit "
+              f"{t_b - t_imp:.2f} s, then the first NURBS fit {t_n - t_b:.2f} s")
+
+
+def stop_latency(m=100_000, repeat=2):
+    """Seconds between two states of a large fit (a Stop takes effect at the next one)."""
+    print(f"\n## Seconds between two states, {m:,} points, 10 knots (Stop latency)\n")
+    t, y = smooth_data(m, np.random.default_rng(0))
+    for rational in (False, True):
+        gaps, total = [], []
+        for _ in range(repeat):
+            run = kl.fit_states(t, y, n_knots=10, rational=rational, rng=0)
+            t0 = prev = time.perf_counter()
+            g = []
+            for _state in run:
+                now = time.perf_counter()
+                g.append(now - prev)
+                prev = now
+            gaps.append(max(g))
+            total.append(prev - t0)
+        kind = "NURBS" if rational else "B-spline"
+        print(f"{kind}: longest wait for a state {min(gaps):.3f} s (fit {min(total):.2f} s, "
+              f"{len(g)} states; load {os.getloadavg()[0]:.1f})")
 
 
 def main(quick=False):
@@ -159,4 +237,7 @@ def main(quick=False):
 
 
 if __name__ == "__main__":
-    main(quick="--quick" in sys.argv)
+    if "--cold" not in sys.argv:
+        main(quick="--quick" in sys.argv)
+        stop_latency()
+    cold_start()

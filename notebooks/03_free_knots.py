@@ -101,15 +101,22 @@ hv.Curve((gaps, wall), "gap theta[i+1] - theta[i]", "R(gap - eps)").opts(
 #
 # ## Levenberg-Marquardt, streamed
 #
-# `fit_states` yields one `FitState` per LM iterate (iteration, rss, knots, curve). The
-# paper's method (`strategy="equidistant"`) starts from equidistant knots:
+# `fit_states` returns the fit as a *run*: an iterator of `FitState` (iteration, rss,
+# free knots, curve), one per LM iterate. Its `result()` builds the `FitResult` from the
+# states consumed so far, and `fit` is exactly that run exhausted: the function, the stream
+# and the dashboard cannot disagree. The paper's method (`strategy="equidistant"`) starts
+# from equidistant knots:
 
 # %%
-states = list(fit_states(x, y, n_knots=5, strategy="equidistant", rng=0))
+run = fit_states(x, y, n_knots=5, strategy="equidistant", rng=0)
+states = list(run)
 path = pd.DataFrame({"iteration": [s.iteration for s in states],
                      "rss": [s.rss for s in states]})
-print(len(states), "iterates; final rss", states[-1].rss)
+print(len(states), "states; final rss", states[-1].rss)
 print("final knots:", np.round(states[-1].free_knots, 1))
+same = run.result().rss == fit(x, y, n_knots=5, strategy="equidistant", rng=0).rss
+print("the run's result is fit's result and its last state:", same
+      and states[-1].rss == run.result().rss)
 hv.Curve(path, "iteration", "rss").opts(logy=True, width=500, height=250,
                                          title="LM from equidistant knots")
 

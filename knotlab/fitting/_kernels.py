@@ -679,7 +679,7 @@ LAM, TL, SSUM = 0, 1, 2
 SOLVES, WORK = 0, 1
 
 
-@njit(**_OPTS)
+@njit(**_INLINE)
 def _record(rec, theta, coef, rss, cnt):
     r = rec.n[0]
     for j in range(theta.shape[0]):
@@ -770,7 +770,7 @@ def run_knots(st, ws, rec, u, y_data, z_data, degree, raw, alpha, eps, lam0, wto
             L.lm_next(st, 0.0, 0.0)
 
 
-@njit(**_OPTS)
+@njit(**_INLINE)
 def _centre_clip(v, start, log_wmax):
     """Centre ``v[start:]`` (log-weights) at zero mean and clip it to ``+-log_wmax``."""
     n = v.shape[0] - start

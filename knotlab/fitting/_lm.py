@@ -311,7 +311,7 @@ def lm_take_cost(st, cost, rss):
 # --------------------------------------------------------------------------------------------
 # the normal equations with the order penalty
 # --------------------------------------------------------------------------------------------
-@njit(**_OPTS)
+@njit(**_INLINE)
 def penalised_cost(rss, ressum, n_res, tl, alpha):
     """``sum (S_i + alpha Tail)^2`` from ``rss = sum S_i^2`` and ``ressum = sum S_i``."""
     return rss + 2.0 * alpha * tl * ressum + n_res * (alpha * tl) ** 2
@@ -392,7 +392,7 @@ def normal_equations(st, jtj, jtr, colsum, ressum, rss, n_res, dmat, tl, tgrad, 
 # --------------------------------------------------------------------------------------------
 # knot variables: the order penalty and Jupp's log gaps
 # --------------------------------------------------------------------------------------------
-@njit(**_OPTS)
+@njit(**_INLINE)
 def tail(raw, eps, grad):
     """``Tail`` (eq. 18) of the interior knots ``raw`` with the ends 0, 1; gradient into ``grad``.
 
@@ -456,7 +456,7 @@ def jupp_to_knots(z, out, gaps):
         out[j] = acc
 
 
-@njit(**_OPTS)
+@njit(**_INLINE)
 def finite(a):
     """Whether every entry of the 1-d array ``a`` is finite."""
     for v in a:
@@ -488,7 +488,7 @@ def jupp_chain(gaps, tgrad_knots, dmat, tgrad_vars):
         tgrad_vars[ll] = s
 
 
-@njit(**_OPTS)
+@njit(**_INLINE)
 def raw_knots(x, out):
     """The paper's raw variables as basis knots: ``x`` clipped to [0, 1] and sorted into ``out``.
 
@@ -506,7 +506,7 @@ def raw_knots(x, out):
         out[r + 1] = v
 
 
-@njit(**_OPTS)
+@njit(**_INLINE)
 def raw_chain(x, dmat):
     """``d sorted(clip(x)) / d x``: a permutation, zero where ``x`` is clipped (ties: by index)."""
     k = x.shape[0]
