@@ -431,8 +431,10 @@ def solve_fixed(data: Data, kn: np.ndarray, degree: int, rational: bool, lam0: f
     y = np.empty(n * (data.dim + (1 if rational else 0)))
     if rational and lam0 is None:
         lam0 = elsasser_lambda0(data, kn, degree)
-    lam = FK.solve_knots(kn, degree, data.u, data.y, data.z(rational), lam0 or 0.0, WTOL,
-                         spans, vals, y, res, FK.solve_scratch(n, degree, data.dim, rational))
+    sc = FK.solve_scratch(n, degree, data.dim, rational)
+    # the array form, as the knot search calls it (no second compiled entry point)
+    lam = FK._solve_knots(kn, degree, data.u, data.y, data.z(rational), lam0 or 0.0, WTOL,
+                          spans, vals, y, res, *sc[:-1])
     rss = float(np.sum(res**2)) if lam >= 0 else np.inf
     if not np.isfinite(rss):
         raise ValueError("the least-squares system is singular for these knots and parameters")

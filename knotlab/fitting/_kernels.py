@@ -203,14 +203,13 @@ def _assemble(spans, vals, degree, y_data, z_data, q, a_band, b_band, rhs):
 
 
 @njit(**_OPTS)
-def _solve(a_band, b_band, rhs, q, z_data, lam0, wtol, y, sc):
+def _solve(a_band, b_band, rhs, q, z_data, lam0, wtol, y, low, mat, r):
     """Coefficients ``y``; returns the ``lambda`` used (``0`` for a B-spline), ``-1`` failed.
 
     For a NURBS, ``lambda`` starts at ``lam0`` and grows tenfold until every weight exceeds
     ``wtol`` times the largest (as ``lambda -> inf`` the weights tend to the least-squares fit
-    of 1, which is exactly 1). ``sc``: :class:`SolveScratch` (its ``low``, ``mat``, ``rr``).
+    of 1, which is exactly 1). ``low``, ``mat``, ``r`` are scratch (:class:`SolveScratch`).
     """
-    low = sc.low
     if z_data is None:
         if band_chol(a_band, low):
             band_subst(low, rhs, y)
@@ -218,7 +217,6 @@ def _solve(a_band, b_band, rhs, q, z_data, lam0, wtol, y, sc):
         return -1.0
     lam = lam0
     n = rhs.shape[0] // q
-    mat, r = sc.mat, sc.rr
     for _ in range(40):
         for i in range(mat.shape[0]):
             r[i] = lam * rhs[i]
@@ -282,19 +280,26 @@ def solve_scratch(n_basis: int, degree: int, dim: int, rational: bool) -> SolveS
                         np.zeros((2, degree + 1)), np.zeros(degree + 1))
 
 
-@njit(**_OPTS)
+@njit(**_INLINE)
 def solve_knots(knots, degree, u, y_data, z_data, lam0, wtol, spans, vals, y, res, sc):
     """Basis, solve and residuals ``X(u_i) - M_i`` at one knot vector into ``spans, vals, y,
     res`` (``sc``: :class:`SolveScratch`). Returns the ``lambda`` of Elsässer's solve (``0`` for
     a B-spline), ``-1`` if it failed."""
+    return _solve_knots(knots, degree, u, y_data, z_data, lam0, wtol, spans, vals, y, res,
+                        sc.a_band, sc.b_band, sc.rhs, sc.low, sc.mat, sc.rr, sc.buf, sc.work)
+
+
+@njit(**_OPTS)
+def _solve_knots(knots, degree, u, y_data, z_data, lam0, wtol, spans, vals, y, res, a_band,
+                 b_band, rhs, low, mat, rr, buf, work):
+    """:func:`solve_knots` on the scratch arrays (compiled helpers take arrays, not records)."""
     p = degree
     m, dim = y_data.shape
     q = dim if z_data is None else dim + 1
-    basis_rows(knots, p, u, spans, vals, sc.work)
-    _assemble(spans, vals, p, y_data, z_data, q, sc.a_band, sc.b_band, sc.rhs)
-    lam = _solve(sc.a_band, sc.b_band, sc.rhs, q, z_data, lam0, wtol, y, sc)
+    basis_rows(knots, p, u, spans, vals, work)
+    _assemble(spans, vals, p, y_data, z_data, q, a_band, b_band, rhs)
+    lam = _solve(a_band, b_band, rhs, q, z_data, lam0, wtol, y, low, mat, rr)
     if lam >= 0:
-        buf = sc.buf
         for i in range(m):
             _point_value(spans[i], vals[i], p, y, q, z_data, buf)
             for c in range(dim):
@@ -350,7 +355,7 @@ def jacobian_scratch(n_knots: int, degree: int, dim: int, rational: bool) -> Jac
         np.zeros(k), np.zeros(k), np.zeros((k, dim)), np.zeros(2, np.int64))
 
 
-@njit(**_OPTS)
+@njit(**_INLINE)
 def knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res, sc, jc,
                   w_window, w_point, budget):
     """Forward-difference Jacobian products of the residuals w.r.t. the interior knots.
@@ -368,20 +373,28 @@ def knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res,
     point and column of the accumulation) and a later call continues. Returns
     ``(done, n_solves, work)``; a column whose solve failed is zero.
     """
+    return _knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res,
+                          sc.a_band, sc.b_band, sc.rhs, sc.low, sc.mat, sc.rr, sc.buf, sc.work,
+                          sc.nv, jc.a2, jc.b2, jc.r2, jc.ys, jc.ok, jc.lo, jc.hi, jc.kts,
+                          jc.step, jc.yk, jc.jtj, jc.jtr, jc.colsum, jc.row, jc.prog, w_window,
+                          w_point, budget)
+
+
+@njit(**_OPTS)
+def _knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res, a_band,
+                   b_band, rhs, low, mat, rr, buf, work, nv, a2, b2, r2, ys, ok, lo, hi, kts,
+                   step, yk, jtj, jtr, colsum, row, prog, w_window, w_point, budget):
+    """:func:`knot_jacobian` on the scratch arrays."""
     p = degree
     n_basis = knots.shape[0] - p - 1
     nk = n_basis - p - 1
     m, dim = y_data.shape
     q = dim if z_data is None else dim + 1
     nq = n_basis * q
-    a2, b2, r2, ys, ok, lo, hi, kts, step, yk = (jc.a2, jc.b2, jc.r2, jc.ys, jc.ok, jc.lo,
-                                                  jc.hi, jc.kts, jc.step, jc.yk)
-    jtj, jtr, colsum, row, buf, prog = jc.jtj, jc.jtr, jc.colsum, jc.row, sc.buf, jc.prog
-    work, nv = sc.work, sc.nv
     n_solves = 0
     spent = 0
     if prog[0] == 0 and prog[1] == 0:
-        _assemble(spans, vals, p, y_data, z_data, q, sc.a_band, sc.b_band, sc.rhs)
+        _assemble(spans, vals, p, y_data, z_data, q, a_band, b_band, rhs)
         _fill(jtj, 0.0)
         _fill(jtr, 0.0)
         _fill(colsum, 0.0)
@@ -404,9 +417,9 @@ def knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res,
         step[k] = hk
         lo[k] = _first_at_least(u, kn[j - p - 1])
         hi[k] = _first_above(u, kn[j + p + 1])
-        _copy(a2, sc.a_band)
-        _copy(b2, sc.b_band)
-        _copy(r2, sc.rhs)
+        _copy(a2, a_band)
+        _copy(b2, b_band)
+        _copy(r2, rhs)
         for i in range(lo[k], hi[k]):
             _add_point(a2, b2, r2, spans[i], vals[i], p, y_data, z_data, i, q, -1.0)
             s = find_span(kn, p, u[i])
@@ -414,7 +427,7 @@ def knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res,
             _add_point(a2, b2, r2, s, nv, p, y_data, z_data, i, q, 1.0)
         n_solves += 1
         spent += w_window * (hi[k] - lo[k])
-        if _solve(a2, b2, r2, q, z_data, lam, 0.0, yk, sc) >= 0:
+        if _solve(a2, b2, r2, q, z_data, lam, 0.0, yk, low, mat, rr) >= 0:
             for r in range(nq):
                 ys[k, r] = yk[r]
             ok[k] = 1
@@ -534,7 +547,7 @@ def joint_scratch(n_basis: int, n_free: int, degree: int, dim: int) -> JointScra
         np.zeros(ne, np.int64), np.zeros((ne, dim)), np.zeros(n_basis))
 
 
-@njit(**_OPTS)
+@njit(**_INLINE)
 def joint_normal(knots, degree, u, n_free, h, pts, logw, y_data, js):
     """Cost, ``JtJ``, ``Jtr``, column sums and residual sum of the true NURBS residuals.
 
@@ -545,13 +558,19 @@ def joint_normal(knots, degree, u, n_free, h, pts, logw, y_data, js):
     ``JtJ``, ``Jtr`` and the column sums go to ``js`` (:class:`JointScratch`). Returns
     ``(cost, ressum)``; ``cost`` is ``inf`` if a weight sum is not positive.
     """
+    return _joint_normal(knots, degree, u, n_free, h, pts, logw, y_data, js.jtj, js.jtr,
+                         js.colsum, js.lo, js.hi, js.step, js.kts, js.work, js.nb, js.nw, js.x,
+                         js.xk, js.cols, js.jv, js.w)
+
+
+@njit(**_OPTS)
+def _joint_normal(knots, degree, u, n_free, h, pts, logw, y_data, jtj, jtr, colsum, lo, hi,
+                  step, kts, work, nb, nw, x, xk, cols, jv, w):
+    """:func:`joint_normal` on the scratch arrays."""
     p = degree
     m, dim = y_data.shape
     n = pts.shape[0]
     nk = n_free
-    jtj, jtr, colsum, lo, hi, step, kts = js.jtj, js.jtr, js.colsum, js.lo, js.hi, js.step, \
-        js.kts
-    work, nb, nw, x, xk, cols, jv, w = js.work, js.nb, js.nw, js.x, js.xk, js.cols, js.jv, js.w
     _fill(jtj, 0.0)
     _fill(jtr, 0.0)
     _fill(colsum, 0.0)

@@ -173,11 +173,9 @@ def lm_state(x0: np.ndarray, *, ftol: float, max_iter: int, xtol: float = 1e-9,
 
 
 @njit(**_INLINE)
-def _propose(st):
+def _propose(x, trial, h, g, d, low, step, f, i):
     """Solve ``(H + mu D) dx = -g`` for the next trial point, raising ``mu`` until it works."""
-    h, g, d, low, step = st.h, st.g, st.diag, st.low, st.step
     n = g.shape[0]
-    f = st.f
     while f[NU] < _NU_MAX:
         mu = f[MU]
         ok = True
@@ -218,18 +216,18 @@ def _propose(st):
                     ok = False
             if ok:
                 for r in range(n):
-                    st.trial[r] = st.x[r] + step[r]
+                    trial[r] = x[r] + step[r]
                 f[PRED] = pred
-                st.i[STATUS] = NEED_COST
+                i[STATUS] = NEED_COST
                 return
         f[MU] = mu * f[NU]
         f[NU] *= 2.0
-    st.i[STATUS] = STALLED
+    i[STATUS] = STALLED
 
 
 @njit(**_OPTS)
-def lm_next(st, cost, rss):
-    """The pump has answered the engine's request: advance the state machine.
+def _lm_next(x, trial, h, g, diag, low, step, f, i, cost, rss):
+    """:func:`lm_next` on the state's arrays (compiled helpers take arrays, not records).
 
     ``NEED_NORMAL`` answered (the pump wrote ``st.h``, ``st.g`` at ``st.x``; ``cost``, ``rss``
     unused): set the scaling, propose a step. ``NEED_COST`` answered with the penalised
@@ -237,21 +235,20 @@ def lm_next(st, cost, rss):
     propose a more damped step. The first cost (the start point) is always accepted when
     finite; a start point with a non-finite cost ends the run (``FAILED``).
     """
-    f, i = st.f, st.i
-    n = st.x.shape[0]
+    n = x.shape[0]
     if i[STATUS] == NEED_NORMAL:
         dmax = 0.0
         for r in range(n):
-            if st.h[r, r] > dmax:
-                dmax = st.h[r, r]
+            if h[r, r] > dmax:
+                dmax = h[r, r]
         floor = 1e-12 * max(dmax, 1e-300)
         for r in range(n):
-            v = st.h[r, r]
-            st.diag[r] = v if v > floor else floor
+            v = h[r, r]
+            diag[r] = v if v > floor else floor
         if not np.isfinite(dmax):
             i[STATUS] = STALLED
         else:
-            _propose(st)
+            _propose(x, trial, h, g, diag, low, step, f, i)
         return False
     if i[STARTED] == 0:
         i[STARTED] = 1
@@ -259,7 +256,7 @@ def lm_next(st, cost, rss):
             i[STATUS] = FAILED
             return False
         for r in range(n):
-            st.x[r] = st.trial[r]
+            x[r] = trial[r]
         f[COST], f[RSS] = cost, rss
         i[STATUS] = NEED_NORMAL if i[MAX_ITERS] > 0 and rss > f[RSS_FLOOR] else CONVERGED
         return True
@@ -275,12 +272,12 @@ def lm_next(st, cost, rss):
         big = 0.0
         dx = 0.0
         for r in range(n):
-            big = max(big, abs(st.x[r]))
-            dx = max(dx, abs(st.trial[r] - st.x[r]))
+            big = max(big, abs(x[r]))
+            dx = max(dx, abs(trial[r] - x[r]))
         done = old - cost <= f[FTOL] * old or dx <= f[XTOL] * (1.0 + big) \
             or rss <= f[RSS_FLOOR]
         for r in range(n):
-            st.x[r] = st.trial[r]
+            x[r] = trial[r]
         f[COST], f[RSS] = cost, rss
         i[N_ITER] += 1
         if done:
@@ -292,8 +289,22 @@ def lm_next(st, cost, rss):
         return True
     f[MU] *= f[NU]
     f[NU] *= 2.0
-    _propose(st)
+    _propose(x, trial, h, g, diag, low, step, f, i)
     return False
+
+
+@njit(**_INLINE)
+def lm_next(st, cost, rss):
+    """The pump has answered the engine's request: advance the state machine.
+
+    ``NEED_NORMAL`` answered (the pump wrote ``st.h``, ``st.g`` at ``st.x``; ``cost``, ``rss``
+    unused): set the scaling, propose a step. ``NEED_COST`` answered with the penalised
+    ``cost`` and the ``rss`` at ``st.trial``: accept it (returns ``True``) or reject it and
+    propose a more damped step. The first cost (the start point) is always accepted when
+    finite; a start point with a non-finite cost ends the run (``FAILED``).
+    """
+    return _lm_next(st.x, st.trial, st.h, st.g, st.diag, st.low, st.step, st.f, st.i, cost,
+                    rss)
 
 
 @njit(**_INLINE)
@@ -308,16 +319,13 @@ def lm_take_cost(st, cost, rss):
     return lm_next(st, cost, rss)
 
 
-# --------------------------------------------------------------------------------------------
-# the normal equations with the order penalty
-# --------------------------------------------------------------------------------------------
 @njit(**_INLINE)
 def penalised_cost(rss, ressum, n_res, tl, alpha):
     """``sum (S_i + alpha Tail)^2`` from ``rss = sum S_i^2`` and ``ressum = sum S_i``."""
     return rss + 2.0 * alpha * tl * ressum + n_res * (alpha * tl) ** 2
 
 
-@njit(**_OPTS)
+@njit(**_INLINE)
 def normal_equations(st, jtj, jtr, colsum, ressum, rss, n_res, dmat, tl, tgrad, alpha):
     """The penalised Gauss-Newton system in the LM variables; returns the penalised cost.
 
@@ -343,7 +351,14 @@ def normal_equations(st, jtj, jtr, colsum, ressum, rss, n_res, dmat, tl, tgrad, 
     alpha : float
         Penalty weight (0: no penalty).
     """
-    h, g, jd, cs, tv = st.h, st.g, st.jd, st.cs, st.tv
+    return _normal_equations(st.h, st.g, st.jd, st.cs, st.tv, jtj, jtr, colsum, ressum, rss,
+                             n_res, dmat, tl, tgrad, alpha)
+
+
+@njit(**_OPTS)
+def _normal_equations(h, g, jd, cs, tv, jtj, jtr, colsum, ressum, rss, n_res, dmat, tl, tgrad,
+                      alpha):
+    """:func:`normal_equations` on the state's arrays."""
     nv = jtr.shape[0]
     nk = dmat.shape[0]
     # chain rule on the knot block: column a < nk of J becomes sum_j J_j dmat[j, a]
