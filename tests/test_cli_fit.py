@@ -84,7 +84,7 @@ def test_fit_auto_json_has_the_criterion(tmp_path, capsys):
     ("t,y\n0,1\n0.5,2\n1,3\n", ("--knots", "2"), "too few distinct parameters"),
     ("TITANIUM", ("--knots", "-1"), "n_knots must be >= 0, got -1"),
     ("TITANIUM", ("--knots", "five"), "--knots must be an integer or 'auto', got 'five'"),
-    ("TITANIUM", ("--knots", "2", "--eps", "0.9"), "eps must be < 0.5"),
+    ("TITANIUM", ("--knots", "2", "--eps", "0.9"), "eps must lie in [0, 0.5), got 0.9"),
 ])
 def test_fit_bad_input_exit_2_one_line(tmp_path, capsys, content, args, needle):
     if content == "TITANIUM":

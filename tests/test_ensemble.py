@@ -301,7 +301,7 @@ def test_knot_posterior(titanium_fit):
 
     x, y, res = titanium_fit
     post = sample_knot_posterior(res, x, y, n_steps=250, burn=100, rng=3)
-    n = res.knots.size
+    n = res.free_knots.size
     w = EnsembleSampler().walkers_for(n)
     assert post.samples.shape == (w * 150, n) and post.rss.shape == (w * 150,)
     assert post.n_evaluations == w * 251

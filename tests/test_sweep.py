@@ -258,7 +258,8 @@ def test_bad_input(kwargs, match):
         ({"n_knots": [3, 2.5]}, "fit", TypeError, "n_knots must be an integer"),
         ({"n_knots": ["many"]}, "fit", ValueError, "n_knots must be an integer"),
         ({"n_knots": 3, "degree": [3, 0]}, "fit", ValueError, "degree"),
-        ({"n_knots": 3, "eps": [1e-3, 0.9]}, "fit", ValueError, "eps must be < 0.5"),
+        ({"n_knots": 3, "eps": [1e-3, 0.9]}, "fit", ValueError,
+         r"eps must lie in \[0, 0.5\), got 0.9"),
     ],
 )
 def test_settings_are_checked_by_the_tasks_own_checks(grid, task, exc, match):

@@ -1,7 +1,15 @@
 """Free-knot fitting: least-squares NURBS and B-splines whose knots are unknowns.
 
-* :mod:`.curve` -- :func:`fit` / :func:`fit_states` / :func:`fixed_knot_fit` for curves;
-* :mod:`._core`, :mod:`._kernels` -- the variable-projection problem and its compiled loops;
+* :mod:`.curve` -- :func:`fit` / :func:`fit_states` (a :class:`~.curve.FitRun`) /
+  :func:`fixed_knot_fit` for curves;
+* :mod:`._search` -- the global free-knot search (multi-start, coarse to fine, the final
+  choice of a NURBS on its true residual);
+* :mod:`._core` -- checked data, Levenberg-Marquardt runs in chunks of bounded work, the
+  fixed-knot fit, the polish and the joint refinement;
+* :mod:`._lm` -- the one Levenberg-Marquardt engine and the one builder of the penalised
+  normal equations (compiled, reverse communication: any least-squares problem plugs in);
+* :mod:`._kernels` -- the curve's compiled solves, Jacobians and LM pumps;
+* :mod:`.fitpack` -- FITPACK's knots, the baseline of the benchmarks and the report;
 * :mod:`.params` -- parameters of an ordered point cloud (uniform, chord, centripetal);
 * :mod:`.posterior` -- the emcee posterior of a fit's knots.
 """

@@ -536,19 +536,20 @@ def joint_refine(data: Data, theta: np.ndarray, y0: np.ndarray, degree: int, alp
     of their mean. Yields a :class:`Step` for the start and for every accepted step (the cost
     never increases), :data:`PROGRESS` after a chunk without one.
     """
-    k, dim = theta.shape[0], data.dim
+    n_free, dim = theta.shape[0], data.dim
     c = y0.reshape(-1, dim + 1)
     n = c.shape[0]
     w = c[:, -1]
     s = np.log(w)
     v = np.concatenate([knots_to_jupp(theta), (c[:, :-1] / w[:, None]).ravel(), s - s.mean()])
     n_coef = n * (dim + 1)
-    ws = _workspace(data, data.full_knots(theta, degree), k, degree, True, cnt, joint=True)
-    rec = _records(k, n_coef, 16)
+    ws = _workspace(data, data.full_knots(theta, degree), n_free, degree, True, cnt,
+                    joint=True)
+    rec = _records(n_free, n_coef, 16)
     st = L.lm_state(v, ftol=ftol, max_iter=max_iter, xtol=0.0,
                     rss_floor=1e-28 * data.m * dim, mu0=1e-6, nielsen=False)
     u, y = data.u, data.y
-    w = weights(degree, dim, k, True, n_free=k)
+    w = weights(degree, dim, n_free, True, n_free=n_free)
 
     def pump(state: L.LMState, budget: int) -> None:
         FK.run_joint(state, ws, rec, u, y, degree, alpha, eps, FD_STEP, LOG_WMAX, w.joint_cost,

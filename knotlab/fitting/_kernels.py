@@ -347,12 +347,13 @@ def jacobian_scratch(n_knots: int, degree: int, dim: int, rational: bool) -> Jac
     q = dim + (1 if rational else 0)
     n_basis = n_knots + degree + 1
     nq, bw1 = n_basis * q, (degree + 1) * q
-    k = n_knots
+    nk = n_knots
     return JacobianScratch(
         np.zeros((nq, bw1)), np.zeros((nq, bw1) if rational else (1, 1)), np.zeros(nq),
-        np.zeros((k, nq)), np.zeros(k, np.int64), np.zeros(k, np.int64), np.zeros(k, np.int64),
-        np.zeros((k, n_basis + degree + 1)), np.zeros(k), np.zeros(nq), np.zeros((k, k)),
-        np.zeros(k), np.zeros(k), np.zeros((k, dim)), np.zeros(2, np.int64))
+        np.zeros((nk, nq)), np.zeros(nk, np.int64), np.zeros(nk, np.int64),
+        np.zeros(nk, np.int64), np.zeros((nk, n_basis + degree + 1)), np.zeros(nk),
+        np.zeros(nq), np.zeros((nk, nk)), np.zeros(nk), np.zeros(nk), np.zeros((nk, dim)),
+        np.zeros(2, np.int64))
 
 
 @njit(**_INLINE)
@@ -814,9 +815,9 @@ def run_joint(st, ws, rec, u, y_data, degree, alpha, eps, h, log_wmax, w_cost, w
     """
     m, dim = y_data.shape
     p = degree
-    k = ws.theta.shape[0]
+    nf = ws.theta.shape[0]  # free knots
     n = ws.kn.shape[0] - p - 1
-    w0 = k + n * dim
+    w0 = nf + n * dim
     n_res = m * dim
     x_sc, cnt, js = ws.sc, ws.cnt, ws.jac
     spent = 0
@@ -828,13 +829,13 @@ def run_joint(st, ws, rec, u, y_data, degree, alpha, eps, h, log_wmax, w_cost, w
                 _centre_clip(v, w0, log_wmax)
             rss, ssum, tl = np.inf, 0.0, 0.0
             if L.finite(v):
-                if k > 0:
-                    L.jupp_to_knots(v[:k], ws.theta, ws.gaps)
-                    for j in range(k):
+                if nf > 0:
+                    L.jupp_to_knots(v[:nf], ws.theta, ws.gaps)
+                    for j in range(nf):
                         ws.kn[p + 1 + j] = ws.theta[j]
                     basis_rows(ws.kn, p, u, ws.spans, ws.vals, js.work)
                     tl = L.tail(ws.theta, eps, ws.tgrad)
-                rss, ssum = _rational_cost(ws.spans, ws.vals, p, v[k:w0].reshape((n, dim)),
+                rss, ssum = _rational_cost(ws.spans, ws.vals, p, v[nf:w0].reshape((n, dim)),
                                            v[w0:], y_data, js.w, js.nw, js.x)
             cost = L.penalised_cost(rss, ssum, n_res, tl, alpha)
             cnt[SOLVES] += 1
@@ -849,18 +850,18 @@ def run_joint(st, ws, rec, u, y_data, degree, alpha, eps, h, log_wmax, w_cost, w
                 for a in range(n):
                     wa = np.exp(v[w0 + a] - mean)
                     for c in range(dim):
-                        ws.coef[a * (dim + 1) + c] = v[k + a * dim + c] * wa
+                        ws.coef[a * (dim + 1) + c] = v[nf + a * dim + c] * wa
                     ws.coef[a * (dim + 1) + dim] = wa
                 if _record(rec, ws.theta, ws.coef, rss, cnt):
                     break
         elif status == L.NEED_NORMAL:
             v = st.x
-            rss, ressum = joint_normal(ws.kn, p, u, k, h, v[k:w0].reshape((n, dim)), v[w0:],
+            rss, ressum = joint_normal(ws.kn, p, u, nf, h, v[nf:w0].reshape((n, dim)), v[w0:],
                                        y_data, js)
-            cnt[SOLVES] += max(k, 1)
+            cnt[SOLVES] += max(nf, 1)
             cnt[WORK] += w_normal * m
             spent += w_normal * m
-            if k > 0:
+            if nf > 0:
                 L.jupp_chain(ws.gaps, ws.tgrad, ws.dmat, ws.tgrad_vars)
             L.normal_equations(st, js.jtj, js.jtr, js.colsum, ressum, rss, n_res, ws.dmat,
                                x_sc[TL], ws.tgrad_vars, alpha)
