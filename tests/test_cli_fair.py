@@ -30,7 +30,7 @@ def test_json_is_one_object_with_the_contract_fields(capsys):
         assert key in d
     res = kl.fair(shapes.curve("gauss"), rng=3, cooling=0.99)
     assert d["energy"] == res.energy and d["initial_energy"] == res.initial_energy
-    assert d["knots"] == res.knots.tolist() and d["iterations"] == res.n_iterations
+    assert d["knots"] == res.free_knots.tolist() and d["iterations"] == res.n_iterations
     assert d["evaluations"] == res.n_evaluations and d["seconds"] > 0
 
 
@@ -54,10 +54,10 @@ def test_readable_output_and_options(capsys):
         (["--metric", "wiggle"], "valid metrics: curvature"),
         (["--sampler", "gibbs"], "valid samplers: metropolis, emcee"),
         (["--cooling", "1.5"], "cooling must lie in (0, 1)"),
-        (["--t0", "-1"], "t0 must be finite and > 0"),
+        (["--t0", "-1"], "t0 must be > 0"),
         (["--t0", "warm"], "--t0 must be 'auto' or a number"),
         (["--t0", "1", "--t-min", "2"], "t_min must satisfy"),
-        (["--bound", "0"], "bound must be finite and > 0"),
+        (["--bound", "0"], "bound must be > 0"),
         (["--metric", "distance"], "needs point"),
         (["--metric", "distance", "--point", "a,b"], "--point must be numbers"),
         (["--cooling", "fast"], "invalid float value"),
@@ -93,7 +93,7 @@ def test_table_json_rows_are_direct_fair_calls(capsys):
         res = kl.fair(make(r["name"]), rng=4, cooling=0.9)
         assert r["energy"] == res.energy and r["initial_energy"] == res.initial_energy
         assert r["iterations"] == res.n_iterations and r["evaluations"] == res.n_evaluations
-        assert r["knots"] == res.knots.tolist()
+        assert r["knots"] == res.free_knots.tolist()
 
 
 @pytest.mark.parametrize(("argv", "needle"), [

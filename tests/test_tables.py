@@ -21,7 +21,7 @@ def test_the_documented_row_is_the_plain_fair_call(capsys):
     (row,) = fairing_table("curve", names=["wave"])
     res = kl.fair(shapes.curve("wave"), rng=0)
     assert row.result.energy == res.energy and row.result.initial_energy == res.initial_energy
-    assert (row.result.knots == res.knots).all()
+    assert (row.result.free_knots == res.free_knots).all()
     assert row.result.n_iterations == res.n_iterations == 9206
     assert cli.main(["fair", "--shape", "wave", "--seed", "0", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["energy"] == res.energy
@@ -40,7 +40,7 @@ def test_rows_are_direct_calls_with_the_given_settings():
         kw = {"cooling": 0.9} if r.kind == "curve" else {"cooling": 0.8, "bound": 0.3}
         assert r.settings == kw and r.seed == 5
         res = kl.fair(make(r.name), rng=5, **kw)
-        assert r.result.energy == res.energy and (r.result.knots == res.knots).all()
+        assert r.result.energy == res.energy and (r.result.free_knots == res.free_knots).all()
         assert r.result.initial_energy == kl.energy(make(r.name))
         assert r.result.energy <= r.result.initial_energy
     text = format_table(rows)

@@ -4,8 +4,8 @@ chunks of bounded work, the fixed-knot fit, the polish and the joint refinement 
 Private. Inside, parameters are mapped to the unit interval (the paper's domain, Remark 1) and
 the points to zero mean and unit RMS; ``alpha`` and ``eps`` act in these units.
 
-Every iterative piece is a generator that yields :data:`PROGRESS` after each chunk of at most
-about :data:`CHUNK_WORK` work units (one unit: one data point visited by one linear solve), so a
+Every iterative piece is a generator that yields :data:`PROGRESS` whenever :data:`CHUNK_WORK`
+work units (about a nanosecond each) were done since the search last yielded a state, so a
 caller can stop between two chunks, and returns its result (``y = yield from ...``). The chunks
 never change the computation: a run resumes exactly where it stopped.
 """
@@ -109,6 +109,23 @@ def information(n_obs: int, n_par: int, rss: float) -> tuple[float, float, float
     return float(aic), float(bic), float(gcv)
 
 
+def elsasser_factors(y: np.ndarray) -> np.ndarray:
+    """``f_i = sqrt(c_i) h_i`` with ``h_i = (M_i, 1)``, ``c_i = 1/(1 + |M_i|^2)`` (F and c,
+    eq. 19), shape ``(m, dim + 1)``: Elsässer's block is ``Z_i = I - f_i f_i^T``."""
+    h = np.hstack([y, np.ones((y.shape[0], 1))])
+    return np.ascontiguousarray(h / np.sqrt(1.0 + np.sum(y**2, axis=1))[:, None])
+
+
+def elsasser_blocks(y: np.ndarray) -> np.ndarray:
+    """Elsässer's per-point blocks ``Z_i = I - c_i h_i h_i^T`` (:func:`elsasser_factors`),
+    shape ``(m, dim + 1, dim + 1)``."""
+    m, dim = y.shape
+    h = np.hstack([y, np.ones((m, 1))])
+    c = 1.0 / (1.0 + np.sum(y**2, axis=1))
+    z = np.eye(dim + 1)[None] - c[:, None, None] * h[:, :, None] * h[:, None, :]
+    return np.ascontiguousarray(z)
+
+
 def check_schoenberg_whitney(t: np.ndarray, knots: np.ndarray, degree: int) -> None:
     """Raise ``ValueError`` unless sorted ``t`` has a subsequence with ``t_j`` inside supp N_j.
 
@@ -138,23 +155,6 @@ def check_schoenberg_whitney(t: np.ndarray, knots: np.ndarray, degree: int) -> N
                 f"inside the support [{lo:.10g}, {hi:.10g}] of basis function {j}"
             )
         i += 1
-
-
-def elsasser_factors(y: np.ndarray) -> np.ndarray:
-    """``f_i = sqrt(c_i) h_i`` with ``h_i = (M_i, 1)``, ``c_i = 1/(1 + |M_i|^2)`` (F and c,
-    eq. 19), shape ``(m, dim + 1)``: Elsässer's block is ``Z_i = I - f_i f_i^T``."""
-    h = np.hstack([y, np.ones((y.shape[0], 1))])
-    return np.ascontiguousarray(h / np.sqrt(1.0 + np.sum(y**2, axis=1))[:, None])
-
-
-def elsasser_blocks(y: np.ndarray) -> np.ndarray:
-    """Elsässer's per-point blocks ``Z_i = I - c_i h_i h_i^T`` (:func:`elsasser_factors`),
-    shape ``(m, dim + 1, dim + 1)``."""
-    m, dim = y.shape
-    h = np.hstack([y, np.ones((m, 1))])
-    c = 1.0 / (1.0 + np.sum(y**2, axis=1))
-    z = np.eye(dim + 1)[None] - c[:, None, None] * h[:, :, None] * h[:, None, :]
-    return np.ascontiguousarray(z)
 
 
 class Data:
@@ -227,23 +227,23 @@ class Weights(NamedTuple):
 
     solve: int  # one fixed-knot solve (B-spline, or Elsässer's for a NURBS)
     solve_bspline: int
-    jacobian: int  # the knot Jacobian of the variable-projection problem
-    polish_cost: int
-    polish_normal: int
-    joint_cost: int
+    jac_window: int  # the knot Jacobian: per point of a column's support window ...
+    jac_point: int  # ... and per point and column of the accumulation
+    joint_cost: int  # a NURBS's true residual (polish, joint refinement)
     joint_normal: int
 
 
-def weights(degree: int, dim: int, n_knots: int, rational: bool) -> Weights:
-    """:class:`Weights` for one problem."""
+def weights(degree: int, dim: int, n_knots: int, rational: bool, n_free: int = 0) -> Weights:
+    """:class:`Weights` for one problem (``n_free`` free knots in the joint problem)."""
     p1 = degree + 1
     q = dim + 1
     bspline = 3 * p1 * (p1 + dim)
     nurbs = 2 * p1 * (p1 + 1) * q * q
     solve = nurbs if rational else bspline
-    jac = n_knots * 20 * p1 * q + nurbs * (p1 + 1) // 2 if rational else bspline * (2 * p1 + 2)
-    return Weights(solve, bspline, jac, 5 * p1 * q, 4 * p1 * p1 * dim + 16,
-                   p1 * p1 + 5 * p1 * q, 5 * (2 * degree + 3) ** 2 * dim + 2 * n_knots)
+    e = p1 + min(n_free, p1 + 1)  # Jacobian entries of a point in the joint problem
+    return Weights(solve, bspline, solve, 20 * p1 * (q if rational else dim),
+                   (p1 * p1 if n_free else 0) + 5 * p1 * q, 5 * e * e * dim + 2 * n_free)
+
 
 class Step(NamedTuple):
     """One accepted iterate of a run: unit-interval knots, coefficients, rss (normalised units),
@@ -266,13 +266,15 @@ class LMRun:
         most ``budget`` work units (a closure over the problem's arrays).
     state : LMState
         From :func:`._lm.lm_state`.
-    records : Records or None
-        The pump's record buffer (``None``: the run records nothing, e.g. the polish).
+    records : Records
+        The pump's record buffer.
+    cnt : ndarray
+        The search's running count (:func:`counter`) that the pump advances.
     """
 
     def __init__(self, pump: Callable[[L.LMState, int], None], state: L.LMState,
-                 records: FK.Records | None = None):
-        self._pump, self.state, self._rec = pump, state, records
+                 records: FK.Records, cnt: np.ndarray):
+        self._pump, self.state, self._rec, self._cnt = pump, state, records, cnt
 
     @property
     def done(self) -> bool:
@@ -280,56 +282,71 @@ class LMRun:
         return int(self.state.i[L.STATUS]) not in (L.NEED_COST, L.NEED_NORMAL)
 
     @property
-    def failed(self) -> bool:
-        """Whether the start point had no finite cost."""
-        return int(self.state.i[L.STATUS]) == L.FAILED
-
-    @property
     def cost(self) -> float:
         """Cost of the current iterate."""
         return float(self.state.f[L.COST])
 
-    def advance(self, budget: int | None = None) -> list[Step]:
-        """Run for ``budget`` work units (default :data:`CHUNK_WORK`) and at most one step
-        more; the iterates accepted meanwhile."""
+    def advance(self) -> list[Step]:
+        """Run for the work left until the next state is due (:func:`budget`) and at most one
+        step more; the iterates accepted meanwhile."""
         rec = self._rec
-        if rec is not None:
-            rec.n[0] = 0
-        self._pump(self.state, CHUNK_WORK if budget is None else budget)
-        if rec is None:
-            return []
+        rec.n[0] = 0
+        self._pump(self.state, budget(self._cnt))
         n = int(rec.n[0])
         return [Step(rec.theta[r].copy(), rec.coef[r].copy(), float(rec.rss[r]),
                      int(rec.solves[r]), int(rec.work[r])) for r in range(n)]
 
-    def steps(self, budget: int | None = None) -> Generator[Step | None, None, None]:
-        """Every accepted iterate, and :data:`PROGRESS` after a chunk that accepted none (the
-        last chunk too, so a run's tail never adds to the next run's first chunk)."""
+    def steps(self) -> Generator[Step | None, None, None]:
+        """Every accepted iterate, and :data:`PROGRESS` whenever a state is due (:func:`due`)."""
         while not self.done:
-            got = self.advance(budget)
-            if not got:
+            got = self.advance()
+            if not got and due(self._cnt):
                 yield PROGRESS
             yield from got
 
 
-def _workspace(data: Data, n_knots: int, degree: int, n_coef: int, cnt: np.ndarray
-               ) -> FK.Workspace:
-    m = data.m
+def counter(n_solves: int = 0, work: int = 0) -> np.ndarray:
+    """A running count ``[linear solves, work, work when the last state was yielded]`` shared
+    by the runs of one search."""
+    return np.array([n_solves, work, work], dtype=np.int64)
+
+
+def budget(cnt: np.ndarray) -> int:
+    """Work left before the next state is due: :data:`CHUNK_WORK` after the last one."""
+    return max(1, int(CHUNK_WORK - (cnt[1] - cnt[2])))
+
+
+def due(cnt: np.ndarray) -> bool:
+    """Whether :data:`CHUNK_WORK` work units were done since the last state was yielded."""
+    return bool(cnt[1] - cnt[2] >= CHUNK_WORK)
+
+
+def mark(cnt: np.ndarray) -> None:
+    """Note that a state is yielded now."""
+    cnt[2] = cnt[1]
+
+
+def _workspace(data: Data, kn: np.ndarray, n_free: int, degree: int, rational: bool,
+               cnt: np.ndarray, joint: bool = False, spans: np.ndarray | None = None,
+               vals: np.ndarray | None = None) -> FK.Workspace:
+    """A pump's buffers: the knot pump's, or (``joint``) the joint pump's with ``n_free`` free
+    knots of the knot vector ``kn``."""
+    m, dim = data.m, data.dim
+    n_basis = kn.shape[0] - degree - 1
+    q = dim + (1 if rational else 0)
+    jac = FK.joint_scratch(n_basis, n_free, degree, dim) if joint else \
+        FK.jacobian_scratch(n_free, degree, dim, rational)
     return FK.Workspace(
-        data.full_knots(np.linspace(0, 1, n_knots + 2)[1:-1], degree), np.zeros(m, np.int64),
-        np.zeros((m, degree + 1)), np.zeros(n_coef), np.zeros((m, data.dim)),
-        np.zeros(n_knots), np.zeros(n_knots + 1), np.zeros(n_knots), np.zeros(n_knots),
-        np.zeros((n_knots, n_knots)), np.zeros(3), cnt)
+        kn.copy(), np.zeros(m, np.int64) if spans is None else spans,
+        np.zeros((m, degree + 1)) if vals is None else vals, np.zeros(n_basis * q),
+        np.zeros((m, dim)), np.zeros(n_free), np.zeros(n_free + 1), np.zeros(n_free),
+        np.zeros(n_free), np.zeros((n_free, n_free)), np.zeros(3), cnt,
+        FK.solve_scratch(1 if joint else n_basis, degree, dim, rational and not joint), jac)
 
 
 def _records(n_knots: int, n_coef: int, size: int) -> FK.Records:
     return FK.Records(np.zeros((size, n_knots)), np.zeros((size, n_coef)), np.zeros(size),
                       np.zeros(size, np.int64), np.zeros(size, np.int64), np.zeros(1, np.int64))
-
-
-def counter(n_solves: int = 0, work: int = 0) -> np.ndarray:
-    """A running count ``[linear solves, work]`` shared by the runs of one search."""
-    return np.array([n_solves, work], dtype=np.int64)
 
 
 # --------------------------------------------------------------------------------------------
@@ -348,9 +365,24 @@ def jupp_to_knots(z: np.ndarray) -> np.ndarray:
     return out
 
 
+def basis(data: Data, kn: np.ndarray, degree: int) -> tuple[np.ndarray, np.ndarray]:
+    """Spans ``(m,)`` and non-zero basis values ``(m, degree + 1)`` of the data at ``kn``."""
+    spans = np.empty(data.m, dtype=np.int64)
+    vals = np.empty((data.m, degree + 1))
+    FK.basis_rows(kn, degree, data.u, spans, vals, np.empty((2, degree + 1)))
+    return spans, vals
+
+
 def elsasser_lambda0(data: Data, kn: np.ndarray, degree: int) -> float:
-    """Starting ``lambda``: ``LAMBDA0 * trace(A) / trace(B)`` at the knot vector ``kn``."""
-    return float(FK.elsasser_lambda0(kn, degree, data.u, data.z(True), LAMBDA0))
+    """Starting ``lambda``: ``LAMBDA0 * trace(A) / trace(B)`` at the knot vector ``kn``.
+
+    ``trace(A) = sum_i sum_a N_a(u_i)^2 trace(Z_i)``, ``trace(B) = sum_i sum_a N_a(u_i)^2``.
+    """
+    _, vals = basis(data, kn, degree)
+    n2 = np.sum(vals**2, axis=1)
+    z = data.z(True)
+    tr_z = np.trace(z, axis1=1, axis2=2)
+    return LAMBDA0 * float(np.dot(n2, tr_z) / max(n2.sum(), 1e-300))
 
 
 class KnotProblem:
@@ -390,19 +422,20 @@ class KnotProblem:
             records: int = 64) -> LMRun:
         """Levenberg-Marquardt from ``x0``, stopping after ``max_solves`` solves in all."""
         d = self.data
-        ws = _workspace(d, self.n_knots, self.degree, self.n_coef, self.cnt)
+        equi = d.full_knots(np.linspace(0, 1, self.n_knots + 2)[1:-1], self.degree)
+        ws = _workspace(d, equi, self.n_knots, self.degree, self.rational, self.cnt)
         rec = _records(self.n_knots, self.n_coef, records)
         st = L.lm_state(x0, ftol=ftol, max_iter=max_iter)
-        jupp = self.mode == "jupp"
+        raw = None if self.mode == "jupp" else True
         z, p, alpha, eps, lam0 = self.z, self.degree, self.alpha, self.eps, self.lam0
 
         w = weights(p, d.dim, self.n_knots, self.rational)
 
         def pump(state: L.LMState, budget: int) -> None:
-            FK.run_knots(state, ws, rec, d.u, d.y, z, p, jupp, alpha, eps, lam0, WTOL, FD_STEP,
-                         max_solves, w.solve, w.jacobian, budget)
+            FK.run_knots(state, ws, rec, d.u, d.y, z, p, raw, alpha, eps, lam0, WTOL, FD_STEP,
+                         max_solves, w.solve, w.jac_window, w.jac_point, budget)
 
-        return LMRun(pump, st, rec)
+        return LMRun(pump, st, rec, self.cnt)
 
 
 # --------------------------------------------------------------------------------------------
@@ -423,8 +456,10 @@ def solve_fixed(data: Data, kn: np.ndarray, degree: int, rational: bool, lam0: f
     y = np.empty(n * (data.dim + (1 if rational else 0)))
     if rational and lam0 is None:
         lam0 = elsasser_lambda0(data, kn, degree)
-    lam = FK.evaluate(kn, degree, data.u, data.y, data.z(rational), lam0 or 0.0, WTOL, spans,
-                      vals, y, res)
+    sc = FK.solve_scratch(n, degree, data.dim, rational)
+    # the array form, as the knot search calls it (no second compiled entry point)
+    lam = FK._solve_knots(kn, degree, data.u, data.y, data.z(rational), lam0 or 0.0, WTOL,
+                          spans, vals, y, res, *sc[:-1])
     rss = float(np.sum(res**2)) if lam >= 0 else np.inf
     if not np.isfinite(rss):
         raise ValueError("the least-squares system is singular for these knots and parameters")
@@ -455,19 +490,23 @@ def homogeneous_of(v: np.ndarray, n: int, dim: int) -> np.ndarray:
 
 
 def polish_run(y0: np.ndarray, dim: int, pump: Callable[[L.LMState, int], None],
-               max_iter: int) -> Generator[None, None, tuple[np.ndarray, float]]:
+               rec: FK.Records, cnt: np.ndarray, max_iter: int
+               ) -> Generator[None, None, tuple[np.ndarray, float]]:
     """The polish's Levenberg-Marquardt on ``(P, log w)`` from homogeneous ``y0``, driven by a
-    problem's compiled ``pump`` (curve: :func:`polish`; surface: :mod:`._surface_core`).
+    problem's compiled ``pump`` (curve: :func:`polish`; surface: :mod:`._surface_core`) that
+    records into ``rec`` and counts into ``cnt``.
 
-    Yields :data:`PROGRESS` between chunks; returns the homogeneous coefficients and the rss.
+    Yields :data:`PROGRESS` whenever a state is due; returns the homogeneous coefficients and
+    the rss (normalised units).
     """
     v = true_vars(y0, dim)
     st = L.lm_state(v, ftol=1e-14, max_iter=max_iter, xtol=0.0, rss_floor=1e-30, mu0=1e-6,
                     nielsen=False)
-    run = LMRun(pump, st)
+    run = LMRun(pump, st, rec, cnt)
     while not run.done:
         run.advance()
-        yield PROGRESS  # after the last chunk too (see LMRun.steps)
+        if due(cnt):
+            yield PROGRESS
     return homogeneous_of(st.x, v.shape[0] // (dim + 1), dim), float(st.f[L.RSS])
 
 
@@ -491,14 +530,16 @@ def polish(data: Data, kn: np.ndarray, degree: int, y0: np.ndarray, spans: np.nd
     """
     dim = data.dim
     n = y0.shape[0] // (dim + 1)
-    y = data.y
-    w = weights(degree, dim, n - degree - 1, True)
+    ws = _workspace(data, kn, 0, degree, True, cnt, joint=True, spans=spans, vals=vals)
+    rec = _records(0, n * (dim + 1), 128)
+    u, y = data.u, data.y
+    wt = weights(degree, dim, n - degree - 1, True)
 
     def pump(state: L.LMState, budget: int) -> None:
-        FK.run_polish(state, cnt, spans, vals, degree, y, n, LOG_WMAX, w.polish_cost,
-                      w.polish_normal, budget)
+        FK.run_joint(state, ws, rec, u, y, degree, 0.0, 0.0, FD_STEP, LOG_WMAX, wt.joint_cost,
+                     wt.joint_normal, budget)
 
-    return (yield from polish_run(y0, dim, pump, max_iter))
+    return (yield from polish_run(y0, dim, pump, rec, cnt, max_iter))
 
 
 def nurbs_fixed(yb: np.ndarray, rb: float, dim: int, elsasser: Callable[[], tuple],
@@ -533,12 +574,12 @@ def fixed(data: Data, theta: np.ndarray, degree: int, rational: bool, cnt: np.nd
     kn = data.full_knots(theta, degree)
     w = weights(degree, data.dim, theta.shape[0], rational)
     yb, rb, spans, vals = solve_fixed(data, kn, degree, False)
-    cnt += (1, w.solve_bspline * data.m)
+    cnt[:2] += (1, w.solve_bspline * data.m)
     if not rational:
         return yb, rb
 
     def elsasser() -> tuple[np.ndarray, float]:
-        cnt[:] += (1, 2 * w.solve * data.m)  # lambda0, then the solve
+        cnt[:2] += (1, 2 * w.solve * data.m)  # lambda0, then the solve
         ye, re, _, _ = solve_fixed(data, kn, degree, True)
         return ye, re
 
@@ -567,16 +608,17 @@ def joint_refine(data: Data, theta: np.ndarray, y0: np.ndarray, degree: int, alp
     of their mean. Yields a :class:`Step` for the start and for every accepted step (the cost
     never increases), :data:`PROGRESS` after a chunk without one.
     """
-    k, dim = theta.shape[0], data.dim
+    n_free, dim = theta.shape[0], data.dim
     n_coef = y0.shape[0]
-    ws = _workspace(data, k, degree, n_coef, cnt)
-    rec = _records(k, n_coef, 16)
+    ws = _workspace(data, data.full_knots(theta, degree), n_free, degree, True, cnt,
+                    joint=True)
+    rec = _records(n_free, n_coef, 16)
     st = joint_state(knots_to_jupp(theta), y0, dim, 1e-28 * data.m * dim, max_iter, ftol)
     u, y = data.u, data.y
-    w = weights(degree, dim, k, True)
+    w = weights(degree, dim, n_free, True, n_free=n_free)
 
     def pump(state: L.LMState, budget: int) -> None:
         FK.run_joint(state, ws, rec, u, y, degree, alpha, eps, FD_STEP, LOG_WMAX, w.joint_cost,
                      w.joint_normal, budget)
 
-    yield from LMRun(pump, st, rec).steps()
+    yield from LMRun(pump, st, rec, cnt).steps()

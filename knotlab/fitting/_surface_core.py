@@ -214,7 +214,7 @@ def workspace(data: SurfaceData, n_knots: Pair, degree: Pair, n_coef: int, cnt: 
                        np.zeros(nk), np.zeros(nku + 1), np.zeros(nkv + 1), np.zeros(nku),
                        np.zeros(nkv), np.zeros((nku, nku)), np.zeros((nkv, nkv)),
                        np.zeros(nku), np.zeros(nkv), np.zeros((nk, nk)), np.zeros(nk),
-                       np.zeros(3), np.zeros(1, np.int64), cnt)
+                       np.zeros(3), np.zeros(1, np.int64), cnt, np.zeros((2, max(pu, pv) + 1)))
 
 
 def _fixed_workspace(data: SurfaceData, theta: np.ndarray, n_knots: Pair, degree: Pair,
@@ -225,8 +225,8 @@ def _fixed_workspace(data: SurfaceData, theta: np.ndarray, n_knots: Pair, degree
     ws.ku[:], ws.kv[:] = ku, kv
     ws.theta[:] = theta
     ws.theta_u[:], ws.theta_v[:] = data.split(theta, n_knots)
-    FK.basis_rows(ws.ku, degree[0], data.layout.ut, ws.bs.su, ws.bs.bu)
-    FK.basis_rows(ws.kv, degree[1], data.layout.vt, ws.bs.sv, ws.bs.bv)
+    FK.basis_rows(ws.ku, degree[0], data.layout.ut, ws.bs.su, ws.bs.bu, ws.work)
+    FK.basis_rows(ws.kv, degree[1], data.layout.vt, ws.bs.sv, ws.bs.bv, ws.work)
     return ws
 
 
@@ -275,7 +275,7 @@ def polish(data: SurfaceData, theta: np.ndarray, n_knots: Pair, degree: Pair, y0
         K.run_true(state, ws, rec, lay, y, pu, pv, 0, 0.0, 0.0, C.FD_STEP, C.LOG_WMAX,
                    w.true_cost, w.true_normal, budget)
 
-    return (yield from C.polish_run(y0, data.dim, pump, max_iter))
+    return (yield from C.polish_run(y0, data.dim, pump, rec, cnt, max_iter))
 
 
 def fixed(data: SurfaceData, n_knots: Pair, theta: np.ndarray, degree: Pair, rational: bool,
@@ -286,12 +286,12 @@ def fixed(data: SurfaceData, n_knots: Pair, theta: np.ndarray, degree: Pair, rat
     fit, polished on the true residual (``hint`` too). Raises ``ValueError`` if singular."""
     w = work(data, n_knots, degree, rational)
     yb, rb = solve_fixed(data, theta, n_knots, degree, False)
-    cnt += (1, work(data, n_knots, degree, False).solve)
+    cnt[:2] += (1, work(data, n_knots, degree, False).solve)
     if not rational:
         return yb, rb
 
     def elsasser() -> tuple[np.ndarray, float]:
-        cnt[:] += (1, 2 * w.solve)  # lambda0, then the solve
+        cnt[:2] += (1, 2 * w.solve)  # lambda0, then the solve
         return solve_fixed(data, theta, n_knots, degree, True)
 
     return (yield from C.nurbs_fixed(
@@ -354,7 +354,7 @@ class SurfaceKnotProblem:
             K.run_knots(state, ws, rec, lay, y, z, pu, pv, alpha, eps, lam0, C.WTOL, C.FD_STEP,
                         max_solves, w.solve, w.normal, budget)
 
-        return C.LMRun(pump, st, rec)
+        return C.LMRun(pump, st, rec, self.cnt)
 
 
 def joint_refine(data: SurfaceData, n_knots: Pair, theta: np.ndarray, y0: np.ndarray,
@@ -375,7 +375,7 @@ def joint_refine(data: SurfaceData, n_knots: Pair, theta: np.ndarray, y0: np.nda
         K.run_true(state, ws, rec, lay, y, pu, pv, nk, alpha, eps, C.FD_STEP, C.LOG_WMAX,
                    w.true_cost, w.true_normal, budget)
 
-    yield from C.LMRun(pump, st, rec).steps()
+    yield from C.LMRun(pump, st, rec, cnt).steps()
 
 
 def equidistant(n_knots: Pair) -> np.ndarray:

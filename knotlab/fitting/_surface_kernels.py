@@ -2,9 +2,10 @@
 knot Jacobian column by column, and the three pumps (knot search, polish, joint refinement).
 
 Private, trusted path (inputs validated by :mod:`knotlab.fitting.surface`). The basis comes from
-the one basis evaluator (:func:`knotlab.fitting._kernels.basis_rows`), the band algebra and
-Elsässer's lambda loop from the curve's kernels (:mod:`._kernels`), the Levenberg-Marquardt steps
-from the one engine (:mod:`._lm`).
+the one basis evaluator (:func:`knotlab.fitting._kernels.basis_rows`), the band algebra,
+Elsässer's lambda loop (``_solve``), the block layout (``add_block``) and the true residual's
+row accumulation (``add_residual_row``) from the curve's kernels (:mod:`._kernels`), the
+Levenberg-Marquardt steps from the one engine (:mod:`._lm`).
 
 Layout
 ------
@@ -343,15 +344,35 @@ def solve(bs, pu, pv, nbu, nbv, lay, y_data, f_data, lam0, wtol, coef, res):
     """
     if f_data is None:
         g, r = _assemble_bspline(bs, pu, pv, nbu, nbv, lay, y_data)
-        if not FK._gram_solve(g, r, coef):
+        if not _gram_solve(g, r, coef):
             return -1.0
         residuals(bs, pu, pv, nbv, lay, y_data, coef, False, res)
         return 0.0
     a_band, b_band, rhs = _assemble_nurbs(bs, pu, pv, nbu, nbv, lay, f_data)
-    lam = FK._elsasser_solve(a_band, b_band, rhs, f_data.shape[1], lam0, wtol, coef)
+    lam = FK._solve(a_band, b_band, rhs, f_data.shape[1], f_data, lam0, wtol, coef,
+                    np.empty_like(a_band), np.empty_like(a_band), np.empty_like(rhs))
     if lam >= 0:
         residuals(bs, pu, pv, nbv, lay, y_data, coef, True, res)
     return lam
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _gram_solve(g, r, out):
+    """``G c = r`` for each coordinate (columns of ``r`` ``(n, dim)``) into ``out``
+    ``(n*dim,)``: one banded Cholesky factor of the Gram matrix ``G`` shared by them."""
+    n, dim = r.shape
+    low = np.empty_like(g)
+    if not FK.band_chol(g, low):
+        return False
+    col = np.empty(n)
+    sol = np.empty(n)
+    for c in range(dim):
+        for a in range(n):
+            col[a] = r[a, c]
+        FK.band_subst(low, col, sol)
+        for a in range(n):
+            out[a * dim + c] = sol[a]
+    return True
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -371,8 +392,9 @@ def surface_residuals(ku, pu, kv, pv, lay, y_data, coef, rational, res):
     """:func:`residuals` on the knot vectors ``ku, kv`` (the basis evaluated here)."""
     bs = Basis(np.empty(lay.ut.shape[0], np.int64), np.empty((lay.ut.shape[0], pu + 1)),
                np.empty(lay.vt.shape[0], np.int64), np.empty((lay.vt.shape[0], pv + 1)))
-    FK.basis_rows(ku, pu, lay.ut, bs.su, bs.bu)
-    FK.basis_rows(kv, pv, lay.vt, bs.sv, bs.bv)
+    work = np.empty((2, max(pu, pv) + 1))
+    FK.basis_rows(ku, pu, lay.ut, bs.su, bs.bu, work)
+    FK.basis_rows(kv, pv, lay.vt, bs.sv, bs.bv, work)
     return residuals(bs, pu, pv, kv.shape[0] - pv - 1, lay, y_data, coef, rational, res)
 
 
@@ -388,7 +410,8 @@ class Workspace(NamedTuple):
     variables, ``theta_u, theta_v`` the interior knots, ``theta`` both; ``gaps_*``, ``tg_*``
     (grad Tail in the knots), ``dm_*`` (d knots / d variables), ``tv_*`` (grad Tail in the
     variables) per direction; ``dmat``, ``tgrad_vars`` both directions; ``sc`` floats
-    (lambda, Tail, residual sum), ``ic`` ints (next column), ``cnt`` (solves, work).
+    (lambda, Tail, residual sum), ``ic`` ints (next column), ``cnt`` the search's counter
+    (solves, work, ...), ``work`` basis scratch ``(2, max degree + 1)``.
     """
 
     ku: np.ndarray
@@ -418,6 +441,7 @@ class Workspace(NamedTuple):
     sc: np.ndarray
     ic: np.ndarray
     cnt: np.ndarray
+    work: np.ndarray
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -437,8 +461,8 @@ def set_knots(x, ws, pu, pv, lay):
     for j in range(ws.zv.shape[0]):
         ws.kv[pv + 1 + j] = ws.theta_v[j]
         ws.theta[nku + j] = ws.theta_v[j]
-    FK.basis_rows(ws.ku, pu, lay.ut, ws.bs.su, ws.bs.bu)
-    FK.basis_rows(ws.kv, pv, lay.vt, ws.bs.sv, ws.bs.bv)
+    FK.basis_rows(ws.ku, pu, lay.ut, ws.bs.su, ws.bs.bu, ws.work)
+    FK.basis_rows(ws.kv, pv, lay.vt, ws.bs.sv, ws.bs.bv, ws.work)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -460,10 +484,10 @@ def _knot_column(col, ws, pu, pv, lay, y_data, f_data, h):
     old = kn[j]
     kn[j] = old + hk
     if in_u:
-        FK.basis_rows(kn, p, lay.ut, ws.bs2.su, ws.bs2.bu)
+        FK.basis_rows(kn, p, lay.ut, ws.bs2.su, ws.bs2.bu, ws.work)
         bs = Basis(ws.bs2.su, ws.bs2.bu, ws.bs.sv, ws.bs.bv)
     else:
-        FK.basis_rows(kn, p, lay.vt, ws.bs2.sv, ws.bs2.bv)
+        FK.basis_rows(kn, p, lay.vt, ws.bs2.sv, ws.bs2.bv, ws.work)
         bs = Basis(ws.bs.su, ws.bs.bu, ws.bs2.sv, ws.bs2.bv)
     kn[j] = old
     nbu = ws.ku.shape[0] - pu - 1
@@ -502,8 +526,8 @@ def _knot_normal(st, ws, alpha, n_res):
             jtj[a, b] = s
             jtj[b, a] = s
     _chains(ws)
-    L.normal_equations(jtj, jtr, colsum, ws.sc[SSUM], st.f[L.RSS], n_res, ws.dmat, ws.sc[TL],
-                       ws.tgrad_vars, alpha, st.h, st.g)
+    L.normal_equations(st, jtj, jtr, colsum, ws.sc[SSUM], st.f[L.RSS], n_res, ws.dmat,
+                       ws.sc[TL], ws.tgrad_vars, alpha)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -607,7 +631,7 @@ def _rational_row(nb, idx, w, pts, nw, x):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _moved_tables(kn, p, t, h, spans, vals, lo, hi, step):
+def _moved_tables(kn, p, t, h, spans, vals, lo, hi, step, work):
     """For each interior knot ``r``: the basis on the table ``t`` with that knot moved by a
     forward-difference step (``step[r]``, 0 if none keeps the order) into ``spans[r], vals[r]``,
     and the table rows ``[lo[r], hi[r])`` whose basis it changes."""
@@ -621,7 +645,7 @@ def _moved_tables(kn, p, t, h, spans, vals, lo, hi, step):
         if hk == 0.0:
             continue
         kt[j] = kn[j] + hk
-        FK.basis_rows(kt, p, t, spans[r], vals[r])
+        FK.basis_rows(kt, p, t, spans[r], vals[r], work)
         lo[r] = FK._first_at_least(t, kt[j - p - 1])
         hi[r] = FK._first_above(t, kt[j + p + 1])
         kt[j] = kn[j]
@@ -659,8 +683,10 @@ def true_normal(ws, pu, pv, lay, n_free, h, pts, logw, y_data, want_jac):
     hi = np.zeros(nmu + nmv, dtype=np.int64)
     step = np.zeros(nmu + nmv)
     if nmu + nmv > 0:
-        _moved_tables(ws.ku, pu, lay.ut, h, su_k, bu_k, lo[:nmu], hi[:nmu], step[:nmu])
-        _moved_tables(ws.kv, pv, lay.vt, h, sv_k, bv_k, lo[nmu:], hi[nmu:], step[nmu:])
+        _moved_tables(ws.ku, pu, lay.ut, h, su_k, bu_k, lo[:nmu], hi[:nmu], step[:nmu],
+                      ws.work)
+        _moved_tables(ws.kv, pv, lay.vt, h, sv_k, bv_k, lo[nmu:], hi[nmu:], step[nmu:],
+                      ws.work)
     ne = (pu + 1) * (pv + 1)
     idx = np.empty(ne, dtype=np.int64)
     nb = np.empty(ne)
@@ -792,11 +818,11 @@ def run_true(st, ws, rec, lay, y_data, pu, pv, n_free, alpha, eps, h, log_wmax, 
             spent += w_normal
             if n_free > 0:
                 _chains(ws)
-                L.normal_equations(jtj, jtr, colsum, ressum, rss, n_res, ws.dmat, sc[TL],
-                                   ws.tgrad_vars, alpha, st.h, st.g)
+                L.normal_equations(st, jtj, jtr, colsum, ressum, rss, n_res, ws.dmat, sc[TL],
+                                   ws.tgrad_vars, alpha)
             else:
-                L.normal_equations(jtj, jtr, colsum, ressum, rss, n_res, no_dmat, 0.0,
-                                   no_grad, 0.0, st.h, st.g)
+                L.normal_equations(st, jtj, jtr, colsum, ressum, rss, n_res, no_dmat, 0.0,
+                                   no_grad, 0.0)
             L.lm_take_normal(st)
         else:
             break
