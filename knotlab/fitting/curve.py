@@ -40,9 +40,8 @@ Remark 1) and on the points shifted to zero mean and scaled to unit RMS.
 from __future__ import annotations
 
 import functools
-import time
 from collections.abc import Iterator
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -50,6 +49,7 @@ import numpy as np
 from .. import _checks
 from ..geometry.nurbs import NurbsCurve
 from . import _core as C
+from . import _run as R
 from . import _search as S
 from .params import METHODS, parametrize
 
@@ -337,12 +337,10 @@ def fixed_knot_fit(params: Any, points: Any, knots: Any, degree: int = 3,
 # --------------------------------------------------------------------------------------------
 # free knots: the run
 # --------------------------------------------------------------------------------------------
-def _information(data: C.Data, rss: float, n_knots: int, degree: int, rational: bool
-                 ) -> tuple[float, float, float]:
-    n_obs = data.m * data.dim
+def _n_par(data: C.Data, n_knots: int, degree: int, rational: bool) -> int:
+    """Parameters of a fit: control-point coordinates, free weights, free knots."""
     n_basis = n_knots + degree + 1
-    n_par = n_basis * data.dim + (n_basis - 1 if rational else 0) + n_knots
-    return C.information(n_obs, n_par, rss)
+    return n_basis * data.dim + (n_basis - 1 if rational else 0) + n_knots
 
 
 def _insert_seed(data: C.Data, best: FitState, eps: float, rational: bool
@@ -370,146 +368,75 @@ def _insert_seed(data: C.Data, best: FitState, eps: float, rational: bool
     return th, np.hstack([pts * w[:, None], w[:, None]]).ravel()
 
 
-class _Count:
-    """What the run knows about one count of knots: its best state, whether it is complete."""
-
-    def __init__(self, n_knots: int):
-        self.n_knots = n_knots
-        self.best: FitState | None = None  # best admissible state on all the points
-        self.best_coarse: FitState | None = None  # best state on the thinned copy
-        self.complete = False
-        self.value = np.inf  # the criterion, once complete
-
-
-class FitRun(Iterator[FitState]):
+class FitRun(R.KnotRun):
     """A free-knot fit as a run: an iterator of :class:`FitState` with :meth:`result`.
 
     Returned by :func:`fit_states` (the arguments are checked there, before the first state).
     Iterating computes the fit state by state; stopping is just not asking for the next one.
     :meth:`result` builds the :class:`FitResult` from the states consumed so far; after the
-    last state it is exactly :func:`fit`'s result, and the last state is the fit's curve.
+    last state it is exactly :func:`fit`'s result, and the last state is the fit's curve. The
+    run's machinery is :class:`._run.KnotRun`, shared with surfaces.
     """
 
     def __init__(self, t: np.ndarray, data: C.Data, s: _Settings, rng: np.random.Generator,
                  knots0: np.ndarray | None):
-        self._t, self._data, self._s, self._rng, self._knots0 = t, data, s, rng, knots0
-        self._states: list[FitState] = []
-        self._counts: list[_Count] = []
-        self._seconds = 0.0
-        self._iteration = -1
-        self._cnt = C.counter()
-        self._gen = self._stream()
+        self._t = t
+        super().__init__(data, s, rng, knots0)
 
-    def __iter__(self) -> FitRun:
-        return self
+    @property
+    def _strategy(self) -> str:
+        return self._s.strategy
 
-    def __next__(self) -> FitState:
-        t0 = time.perf_counter()
-        try:
-            state = next(self._gen)
-        finally:
-            self._seconds += time.perf_counter() - t0
-        self._states.append(state)
-        return state
+    def _check_count(self, n_knots: int) -> None:
+        _check_count(self._data, n_knots, self._s.degree)
+
+    def _default_starts(self, n_knots: int) -> int:
+        q = self._data.dim + (1 if self._s.rational else 0)
+        return S.default_starts(min(self._data.m, S.SUBSAMPLE), n_knots, q)
+
+    def _n_par(self, n_knots: int) -> int:
+        return _n_par(self._data, n_knots, self._s.degree, self._s.rational)
 
     # -- the stream -----------------------------------------------------------------------
-    def _stream(self) -> Iterator[FitState]:
+    def _stream_counts(self) -> Iterator[FitState]:
         s, data = self._s, self._data
         if s.n_knots != "auto":
-            yield from self._count(s.n_knots, self._knots0, ())
-        else:
-            top = np.unique(data.u).shape[0] - s.degree - 1
-            if top < 0:
-                _check_count(data, 0, s.degree)
-            kmax = min(30, max(top - 1, 0)) if s.max_knots is None else min(s.max_knots, top)
-            since, best_value = 0, None
-            for n in range(kmax + 1):
-                seed = None
-                if self._counts and self._counts[-1].best is not None:
-                    seed = _insert_seed(data, self._counts[-1].best, s.eps, s.rational)
-                yield from self._count(n, None if seed is None else seed[0],
+            yield from self._fit_count(s.n_knots, self._knots0, ())
+            return
+        top = np.unique(data.u).shape[0] - s.degree - 1
+        if top < 0:
+            _check_count(data, 0, s.degree)
+        kmax = min(30, max(top - 1, 0)) if s.max_knots is None else min(s.max_knots, top)
+        since, best_value = 0, None
+        for n in range(kmax + 1):
+            seed = None
+            if self._counts and self._counts[-1].best is not None:
+                seed = _insert_seed(data, self._counts[-1].best, s.eps, s.rational)
+            yield from self._fit_count(n, None if seed is None else seed[0],
                                        () if seed is None or seed[1] is None else (seed,))
-                value = self._counts[-1].value
-                if best_value is not None and value < best_value:
-                    best_value, since = value, 0
-                else:  # the first count counts as one without improvement
-                    best_value = value if best_value is None else best_value
-                    since += 1
-                    if since >= AUTO_PATIENCE:
-                        break
-        chosen = self._chosen()
-        last = self._states[-1] if self._states else None
-        if chosen is not None and last is not None and chosen is not last:
-            # the last state is the fit's
-            yield replace(chosen, iteration=last.iteration, n_evaluations=last.n_evaluations,
-                          work=last.work)
+            value = self._counts[-1].value
+            if best_value is not None and value < best_value:
+                best_value, since = value, 0
+            else:  # the first count counts as one without improvement
+                best_value = value if best_value is None else best_value
+                since += 1
+                if since >= AUTO_PATIENCE:
+                    break
 
-    def _count(self, n_knots: int, theta0: np.ndarray | None, seeds: tuple
-               ) -> Iterator[FitState]:
-        s, data = self._s, self._data
-        _check_count(data, n_knots, s.degree)
-        if s.n_starts is None:
-            q = data.dim + (1 if s.rational else 0)
-            ns = S.default_starts(min(data.m, S.SUBSAMPLE), n_knots, q)
-            if s.n_knots == "auto":  # each count gets a third of the default starts
-                ns = max(1, ns // 3)
-        else:
-            ns = s.n_starts
-        budget = s.max_evaluations if s.max_evaluations is not None else 10**9
-        count = _Count(n_knots)
-        self._counts.append(count)
-        # linear solves and work continue from the previous counts (the run's totals)
-        cnt = self._cnt = C.counter(self._states[-1].n_evaluations if self._states else 0,
-                                    int(self._cnt[1]))
-        budget += int(cnt[0])
-        for rec in S.search(data, n_knots, s.degree, s.rational, s.alpha, s.eps, self._rng,
-                            s.strategy, ns, budget, theta0, seeds, cnt):
-            state = self._state(rec, count)
-            if state is not None:
-                yield state
-        count.complete = True
-        if count.best is not None:
-            aic, bic, gcv = _information(data, count.best.rss, n_knots, s.degree, s.rational)
-            count.value = {"bic": bic, "aic": aic, "gcv": gcv}[s.criterion]
-
-    def _state(self, rec: S.Record, count: _Count) -> FitState | None:
+    def _make_state(self, rec: S.Record, count: R.Count, rss: float, best_rss: float
+                    ) -> FitState:
         data, s = self._data, self._s
-        if rec.progress:
-            if not self._states:
-                return None
-            return replace(self._states[-1], n_evaluations=rec.n_solves,
-                           work=int(self._cnt[1]))
-        self._iteration += 1
-        full = rec.n_points == data.m
-        rss = data.rss_units(rec.rss)
-        group = count.best if full else count.best_coarse
-        best_rss = min(rss, group.rss) if group is not None else rss
         build = functools.partial(data.curve, rec.theta, rec.coef, s.degree, s.rational)
-        state = FitState(self._iteration, rss, data.knots_units(rec.theta), rec.n_solves,
-                         rec.start, best_rss, count.n_knots, rec.n_points, int(self._cnt[1]),
-                         build)
-        if not rss < (group.rss if group is not None else np.inf):
-            return state
-        if full:
-            fk = state.free_knots  # the fit's knots increase strictly inside the domain
-            if fk.size == 0 or (bool(np.all(fk[1:] > fk[:-1])) and fk[0] > data.a
-                                and fk[-1] < data.a + data.width):
-                count.best = state
-        else:
-            count.best_coarse = state
-        return state
+        return FitState(self._iteration, rss, data.knots_units(rec.theta), rec.n_solves,
+                        rec.start, best_rss, count.n_knots, rec.n_points, int(self._cnt[1]),
+                        build)
+
+    def _admissible(self, state: FitState, rec: S.Record, count: R.Count) -> bool:
+        fk, data = state.free_knots, self._data
+        return fk.size == 0 or (bool(np.all(fk[1:] > fk[:-1])) and fk[0] > data.a
+                                and fk[-1] < data.a + data.width)
 
     # -- the result -----------------------------------------------------------------------
-    def _chosen(self) -> FitState | None:
-        """The best state of the count the criterion picks (among the complete counts)."""
-        done = [c for c in self._counts if c.complete and c.best is not None]
-        if done:
-            return min(done, key=lambda c: c.value).best
-        for c in reversed(self._counts):
-            if c.best is not None or c.best_coarse is not None:
-                return c.best if c.best is not None else c.best_coarse
-        return None
-
     def result(self) -> FitResult:
         """The fit from the states consumed so far (:func:`fit`'s result once exhausted).
 
@@ -518,36 +445,14 @@ class FitRun(Iterator[FitState]):
         ValueError
             If no state has been consumed yet.
         """
-        if not self._states:
-            raise ValueError("the fit has no state yet: consume at least one state first")
-        data, s = self._data, self._s
-        chosen = self._chosen()
-        curve = chosen.curve
-        rss = chosen.rss
-        if chosen.n_points != data.m:  # stopped in the coarse stage: its curve on all points
-            rss = float(np.sum((curve.evaluate(data.t) - data.p) ** 2))
-        aic, bic, _ = _information(data, rss, chosen.n_knots, s.degree, s.rational)
-        states = self._states
-        trace = {
-            "iteration": np.array([x.iteration for x in states], dtype=np.int64),
-            "rss": np.array([x.rss for x in states]),
-            "n_evaluations": np.array([x.n_evaluations for x in states], dtype=np.int64),
-            "start": np.array([x.start for x in states], dtype=np.int64),
-            "best_rss": np.array([x.best_rss for x in states]),
-            "n_knots": np.array([x.n_knots for x in states], dtype=np.int64),
-            "n_points": np.array([x.n_points for x in states], dtype=np.int64),
-            "work": np.array([x.work for x in states], dtype=np.int64),
-            "free_knots": [x.free_knots for x in states],
-        }
-        criterion = None
-        if s.n_knots == "auto":
-            done = [c for c in self._counts if c.complete and c.best is not None]
-            criterion = {"n_knots": np.array([c.n_knots for c in done], dtype=np.int64),
-                         "rss": np.array([c.best.rss for c in done]),
-                         s.criterion: np.array([c.value for c in done]),
-                         "name": s.criterion}
-        return FitResult(curve, rss, int(states[-1].n_evaluations), trace, aic, bic, self._t,
-                         chosen.n_knots, criterion, self._seconds)
+        data = self._data
+
+        def rss_all(state: FitState) -> float:  # stopped in the coarse stage: all points
+            return float(np.sum((state.curve.evaluate(data.t) - data.p) ** 2))
+
+        chosen, rss, aic, bic, trace, criterion = self._summary(rss_all)
+        return FitResult(chosen.curve, rss, int(self._states[-1].n_evaluations), trace, aic,
+                         bic, self._t, chosen.n_knots, criterion, self._seconds)
 
 
 def fit_states(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,

@@ -34,9 +34,8 @@ values shifted to zero mean and scaled to unit RMS.
 from __future__ import annotations
 
 import functools
-import time
 from collections.abc import Iterator
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -44,6 +43,7 @@ import numpy as np
 from .. import _checks
 from ..geometry.nurbs import NurbsCurve, NurbsSurface
 from . import _core as C
+from . import _run as R
 from . import _search as S
 from . import _surface_core as SC
 from . import _surface_kernels as K
@@ -389,20 +389,9 @@ def _insert_seed(data: SC.SurfaceData, best: SurfaceFitState, direction: int, ep
     return th, np.ascontiguousarray(ins).ravel()
 
 
-class _Pair:
-    """What the run knows about one pair of knot counts: its best state, whether complete."""
-
-    def __init__(self, n_knots: Pair):
-        self.n_knots = n_knots
-        self.best: SurfaceFitState | None = None
-        self.best_coarse: SurfaceFitState | None = None
-        self.complete = False
-        self.value = np.inf
-
-
-class SurfaceFitRun(Iterator[SurfaceFitState]):
+class SurfaceFitRun(R.KnotRun):
     """A free-knot surface fit as a run: an iterator of :class:`SurfaceFitState` with
-    :meth:`result` (the pattern of :class:`~.curve.FitRun`).
+    :meth:`result` (the curve's run, :class:`._run.KnotRun`, with surface states).
 
     Returned by :func:`fit_surface_states` (the arguments are checked there). Iterating computes
     the fit state by state; stopping is just not asking for the next one. :meth:`result`
@@ -410,40 +399,25 @@ class SurfaceFitRun(Iterator[SurfaceFitState]):
     it is exactly :func:`fit_surface`'s result, and the last state is the fit's surface.
     """
 
-    def __init__(self, data: SC.SurfaceData, s: _Settings, rng: np.random.Generator,
-                 theta0: np.ndarray | None):
-        self._data, self._s, self._rng, self._theta0 = data, s, rng, theta0
-        self._states: list[SurfaceFitState] = []
-        self._pairs: list[_Pair] = []
-        self._seconds = 0.0
-        self._iteration = -1
-        self._cnt = C.counter()
-        self._gen = self._stream()
+    _kind = SC.SurfaceKind
+    _strategy = "multistart"
 
-    def __iter__(self) -> SurfaceFitRun:
-        return self
+    def _check_count(self, n_knots: Pair) -> None:
+        _check_count(self._data, n_knots, self._s.degree)
 
-    def __next__(self) -> SurfaceFitState:
-        t0 = time.perf_counter()
-        try:
-            state = next(self._gen)
-        finally:
-            self._seconds += time.perf_counter() - t0
-        self._states.append(state)
-        return state
+    def _default_starts(self, n_knots: Pair) -> int:
+        return default_starts(self._data, n_knots, self._s.degree, self._s.rational)
+
+    def _n_par(self, n_knots: Pair) -> int:
+        return _n_par(self._data, n_knots, self._s.degree, self._s.rational)
 
     # -- the stream -----------------------------------------------------------------------
-    def _stream(self) -> Iterator[SurfaceFitState]:
+    def _stream_counts(self) -> Iterator[SurfaceFitState]:
         s = self._s
         if s.n_knots != "auto":
-            yield from self._fit_pair(s.n_knots, self._theta0, ())
+            yield from self._fit_count(s.n_knots, self._knots0, ())
         else:
             yield from self._auto()
-        chosen = self._chosen()
-        last = self._states[-1] if self._states else None
-        if chosen is not None and last is not None and chosen is not last:
-            yield replace(chosen, iteration=last.iteration, n_evaluations=last.n_evaluations,
-                          work=last.work)
 
     def _auto(self) -> Iterator[SurfaceFitState]:
         """The greedy walk over pairs of counts (module docstring)."""
@@ -453,8 +427,8 @@ class SurfaceFitRun(Iterator[SurfaceFitState]):
             _check_count(data, (0, 0), s.degree)
         cap = s.max_knots or (AUTO_MAX, AUTO_MAX)
         kmax = tuple(min(cap[d], top[d]) for d in (0, 1))
-        yield from self._fit_pair((0, 0), None, ())
-        here = self._pairs[-1]
+        yield from self._fit_count((0, 0), None, ())
+        here = self._counts[-1]
         best_value, since = here.value, 0
         while since < AUTO_PATIENCE:
             tried = []
@@ -467,8 +441,8 @@ class SurfaceFitRun(Iterator[SurfaceFitState]):
                 except ValueError:
                     continue
                 seed = _insert_seed(data, here.best, d, s.eps, s.degree, s.rational)
-                yield from self._fit_pair(nk, seed[0], () if seed[1] is None else (seed,))
-                tried.append(self._pairs[-1])
+                yield from self._fit_count(nk, seed[0], () if seed[1] is None else (seed,))
+                tried.append(self._counts[-1])
             if not tried:
                 break
             here = min(tried, key=lambda c: c.value)
@@ -477,70 +451,20 @@ class SurfaceFitRun(Iterator[SurfaceFitState]):
             else:
                 since += 1
 
-    def _fit_pair(self, n_knots: Pair, theta0: np.ndarray | None, seeds: tuple
-                  ) -> Iterator[SurfaceFitState]:
-        s, data = self._s, self._data
-        _check_count(data, n_knots, s.degree)
-        if s.n_starts is None:
-            ns = default_starts(data, n_knots, s.degree, s.rational)
-            if s.n_knots == "auto":
-                ns = max(1, ns // 3)
-        else:
-            ns = s.n_starts
-        budget = s.max_evaluations if s.max_evaluations is not None else 10**9
-        pair = _Pair(n_knots)
-        self._pairs.append(pair)
-        cnt = self._cnt = C.counter(self._states[-1].n_evaluations if self._states else 0,
-                                    int(self._cnt[1]))
-        budget += int(cnt[0])
-        for rec in S.search(data, n_knots, s.degree, s.rational, s.alpha, s.eps, self._rng,
-                            "multistart", ns, budget, theta0, seeds, cnt, SC.SurfaceKind):
-            state = self._state(rec, pair)
-            if state is not None:
-                yield state
-        pair.complete = True
-        if pair.best is not None:
-            aic, bic, gcv = C.information(data.m * data.dim, _n_par(data, n_knots, s.degree,
-                                                                   s.rational), pair.best.rss)
-            pair.value = {"bic": bic, "aic": aic, "gcv": gcv}[s.criterion]
-
-    def _state(self, rec: S.Record, pair: _Pair) -> SurfaceFitState | None:
+    def _make_state(self, rec: S.Record, count: R.Count, rss: float, best_rss: float
+                    ) -> SurfaceFitState:
         data, s = self._data, self._s
-        if rec.progress:
-            if not self._states:
-                return None
-            return replace(self._states[-1], n_evaluations=rec.n_solves,
-                           work=int(self._cnt[1]))
-        self._iteration += 1
-        full = rec.n_points == data.m
-        rss = data.rss_units(rec.rss)
-        group = pair.best if full else pair.best_coarse
-        best_rss = min(rss, group.rss) if group is not None else rss
-        build = functools.partial(data.surface, rec.theta, rec.coef, pair.n_knots, s.degree,
+        build = functools.partial(data.surface, rec.theta, rec.coef, count.n_knots, s.degree,
                                   s.rational)
-        state = SurfaceFitState(self._iteration, rss, data.knots_units(rec.theta, pair.n_knots),
-                                rec.n_solves, rec.start, best_rss, pair.n_knots, rec.n_points,
-                                int(self._cnt[1]), build)
-        if full:
-            admissible = all(t.size == 0 or (np.all(np.diff(t) > 0) and t[0] > 0 and t[-1] < 1)
-                             for t in data.split(rec.theta, pair.n_knots))
-            if admissible and np.isfinite(rss) and (pair.best is None or rss < pair.best.rss):
-                pair.best = state
-        elif np.isfinite(rss) and (pair.best_coarse is None or rss < pair.best_coarse.rss):
-            pair.best_coarse = state
-        return state
+        return SurfaceFitState(self._iteration, rss, data.knots_units(rec.theta, count.n_knots),
+                               rec.n_solves, rec.start, best_rss, count.n_knots, rec.n_points,
+                               int(self._cnt[1]), build)
+
+    def _admissible(self, state: SurfaceFitState, rec: S.Record, count: R.Count) -> bool:
+        return all(t.size == 0 or (np.all(t[1:] > t[:-1]) and t[0] > 0 and t[-1] < 1)
+                   for t in self._data.split(rec.theta, count.n_knots))
 
     # -- the result -----------------------------------------------------------------------
-    def _chosen(self) -> SurfaceFitState | None:
-        """The best state of the pair the criterion picks (among the complete pairs)."""
-        done = [c for c in self._pairs if c.complete and c.best is not None]
-        if done:
-            return min(done, key=lambda c: c.value).best
-        for c in reversed(self._pairs):
-            if c.best is not None or c.best_coarse is not None:
-                return c.best if c.best is not None else c.best_coarse
-        return None
-
     def result(self) -> SurfaceFitResult:
         """The fit from the states consumed so far (:func:`fit_surface`'s once exhausted).
 
@@ -549,33 +473,15 @@ class SurfaceFitRun(Iterator[SurfaceFitState]):
         ValueError
             If no state has been consumed yet.
         """
-        if not self._states:
-            raise ValueError("the fit has no state yet: consume at least one state first")
         data, s = self._data, self._s
-        chosen = self._chosen()
-        rss = chosen.rss
-        if chosen.n_points != data.m:  # stopped in the coarse stage: its rss on all points
-            theta, coef = chosen._build.args[:2]
-            rss = data.rss_units(data.rss_of(theta, coef, chosen.n_knots, s.degree, s.rational))
-        aic, bic, _ = C.information(data.m * data.dim,
-                                    _n_par(data, chosen.n_knots, s.degree, s.rational), rss)
-        states = self._states
-        trace: dict[str, Any] = {
-            key: np.array([getattr(x, key) for x in states], dtype=dtype)
-            for key, dtype in (("iteration", np.int64), ("rss", float),
-                               ("n_evaluations", np.int64), ("start", np.int64),
-                               ("best_rss", float), ("n_points", np.int64), ("work", np.int64),
-                               ("n_knots", np.int64))}
-        trace["free_knots"] = [x.free_knots for x in states]
-        criterion = None
-        if s.n_knots == "auto":
-            done = [c for c in self._pairs if c.complete and c.best is not None]
-            criterion = {"n_knots": np.array([c.n_knots for c in done], dtype=np.int64),
-                         "rss": np.array([c.best.rss for c in done]),
-                         s.criterion: np.array([c.value for c in done]),
-                         "name": s.criterion}
-        return SurfaceFitResult(chosen.surface, rss, int(states[-1].n_evaluations), trace, aic,
-                                bic, chosen.n_knots, data.grid, criterion, self._seconds)
+
+        def rss_all(state: SurfaceFitState) -> float:  # stopped in the coarse stage
+            theta, coef = state._build.args[:2]
+            return data.rss_units(data.rss_of(theta, coef, state.n_knots, s.degree, s.rational))
+
+        chosen, rss, aic, bic, trace, criterion = self._summary(rss_all)
+        return SurfaceFitResult(chosen.surface, rss, int(self._states[-1].n_evaluations), trace,
+                                aic, bic, chosen.n_knots, data.grid, criterion, self._seconds)
 
 
 def fit_surface_states(u: Any, v: Any, z: Any, *, n_knots: Any, degree: Any = 3,

@@ -1,0 +1,179 @@
+"""The run object of the free-knot fits: an iterator of states that also has ``result()``.
+
+Private; :class:`~.curve.FitRun` (curves) and :class:`~.surface.SurfaceFitRun` (surfaces) are
+this run with their own states and results. What they share lives here once:
+
+* iteration: each state is computed on ``next()``, its wall time added to ``seconds``;
+* one count of knots (an int for a curve, a ``(u, v)`` pair for a surface): the global search
+  (:func:`._search.search` with the subclass's kind), every record turned into a state, the
+  best admissible state on all points and the best on a thinned copy kept, then the count's
+  criterion value (:func:`._core.information`);
+* the choice: the best state of the complete count with the least criterion (or, stopped
+  early, the latest count's best); the stream's last state is that choice;
+* the trace: one entry per state of ``iteration``, ``rss``, ``n_evaluations``, ``start``,
+  ``best_rss``, ``n_knots``, ``n_points``, ``work`` and the list of ``free_knots``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from . import _core as C
+from . import _search as S
+
+#: the trace's arrays: state attribute and dtype
+TRACE = (("iteration", np.int64), ("rss", float), ("n_evaluations", np.int64),
+         ("start", np.int64), ("best_rss", float), ("n_knots", np.int64),
+         ("n_points", np.int64), ("work", np.int64))
+
+
+class Count:
+    """What the run knows about one count of knots: its best state, whether it is complete."""
+
+    def __init__(self, n_knots: Any):
+        self.n_knots = n_knots
+        self.best: Any = None  # best admissible state on all the points
+        self.best_coarse: Any = None  # best state on the thinned copy
+        self.complete = False
+        self.value = np.inf  # the criterion, once complete
+
+
+class KnotRun(Iterator[Any]):
+    """The run of a free-knot fit (module docstring); subclasses supply
+
+    * ``_stream_counts()``: the states of the counts they fit, each through :meth:`_fit_count`;
+    * ``_check_count(n_knots)`` (raises for a count the data cannot take),
+      ``_default_starts(n_knots)``, ``_n_par(n_knots)`` (parameters of a fit, for the
+      criterion), ``_strategy`` and ``_kind`` (of the search);
+    * ``_make_state(rec, count, rss, best_rss)`` and ``_admissible(state, rec, count)``;
+    * ``result()`` (from :meth:`_summary`).
+
+    ``data`` is the search's data (``m``, ``dim``, ``rss_units``), ``s`` the checked settings
+    (``n_knots``, ``degree``, ``rational``, ``alpha``, ``eps``, ``n_starts``,
+    ``max_evaluations``, ``criterion``).
+    """
+
+    _kind: Any = S.CurveKind
+
+    def __init__(self, data: Any, s: Any, rng: np.random.Generator, knots0: np.ndarray | None):
+        self._data, self._s, self._rng, self._knots0 = data, s, rng, knots0
+        self._states: list[Any] = []
+        self._counts: list[Count] = []
+        self._seconds = 0.0
+        self._iteration = -1
+        self._cnt = C.counter()
+        self._gen = self._stream()
+
+    def __iter__(self) -> KnotRun:
+        return self
+
+    def __next__(self) -> Any:
+        t0 = time.perf_counter()
+        try:
+            state = next(self._gen)
+        finally:
+            self._seconds += time.perf_counter() - t0
+        self._states.append(state)
+        return state
+
+    # -- the stream -----------------------------------------------------------------------
+    def _stream(self) -> Iterator[Any]:
+        yield from self._stream_counts()
+        chosen = self._chosen()
+        last = self._states[-1] if self._states else None
+        if chosen is not None and last is not None and chosen is not last:
+            # the last state is the fit's
+            yield replace(chosen, iteration=last.iteration, n_evaluations=last.n_evaluations,
+                          work=last.work)
+
+    def _information(self, n_knots: Any, rss: float) -> tuple[float, float, float]:
+        """``(AIC, BIC, GCV)`` of a fit with ``n_knots`` and this ``rss`` (all points)."""
+        return C.information(self._data.m * self._data.dim, self._n_par(n_knots), rss)
+
+    def _fit_count(self, n_knots: Any, theta0: np.ndarray | None, seeds: tuple
+                   ) -> Iterator[Any]:
+        """The states of the search for one count of knots; then its criterion value."""
+        s, data = self._s, self._data
+        self._check_count(n_knots)
+        if s.n_starts is None:
+            ns = self._default_starts(n_knots)
+            if s.n_knots == "auto":  # each count gets a third of the default starts
+                ns = max(1, ns // 3)
+        else:
+            ns = s.n_starts
+        budget = s.max_evaluations if s.max_evaluations is not None else 10**9
+        count = Count(n_knots)
+        self._counts.append(count)
+        # linear solves and work continue from the previous counts (the run's totals)
+        cnt = self._cnt = C.counter(self._states[-1].n_evaluations if self._states else 0,
+                                    int(self._cnt[1]))
+        budget += int(cnt[0])
+        for rec in S.search(data, n_knots, s.degree, s.rational, s.alpha, s.eps, self._rng,
+                            self._strategy, ns, budget, theta0, seeds, cnt, self._kind):
+            state = self._state(rec, count)
+            if state is not None:
+                yield state
+        count.complete = True
+        if count.best is not None:
+            aic, bic, gcv = self._information(n_knots, count.best.rss)
+            count.value = {"bic": bic, "aic": aic, "gcv": gcv}[s.criterion]
+
+    def _state(self, rec: S.Record, count: Count) -> Any:
+        if rec.progress:
+            if not self._states:
+                return None
+            return replace(self._states[-1], n_evaluations=rec.n_solves,
+                           work=int(self._cnt[1]))
+        self._iteration += 1
+        full = rec.n_points == self._data.m
+        rss = self._data.rss_units(rec.rss)
+        group = count.best if full else count.best_coarse
+        best_rss = min(rss, group.rss) if group is not None else rss
+        state = self._make_state(rec, count, rss, best_rss)
+        if not rss < (group.rss if group is not None else np.inf):
+            return state
+        if not full:
+            count.best_coarse = state
+        elif self._admissible(state, rec, count):  # knots increasing strictly inside
+            count.best = state
+        return state
+
+    # -- the result -----------------------------------------------------------------------
+    def _chosen(self) -> Any:
+        """The best state of the count the criterion picks (among the complete counts)."""
+        done = [c for c in self._counts if c.complete and c.best is not None]
+        if done:
+            return min(done, key=lambda c: c.value).best
+        for c in reversed(self._counts):
+            if c.best is not None or c.best_coarse is not None:
+                return c.best if c.best is not None else c.best_coarse
+        return None
+
+    def _summary(self, rss_all: Any) -> tuple[Any, float, float, float, dict, dict | None]:
+        """``(chosen state, rss, aic, bic, trace, criterion)`` of the states consumed so far;
+        ``rss_all(state)`` gives a coarse-stage state's rss on all points.
+
+        Raises ``ValueError`` if no state has been consumed yet.
+        """
+        if not self._states:
+            raise ValueError("the fit has no state yet: consume at least one state first")
+        s, states = self._s, self._states
+        chosen = self._chosen()
+        rss = chosen.rss if chosen.n_points == self._data.m else rss_all(chosen)
+        aic, bic, _ = self._information(chosen.n_knots, rss)
+        trace: dict[str, Any] = {key: np.array([getattr(x, key) for x in states], dtype=dtype)
+                                 for key, dtype in TRACE}
+        trace["free_knots"] = [x.free_knots for x in states]
+        criterion = None
+        if s.n_knots == "auto":
+            done = [c for c in self._counts if c.complete and c.best is not None]
+            criterion = {"n_knots": np.array([c.n_knots for c in done], dtype=np.int64),
+                         "rss": np.array([c.best.rss for c in done]),
+                         s.criterion: np.array([c.value for c in done]),
+                         "name": s.criterion}
+        return chosen, rss, aic, bic, trace, criterion
