@@ -4,6 +4,8 @@ checks at the boundary."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -127,24 +129,30 @@ def test_auto_finds_the_knot_counts_of_a_bspline_surface():
 # --------------------------------------------------------------------------------------------
 # the run object
 # --------------------------------------------------------------------------------------------
+def _same(a, b) -> None:
+    """Equal to the bit, recursively: dicts, lists, surfaces (their arrays), arrays, numbers."""
+    if isinstance(a, dict):
+        assert a.keys() == b.keys()
+        for key in a:
+            _same(a[key], b[key])
+    elif isinstance(a, list | tuple):
+        assert len(a) == len(b)
+        for x, y in zip(a, b, strict=True):
+            _same(x, y)
+    elif isinstance(a, kl.NurbsSurface):
+        for attr in ("control_points", "weights", "knots_u", "knots_v"):
+            np.testing.assert_array_equal(getattr(a, attr), getattr(b, attr))
+    elif isinstance(a, np.ndarray):
+        np.testing.assert_array_equal(a, b)
+    else:
+        assert a == b
+
+
 def assert_same_result(a: fs.SurfaceFitResult, b: fs.SurfaceFitResult) -> None:
     """Every field but the wall time, bit for bit."""
-    assert (a.rss, a.n_evaluations, a.aic, a.bic, a.n_knots, a.grid) == \
-        (b.rss, b.n_evaluations, b.aic, b.bic, b.n_knots, b.grid)
-    for attr in ("control_points", "weights", "knots_u", "knots_v"):
-        np.testing.assert_array_equal(getattr(a.surface, attr), getattr(b.surface, attr))
-    assert a.trace.keys() == b.trace.keys()
-    for key, value in a.trace.items():
-        if key == "free_knots":
-            assert len(value) == len(b.trace[key])
-            for x, y in zip(value, b.trace[key], strict=True):
-                np.testing.assert_array_equal(x, y)
-        else:
-            np.testing.assert_array_equal(value, b.trace[key])
-    assert (a.criterion is None) == (b.criterion is None)
-    if a.criterion is not None:
-        for key, value in a.criterion.items():
-            np.testing.assert_array_equal(value, b.criterion[key])
+    for f in dataclasses.fields(a):
+        if f.name != "seconds":
+            _same(getattr(a, f.name), getattr(b, f.name))
 
 
 def _case(name):
@@ -293,7 +301,7 @@ U6 = np.linspace(0, 1, 9)
     ((U5, U5, np.ones((8, 8))), {"n_knots": "auto", "knots0": ([0.5], [0.5])}, ValueError,
      "knots0 needs integer n_knots"),
     ((np.zeros(8), U5, np.ones((8, 8))), {}, ValueError, "u values are all equal"),
-    ((U5, U5, np.where(np.eye(8) > 0, 1e160, -1e160)), {}, ValueError, "z is too large"),
+    ((U5, U5, np.where(np.eye(8) > 0, 1e160, -1e160)), {}, ValueError, "z values are too large"),
 ])
 def test_bad_input_is_refused_when_the_run_is_made(args, kwargs, error, match):
     options = {"n_knots": 1, **kwargs}

@@ -85,11 +85,7 @@ def run(args: argparse.Namespace) -> int:
                "full_knots": c.knots, "n_knots": res.n_knots,
                "iterations": len(res.trace["iteration"]), "evaluations": res.n_evaluations,
                "aic": res.aic, "bic": res.bic, "seconds": seconds}
-        if args.out:
-            out["out"] = str(args.out)
-        if res.criterion is not None:
-            out["criterion"] = dict(res.criterion)
-        print_json(out)
+        _print_json(out, args, res)
     else:
         kind = "B-spline" if args.bspline else "NURBS"
         sys.stdout.write(
@@ -98,6 +94,15 @@ def run(args: argparse.Namespace) -> int:
             f"knots      {np.array2string(c.interior_knots, precision=6, separator=', ')}\n"
             f"evaluations {res.n_evaluations}, seconds {seconds:.3f}\n")
     return 0
+
+
+def _print_json(out: dict, args: argparse.Namespace, res: Any) -> None:
+    """A fit's JSON object, with the file written (``--out``) and the criterion table (auto)."""
+    if args.out:
+        out["out"] = str(args.out)
+    if res.criterion is not None:
+        out["criterion"] = dict(res.criterion)
+    print_json(out)
 
 
 def _fit_plot(path: str, params: np.ndarray, pts: np.ndarray, curve: Any) -> None:
@@ -223,11 +228,7 @@ def run_surface(args: argparse.Namespace) -> int:
                "n_knots": list(res.n_knots), "points": int(u.size), "grid": res.grid,
                "iterations": len(res.trace["iteration"]), "evaluations": res.n_evaluations,
                "aic": res.aic, "bic": res.bic, "seconds": seconds}
-        if args.out:
-            out["out"] = str(args.out)
-        if res.criterion is not None:
-            out["criterion"] = dict(res.criterion)
-        print_json(out)
+        _print_json(out, args, res)
     else:
         kind = "B-spline" if args.bspline else "NURBS"
         fmt = {"precision": 6, "separator": ", "}

@@ -82,20 +82,33 @@ def check_data(params: Any, points: Any) -> tuple[np.ndarray, np.ndarray]:
             )
     if t.shape[0] < 2:
         raise ValueError(f"need at least 2 data points, got {t.shape[0]}")
+    check_span("params", t)
+    check_squares("points are", p, "the points")
+    return t, p
+
+
+def check_span(label: str, t: np.ndarray) -> None:
+    """Raise ``ValueError`` unless the parameters ``t`` span an interval of finite width
+    ("params are all equal (0.5); they must span an interval")."""
     with np.errstate(over="ignore"):
         width = float(np.max(t) - np.min(t))
     if not width > 0:
-        raise ValueError(f"params are all equal ({t[0]}); they must span an interval")
+        raise ValueError(f"{label} are all equal ({t[0]}); they must span an interval")
     if not np.isfinite(width):
-        raise ValueError(f"params span more than the float range ([{t.min()}, {t.max()}])")
+        raise ValueError(f"{label} span more than the float range ([{t.min()}, {t.max()}])")
+
+
+def check_squares(subject: str, p: np.ndarray, what: str) -> None:
+    """Raise ``ValueError`` if the squared distances of the rows of ``p`` to their mean add up
+    to more than :data:`MAX_SQUARES` (sums of squared residuals could overflow); the message
+    starts "``subject`` too large" and ends "rescale ``what``"."""
     _, s = _center_scale(p)
     if s > 0 and np.log10(p.shape[0]) + 2 * np.log10(s) > np.log10(MAX_SQUARES):
         raise ValueError(
-            f"points are too large for a least-squares fit: their squared distances to the mean "
+            f"{subject} too large for a least-squares fit: their squared distances to the mean "
             f"add up to about 1e{np.log10(p.shape[0]) + 2 * np.log10(s):.0f} (more than "
-            f"{MAX_SQUARES:g}), so sums of squared residuals could overflow; rescale the points"
+            f"{MAX_SQUARES:g}), so sums of squared residuals could overflow; rescale {what}"
         )
-    return t, p
 
 
 def information(n_obs: int, n_par: int, rss: float) -> tuple[float, float, float]:

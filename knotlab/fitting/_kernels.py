@@ -725,6 +725,35 @@ SOLVES, WORK = 0, 1
 
 
 @njit(**_INLINE)
+def residual_sums(res):
+    """``(sum r^2, sum r)`` of the residuals ``res`` ``(m, dim)`` (a pump's trial cost)."""
+    rss = 0.0
+    ssum = 0.0
+    for i in range(res.shape[0]):
+        for c in range(res.shape[1]):
+            rss += res[i, c] ** 2
+            ssum += res[i, c]
+    return rss, ssum
+
+
+@njit(**_INLINE)
+def homogeneous_into(v, start, n, dim, coef):
+    """Homogeneous coefficients ``(w P, w)`` into ``coef`` ``(n*(dim+1),)`` from the
+    true-residual variables ``v[start:] = (P (n*dim), log w (n))``, the weights scaled to
+    geometric mean 1 (what the true-residual pumps record)."""
+    w0 = start + n * dim
+    mean = 0.0
+    for a in range(n):
+        mean += v[w0 + a]
+    mean /= n
+    for a in range(n):
+        wa = np.exp(v[w0 + a] - mean)
+        for c in range(dim):
+            coef[a * (dim + 1) + c] = v[start + a * dim + c] * wa
+        coef[a * (dim + 1) + dim] = wa
+
+
+@njit(**_INLINE)
 def _record(rec, theta, coef, rss, cnt):
     r = rec.n[0]
     for j in range(theta.shape[0]):
@@ -784,11 +813,7 @@ def run_knots(st, ws, rec, u, y_data, z_data, degree, raw, alpha, eps, lam0, wto
             tl = 0.0
             ssum = 0.0
             if lam >= 0:
-                rss = 0.0
-                for i in range(m):
-                    for c in range(dim):
-                        rss += ws.res[i, c] ** 2
-                        ssum += ws.res[i, c]
+                rss, ssum = residual_sums(ws.res)
                 tl = L.tail(ws.theta if raw is None else x, eps, ws.tgrad)
                 cost = L.penalised_cost(rss, ssum, n_res, tl, alpha)
             if L.lm_next(st, cost, rss):
@@ -868,15 +893,7 @@ def run_joint(st, ws, rec, u, y_data, degree, alpha, eps, h, log_wmax, w_cost, w
             spent += w_cost * m
             if L.lm_next(st, cost, rss):
                 x_sc[TL], x_sc[SSUM] = tl, ssum
-                mean = 0.0
-                for a in range(n):
-                    mean += v[w0 + a]
-                mean /= n
-                for a in range(n):
-                    wa = np.exp(v[w0 + a] - mean)
-                    for c in range(dim):
-                        ws.coef[a * (dim + 1) + c] = v[nf + a * dim + c] * wa
-                    ws.coef[a * (dim + 1) + dim] = wa
+                homogeneous_into(v, nf, n, dim, ws.coef)
                 if _record(rec, ws.theta, ws.coef, rss, cnt):
                     break
         elif status == L.NEED_NORMAL:

@@ -32,6 +32,16 @@ TRACE = (("iteration", np.int64), ("rss", float), ("n_evaluations", np.int64),
          ("n_points", np.int64), ("work", np.int64))
 
 
+def built(state: Any) -> Any:
+    """A state's shape, built by its ``_build`` on first access and kept on the (frozen)
+    state."""
+    shape = state.__dict__.get("_shape")
+    if shape is None:
+        shape = state._build()
+        object.__setattr__(state, "_shape", shape)
+    return shape
+
+
 class Count:
     """What the run knows about one count of knots: its best state, whether it is complete."""
 

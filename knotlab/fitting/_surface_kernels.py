@@ -569,11 +569,7 @@ def run_knots(st, ws, rec, lay, y_data, f_data, pu, pv, alpha, eps, lam0, wtol, 
             tl = 0.0
             ssum = 0.0
             if lam >= 0:
-                rss = 0.0
-                for k in range(m):
-                    for c in range(dim):
-                        rss += ws.res[k, c] ** 2
-                        ssum += ws.res[k, c]
+                rss, ssum = FK.residual_sums(ws.res)
                 tl = L.tail(ws.theta_u, eps, ws.tg_u) + L.tail(ws.theta_v, eps, ws.tg_v)
                 cost = L.penalised_cost(rss, ssum, n_res, tl, alpha)
             if L.lm_take_cost(st, cost, rss):
@@ -797,15 +793,7 @@ def run_true(st, ws, rec, lay, y_data, pu, pv, n_free, alpha, eps, h, log_wmax, 
             if L.lm_take_cost(st, L.penalised_cost(rss, ssum, n_res, tl, alpha), rss):
                 sc[TL], sc[SSUM] = tl, ssum
                 if rec.rss.shape[0] > 0:
-                    mean = 0.0
-                    for a in range(n):
-                        mean += v[w0 + a]
-                    mean /= n
-                    for a in range(n):
-                        wa = np.exp(v[w0 + a] - mean)
-                        for c in range(dim):
-                            ws.coef[a * (dim + 1) + c] = v[n_free + a * dim + c] * wa
-                        ws.coef[a * (dim + 1) + dim] = wa
+                    FK.homogeneous_into(v, n_free, n, dim, ws.coef)
                     if FK._record(rec, ws.theta, ws.coef, rss, cnt):
                         break
         elif status == L.NEED_NORMAL:

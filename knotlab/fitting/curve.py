@@ -112,12 +112,8 @@ class FitState:
 
     @property
     def curve(self) -> NurbsCurve:
-        """The curve of this iterate."""
-        c = self.__dict__.get("_curve")
-        if c is None:
-            c = self._build()
-            object.__setattr__(self, "_curve", c)
-        return c
+        """The curve of this iterate (built on first access)."""
+        return R.built(self)
 
 
 @dataclass(frozen=True)

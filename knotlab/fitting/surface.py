@@ -116,12 +116,8 @@ class SurfaceFitState:
 
     @property
     def surface(self) -> NurbsSurface:
-        """The surface of this iterate."""
-        s = self.__dict__.get("_surface")
-        if s is None:
-            s = self._build()
-            object.__setattr__(self, "_surface", s)
-        return s
+        """The surface of this iterate (built on first access)."""
+        return R.built(self)
 
 
 @dataclass(frozen=True)
@@ -232,12 +228,7 @@ def _axis(name: str, value: Any) -> np.ndarray:
     a = _checks.real_array(name, value, ndim=1)
     if a.shape[0] < 2:
         raise ValueError(f"{name} needs at least 2 values, got {a.shape[0]}")
-    with np.errstate(over="ignore"):
-        width = float(np.max(a) - np.min(a))
-    if not width > 0:
-        raise ValueError(f"{name} values are all equal ({a[0]}); they must span an interval")
-    if not np.isfinite(width):
-        raise ValueError(f"{name} spans more than the float range ([{a.min()}, {a.max()}])")
+    C.check_span(f"{name} values", a)
     return a
 
 
@@ -287,12 +278,7 @@ def _prepare(u: Any, v: Any, z: Any, grid: Any) -> SC.SurfaceData:
         is_grid = False
     if p.shape[1] < 1:
         raise ValueError(f"z must have at least one coordinate, got shape {z.shape}")
-    _, s = C._center_scale(p)
-    if s > 0 and np.log10(p.shape[0]) + 2 * np.log10(s) > np.log10(C.MAX_SQUARES):
-        raise ValueError(
-            f"z is too large for a least-squares fit: its squared distances to the mean add up "
-            f"to about 1e{np.log10(p.shape[0]) + 2 * np.log10(s):.0f} (more than "
-            f"{C.MAX_SQUARES:g}), so sums of squared residuals could overflow; rescale z")
+    C.check_squares("z values are", p, "z")
     return SC.SurfaceData(u, v, p, is_grid)
 
 

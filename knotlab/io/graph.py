@@ -18,6 +18,23 @@ def greville(knots: np.ndarray, degree: int) -> np.ndarray:
     return (c[degree + 1 : degree + 1 + n] - c[1 : 1 + n]) / degree
 
 
+def _check_scalar(name: str, shape: object, kind: type) -> None:
+    if not isinstance(shape, kind):
+        raise TypeError(f"{name} must be a {kind.__name__}, got {type(shape).__name__}")
+    if shape.dim != 1:
+        raise ValueError(f"{name} must be a scalar function (dim=1), got dim={shape.dim}")
+
+
+def _elevated(t: np.ndarray, p: int) -> tuple[np.ndarray, np.ndarray]:
+    """The clamped knot vector of degree ``p + 1`` with each interior knot once more (it holds
+    ``x`` times a spline of degree ``p`` on ``t``), and its Greville abscissae."""
+    lo, hi = float(t[p]), float(t[-p - 1])
+    inside = t[(t > lo) & (t < hi)]
+    values, counts = np.unique(inside, return_counts=True)
+    t2 = np.concatenate([np.full(p + 2, lo), np.repeat(values, counts + 1), np.full(p + 2, hi)])
+    return t2, np.clip(greville(t2, p + 1), lo, hi)
+
+
 def graph_curve(curve: NurbsCurve) -> NurbsCurve:
     """The plane curve ``(t, f(t))`` of a scalar function ``f`` (a ``dim=1`` NurbsCurve).
 
@@ -43,21 +60,14 @@ def graph_curve(curve: NurbsCurve) -> NurbsCurve:
     ValueError
         ``curve.dim != 1``.
     """
-    if not isinstance(curve, NurbsCurve):
-        raise TypeError(f"curve must be a NurbsCurve, got {type(curve).__name__}")
-    if curve.dim != 1:
-        raise ValueError(f"curve must be a scalar function (dim=1), got dim={curve.dim}")
+    _check_scalar("curve", curve, NurbsCurve)
     p, t = curve.degree, curve.knots
     if np.ptp(curve.weights) == 0:  # a B-spline, even with constant weights != 1
         pts = np.column_stack([greville(t, p), curve.control_points[:, 0]])
         out = NurbsCurve(pts, curve.weights, t, p)
         return out.with_meta(curve.meta)
-    lo, hi = curve.domain
-    inside = t[(t > lo) & (t < hi)]
-    values, counts = np.unique(inside, return_counts=True)
     q = p + 1
-    t2 = np.concatenate([np.full(q + 1, lo), np.repeat(values, counts + 1), np.full(q + 1, hi)])
-    g = np.clip(greville(t2, q), lo, hi)
+    t2, g = _elevated(t, p)
     hom = design_matrix(t, p, g) @ curve.homogeneous  # (w c, w) at the sites
     rhs = np.column_stack([g * hom[:, 1], hom[:, 0], hom[:, 1]])  # x = t, y = f: times w
     from scipy.sparse.linalg import splu
@@ -69,16 +79,6 @@ def graph_curve(curve: NurbsCurve) -> NurbsCurve:
                          f"min {w.min()!r}")
     out = NurbsCurve(coef[:, :2] / w[:, None], w, t2, q)
     return out.with_meta(curve.meta)
-
-
-def _elevated(t: np.ndarray, p: int) -> tuple[np.ndarray, np.ndarray]:
-    """The clamped knot vector of degree ``p + 1`` with each interior knot once more (it holds
-    ``x`` times a spline of degree ``p`` on ``t``), and its Greville abscissae."""
-    lo, hi = float(t[p]), float(t[-p - 1])
-    inside = t[(t > lo) & (t < hi)]
-    values, counts = np.unique(inside, return_counts=True)
-    t2 = np.concatenate([np.full(p + 2, lo), np.repeat(values, counts + 1), np.full(p + 2, hi)])
-    return t2, np.clip(greville(t2, p + 1), lo, hi)
 
 
 def graph_surface(surface: NurbsSurface) -> NurbsSurface:
@@ -106,10 +106,7 @@ def graph_surface(surface: NurbsSurface) -> NurbsSurface:
     ValueError
         ``surface.dim != 1``.
     """
-    if not isinstance(surface, NurbsSurface):
-        raise TypeError(f"surface must be a NurbsSurface, got {type(surface).__name__}")
-    if surface.dim != 1:
-        raise ValueError(f"surface must be a scalar function (dim=1), got dim={surface.dim}")
+    _check_scalar("surface", surface, NurbsSurface)
     pu, pv, tu, tv = surface.degree_u, surface.degree_v, surface.knots_u, surface.knots_v
     if np.ptp(surface.weights) == 0:
         gu, gv = np.meshgrid(greville(tu, pu), greville(tv, pv), indexing="ij")
