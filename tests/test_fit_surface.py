@@ -299,7 +299,7 @@ U6 = np.linspace(0, 1, 9)
     ((U5, U5, np.ones((8, 8))), {"knots0": ([1.5], [0.4])}, ValueError,
      r"knots0\[0\] must increase strictly inside the data's domain"),
     ((U5, U5, np.ones((8, 8))), {"n_knots": "auto", "knots0": ([0.5], [0.5])}, ValueError,
-     "knots0 needs integer n_knots"),
+     "knots0 needs an integer n_knots"),
     ((np.zeros(8), U5, np.ones((8, 8))), {}, ValueError, "u values are all equal"),
     ((U5, U5, np.where(np.eye(8) > 0, 1e160, -1e160)), {}, ValueError, "z values are too large"),
 ])

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterator
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -30,6 +30,65 @@ from . import _search as S
 TRACE = (("iteration", np.int64), ("rss", float), ("n_evaluations", np.int64),
          ("start", np.int64), ("best_rss", float), ("n_knots", np.int64),
          ("n_points", np.int64), ("work", np.int64))
+
+
+@dataclass(frozen=True)
+class KnotState:
+    """One state of a free-knot fit (what a dashboard draws live): the fields every fit's
+    states have (:class:`~.curve.FitState`, :class:`~.surface.SurfaceFitState`).
+
+    Attributes
+    ----------
+    iteration : int
+        Running count of iterates over all starts (and counts, for ``n_knots="auto"``); a
+        state that only reports progress (a chunk of work with no new iterate) repeats it.
+    rss : float
+        Residual sum of squares of this iterate's shape on the ``n_points`` points searched
+        (caller's units).
+    free_knots : ndarray, shape (n_free,)
+        Free knots of this iterate (caller's parameter units; a surface's u-interior, then
+        v-interior).
+    n_evaluations : int
+        Linear solves so far (each Jacobian column is one).
+    start : int
+        Which start of the multi-start search this iterate belongs to; ``n_starts`` for the
+        final choice of the fit.
+    best_rss : float
+        Best rss so far of this count of knots (on the same points).
+    n_knots : int or tuple of int
+        Number of interior knots (a surface: ``(u, v)``).
+    n_points : int
+        Points the rss is measured on: all of them, except in the coarse stage of a large fit
+        (more than 10 000 points), which searches an evenly thinned copy.
+    work : int
+        Work the run had done when it produced this state (units of about a nanosecond). Two
+        consecutive states are at most about :data:`~._core.CHUNK_WORK` plus one
+        uninterruptible step apart, whatever the data size (the bound on the time a caller
+        waits for the next state).
+    """
+
+    iteration: int
+    rss: float
+    free_knots: np.ndarray
+    n_evaluations: int
+    start: int = 0
+    best_rss: float = np.inf
+    n_knots: Any = 0
+    n_points: int = 0
+    work: int = 0
+    _build: Any = field(default=None, repr=False, compare=False)
+
+
+def start_knots(s: Any, knots0: Any, check_count: Any, parse: Any) -> np.ndarray | None:
+    """A run's checked first start: ``parse(knots0)`` (``None`` without ``knots0``) once
+    ``check_count(s.n_knots)`` passed, for an integer ``n_knots``; for ``"auto"`` no start
+    knots (``knots0`` is then refused)."""
+    if s.n_knots != "auto":
+        check_count(s.n_knots)
+        return parse(knots0)
+    if knots0 is not None:
+        raise ValueError("knots0 needs an integer n_knots, not 'auto'")
+    return None
 
 
 def built(state: Any) -> Any:

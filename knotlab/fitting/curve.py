@@ -65,50 +65,17 @@ AUTO_PATIENCE = 4
 
 
 @dataclass(frozen=True)
-class FitState:
-    """One state of the free-knot fit (the dashboard animates these).
+class FitState(R.KnotState):
+    """One state of the free-knot fit (the dashboard animates these): the fields of
+    :class:`._run.KnotState` (``iteration``, ``rss``, ``free_knots`` (the interior knots,
+    ``(n_knots,)``), ``n_evaluations``, ``start``, ``best_rss``, ``n_knots`` (an int),
+    ``n_points``, ``work``) and
 
     Attributes
     ----------
-    iteration : int
-        Running count of iterates over all starts (and counts, for ``n_knots="auto"``); a
-        state that only reports progress (a chunk of work with no new iterate) repeats it.
-    rss : float
-        Residual sum of squares of :attr:`curve` on the ``n_points`` points searched
-        (caller's units).
-    free_knots : ndarray, shape (n_knots,)
-        Interior knots of this iterate (caller's parameter units).
-    n_evaluations : int
-        Linear solves so far (each Jacobian column is one).
-    start : int
-        Which start of the multi-start search this iterate belongs to; ``n_starts`` for the
-        final choice of the fit.
-    best_rss : float
-        Best rss so far of this count of knots (on the same points).
-    n_knots : int
-        Number of interior knots.
-    n_points : int
-        Points the rss is measured on: all of them, except in the coarse stage of a large fit
-        (more than 10 000 points), which searches an evenly thinned copy.
-    work : int
-        Work the run had done when it produced this state (units: one data point visited by
-        one linear solve). Two consecutive states are at most about
-        :data:`~._core.CHUNK_WORK` plus one Levenberg-Marquardt step apart, whatever the data
-        size (the bound on the time a caller waits for the next state).
     curve : NurbsCurve
         The curve of this iterate (built on first access).
     """
-
-    iteration: int
-    rss: float
-    free_knots: np.ndarray
-    n_evaluations: int
-    start: int = 0
-    best_rss: float = np.inf
-    n_knots: int = 0
-    n_points: int = 0
-    work: int = 0
-    _build: Any = field(default=None, repr=False, compare=False)
 
     @property
     def curve(self) -> NurbsCurve:
@@ -477,12 +444,8 @@ def fit_states(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
     gen = np.random.default_rng(rng)
     t, p = _prepare(params, points)
     data = C.Data(t, p)
-    th0 = None
-    if s.n_knots != "auto":
-        _check_count(data, s.n_knots, s.degree)
-        th0 = _interior0(knots0, data, s.n_knots)
-    elif knots0 is not None:
-        raise ValueError("knots0 needs an integer n_knots, not 'auto'")
+    th0 = R.start_knots(s, knots0, lambda n: _check_count(data, n, s.degree),
+                        lambda k: _interior0(k, data, s.n_knots))
     return FitRun(t, data, s, gen, th0)
 
 

@@ -60,49 +60,19 @@ AUTO_MAX = 12
 
 
 @dataclass(frozen=True)
-class SurfaceFitState:
-    """One state of the free-knot surface fit (what a dashboard draws live).
+class SurfaceFitState(R.KnotState):
+    """One state of the free-knot surface fit (what a dashboard draws live): the fields of
+    :class:`._run.KnotState` (``iteration``, ``rss``, ``free_knots`` (u-interior then
+    v-interior knots, ``(n_knots[0] + n_knots[1],)``), ``n_evaluations``, ``start``,
+    ``best_rss``, ``n_knots`` (the pair ``(u, v)``), ``n_points``, ``work``) and
 
     Attributes
     ----------
-    iteration : int
-        Running count of iterates over all starts (and pairs, for ``n_knots="auto"``); a
-        progress state (a chunk of work with no new iterate) repeats it.
-    rss : float
-        Residual sum of squares of :attr:`surface` on the ``n_points`` points searched
-        (caller's units).
-    free_knots : ndarray, shape (n_knots[0] + n_knots[1],)
-        Interior knots of this iterate, u then v (caller's units); :attr:`free_knots_u`,
-        :attr:`free_knots_v` split them.
-    n_evaluations : int
-        Linear solves so far (each Jacobian column is one).
-    start : int
-        The start of the multi-start search this iterate belongs to; ``n_starts`` for the
-        final choice.
-    best_rss : float
-        Best rss so far of this pair of knot counts (on the same points).
-    n_knots : tuple of int
-        ``(u, v)`` interior knot counts.
-    n_points : int
-        Points the rss is measured on (fewer than all in the coarse stage of a fit of more
-        than 10 000 points).
-    work : int
-        Work units the run had done (one unit is about a nanosecond); two consecutive states
-        are at most about :data:`~._core.CHUNK_WORK` plus one linear solve apart.
+    free_knots_u, free_knots_v : ndarray
+        The u- and v-interior knots of this iterate (caller's units).
     surface : NurbsSurface
         The surface of this iterate (built on first access).
     """
-
-    iteration: int
-    rss: float
-    free_knots: np.ndarray
-    n_evaluations: int
-    start: int = 0
-    best_rss: float = np.inf
-    n_knots: Pair = (0, 0)
-    n_points: int = 0
-    work: int = 0
-    _build: Any = field(default=None, repr=False, compare=False)
 
     @property
     def free_knots_u(self) -> np.ndarray:
@@ -494,12 +464,8 @@ def fit_surface_states(u: Any, v: Any, z: Any, *, n_knots: Any, degree: Any = 3,
                   max_knots)
     gen = np.random.default_rng(rng)
     data = _prepare(u, v, z, grid)
-    theta0 = None
-    if s.n_knots != "auto":
-        _check_count(data, s.n_knots, s.degree)
-        theta0 = _start_knots(knots0, data, s.n_knots)
-    elif knots0 is not None:
-        raise ValueError("knots0 needs integer n_knots, not 'auto'")
+    theta0 = R.start_knots(s, knots0, lambda n: _check_count(data, n, s.degree),
+                           lambda k: _start_knots(k, data, s.n_knots))
     return SurfaceFitRun(data, s, gen, theta0)
 
 
