@@ -54,7 +54,7 @@ __all__ = ["SurfaceFitResult", "SurfaceFitRun", "SurfaceFitState", "fit_surface"
 
 Pair = tuple[int, int]
 #: default number of starts is this budget of work units over one LM run's estimate
-START_WORK = 1.5e9
+START_WORK = 6e8
 #: the largest count ``n_knots="auto"`` tries in a direction (unless ``max_knots``)
 AUTO_MAX = 12
 
