@@ -92,11 +92,12 @@ class SurfaceData:
         idx = np.unique(np.linspace(0, self.m - 1, size).round().astype(np.int64))
         return SurfaceData(self.u[idx], self.v[idx], self.p[idx], False, dom)
 
-    def z(self, rational: bool) -> np.ndarray | None:
+    def z(self, rational: bool) -> np.ndarray:
         """Elsässer's per-point factors ``(m, dim + 1)`` (:func:`._core.elsasser_factors`);
-        ``None`` for a B-spline."""
+        for a B-spline an empty ``(0, dim + 1)`` array (the kernels branch on it at run time,
+        so one compiled kernel serves both)."""
         if not rational:
-            return None
+            return np.zeros((0, self.dim + 1))
         if self._z is None:
             self._z = C.elsasser_factors(self.y)
         return self._z

@@ -44,6 +44,8 @@ from . import _lm as L
 SOLVES, WORK = FK.SOLVES, FK.WORK
 LAM, TL, SSUM = FK.LAM, FK.TL, FK.SSUM
 COL = 0  # ws.ic: the next Jacobian column to compute
+_OPTS = {"cache": True, "nogil": True, "error_model": "numpy"}
+_INLINE = {**_OPTS, "inline": "always"}  # small helpers: no compiled function of their own
 #: a u row with at least this many points is summed first (T_i), fewer are added directly
 ROW_SUMS = 3
 
@@ -72,7 +74,7 @@ class Basis(NamedTuple):
 # --------------------------------------------------------------------------------------------
 # fixed knots: assembly per u row, then spread (the Kronecker structure)
 # --------------------------------------------------------------------------------------------
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_INLINE)
 def _v_range(bs, pv, lay, k0, k1):
     """The v basis functions ``[lo, hi]`` that the points ``order_u[k0:k1]`` touch."""
     lo = bs.sv[lay.iv[lay.order_u[k0]]]
@@ -84,14 +86,15 @@ def _v_range(bs, pv, lay, k0, k1):
     return lo - pv, hi
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
 def _cells(bs, pu, pv, nbu, nbv, lay):
     """The points of rows with fewer than :data:`ROW_SUMS` points, grouped by knot cell
     (pair of non-empty spans): cell ``c`` holds ``pts[ptr[c]:ptr[c+1]]`` (a counting sort)."""
     ncv = nbv - pv
     ncell = (nbu - pu) * ncv
     count = np.zeros(ncell + 1, dtype=np.int64)
-    cell = np.full(lay.iu.shape[0], -1, dtype=np.int64)
+    cell = np.empty(lay.iu.shape[0], dtype=np.int64)
+    FK._fill(cell, -1)
     for i in range(lay.ptr_u.shape[0] - 1):
         k0, k1 = lay.ptr_u[i], lay.ptr_u[i + 1]
         if k1 - k0 >= ROW_SUMS:
@@ -105,7 +108,9 @@ def _cells(bs, pu, pv, nbu, nbv, lay):
     for c in range(ncell):
         count[c + 1] += count[c]
     pts = np.empty(count[ncell], dtype=np.int64)
-    fill = count[:ncell].copy()
+    fill = np.empty(ncell, dtype=np.int64)
+    for c in range(ncell):
+        fill[c] = count[c]
     for k in range(cell.shape[0]):
         if cell[k] >= 0:
             pts[fill[cell[k]]] = k
@@ -113,7 +118,7 @@ def _cells(bs, pu, pv, nbu, nbv, lay):
     return pts, count
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
 def _assemble_bspline(bs, pu, pv, nbu, nbv, lay, y_data):
     """Gram band ``(nb, bw + 1)`` and right-hand sides ``N^T y`` ``(nb, dim)``."""
     dim = y_data.shape[1]
@@ -168,8 +173,8 @@ def _assemble_bspline(bs, pu, pv, nbu, nbv, lay, y_data):
     for c in range(ptr.shape[0] - 1):
         if ptr[c] == ptr[c + 1]:
             continue
-        gram[:] = 0.0
-        ry[:] = 0.0
+        FK._fill(gram, 0.0)
+        FK._fill(ry, 0.0)
         for kk in range(ptr[c], ptr[c + 1]):
             k = pts[kk]
             _tensor_row(bs, pu, pv, nbv, lay.iu[k], lay.iv[k], idx, nb)
@@ -187,7 +192,7 @@ def _assemble_bspline(bs, pu, pv, nbu, nbv, lay, y_data):
     return g, r
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
 def _assemble_nurbs(bs, pu, pv, nbu, nbv, lay, f_data):
     """Elsässer's bands ``A``, ``B`` ``(nb q, (bw + 1) q)`` and right-hand side ``r``.
 
@@ -266,9 +271,9 @@ def _assemble_nurbs(bs, pu, pv, nbu, nbv, lay, f_data):
     for c in range(ptr.shape[0] - 1):
         if ptr[c] == ptr[c + 1]:
             continue
-        gg[:] = 0.0
-        gram[:] = 0.0
-        r1[:] = 0.0
+        FK._fill(gg, 0.0)
+        FK._fill(gram, 0.0)
+        FK._fill(r1, 0.0)
         for kk in range(ptr[c], ptr[c + 1]):
             k = pts[kk]
             _tensor_row(bs, pu, pv, nbv, lay.iu[k], lay.iv[k], idx, nb)
@@ -295,7 +300,7 @@ def _assemble_nurbs(bs, pu, pv, nbu, nbv, lay, f_data):
     return a_band, b_band, rhs
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_INLINE)
 def _net_point(bs, pu, pv, nbv, i, j, coef, q, acc):
     """``sum_ab N_a(u_i) N_b(v_j) coef[a, b, :]`` into ``acc`` ``(q,)``."""
     for c in range(q):
@@ -312,7 +317,7 @@ def _net_point(bs, pu, pv, nbv, i, j, coef, q, acc):
                 acc[c] += nn * coef[off + c]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
 def residuals(bs, pu, pv, nbv, lay, y_data, coef, rational, res):
     """``res[k] = S(u_k, v_k) - y_k`` for coefficients ``coef`` (homogeneous if ``rational``);
     returns ``False`` if a rational point has a weight sum that is not positive."""
@@ -334,15 +339,15 @@ def residuals(bs, pu, pv, nbv, lay, y_data, coef, rational, res):
     return ok
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
 def solve(bs, pu, pv, nbu, nbv, lay, y_data, f_data, lam0, wtol, coef, res):
     """Least-squares coefficients and residuals on the basis tables ``bs``.
 
-    B-spline (``f_data is None``, pruned at compile time): the Gram solve; NURBS: Elsässer's
+    B-spline (``f_data`` empty, ``(0, q)``): the Gram solve; NURBS: Elsässer's
     ``(A + lambda B) y = lambda r`` with positive weights (``lambda`` from ``lam0`` up). Returns
     ``lambda`` (0 for a B-spline), ``-1`` if the solve failed.
     """
-    if f_data is None:
+    if f_data.shape[0] == 0:  # a runtime branch: one compiled kernel for both kinds
         g, r = _assemble_bspline(bs, pu, pv, nbu, nbv, lay, y_data)
         if not _gram_solve(g, r, coef):
             return -1.0
@@ -350,18 +355,18 @@ def solve(bs, pu, pv, nbu, nbv, lay, y_data, f_data, lam0, wtol, coef, res):
         return 0.0
     a_band, b_band, rhs = _assemble_nurbs(bs, pu, pv, nbu, nbv, lay, f_data)
     lam = FK._solve(a_band, b_band, rhs, f_data.shape[1], f_data, lam0, wtol, coef,
-                    np.empty_like(a_band), np.empty_like(a_band), np.empty_like(rhs))
+                    np.empty(a_band.shape), np.empty(a_band.shape), np.empty(rhs.shape[0]))
     if lam >= 0:
         residuals(bs, pu, pv, nbv, lay, y_data, coef, True, res)
     return lam
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
 def _gram_solve(g, r, out):
     """``G c = r`` for each coordinate (columns of ``r`` ``(n, dim)``) into ``out``
     ``(n*dim,)``: one banded Cholesky factor of the Gram matrix ``G`` shared by them."""
     n, dim = r.shape
-    low = np.empty_like(g)
+    low = np.empty(g.shape)
     if not FK.band_chol(g, low):
         return False
     col = np.empty(n)
@@ -375,7 +380,7 @@ def _gram_solve(g, r, out):
     return True
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
 def lambda0(bs, pu, pv, nbu, nbv, lay, f_data, lam_rel):
     """Elsässer's starting ``lambda``: ``lam_rel * trace(A) / trace(B)`` on the tables ``bs``."""
     a_band, b_band, _ = _assemble_nurbs(bs, pu, pv, nbu, nbv, lay, f_data)
@@ -387,7 +392,7 @@ def lambda0(bs, pu, pv, nbu, nbv, lay, f_data, lam_rel):
     return lam_rel * ta / max(tb, 1e-300)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
 def surface_residuals(ku, pu, kv, pv, lay, y_data, coef, rational, res):
     """:func:`residuals` on the knot vectors ``ku, kv`` (the basis evaluated here)."""
     bs = Basis(np.empty(lay.ut.shape[0], np.int64), np.empty((lay.ut.shape[0], pu + 1)),
@@ -444,7 +449,7 @@ class Workspace(NamedTuple):
     work: np.ndarray
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_INLINE)
 def set_knots(x, ws, pu, pv, lay):
     """Knots and basis tables at Jupp's variables ``x = (z_u, z_v)``; returns Tail (both
     directions' gaps, gradients into ``ws.tg_u, ws.tg_v``), given ``eps`` in ``ws.sc``."""
@@ -465,7 +470,7 @@ def set_knots(x, ws, pu, pv, lay):
     FK.basis_rows(ws.kv, pv, lay.vt, ws.bs.sv, ws.bs.bv, ws.work)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_INLINE)
 def _knot_column(col, ws, pu, pv, lay, y_data, f_data, h):
     """Jacobian column ``col`` (a u knot, then the v knots) by a forward difference: the knot
     moves by ``h`` (sign chosen to keep the order), its direction's table is evaluated again,
@@ -478,7 +483,7 @@ def _knot_column(col, ws, pu, pv, lay, y_data, f_data, h):
     j = p + 1 + (col if in_u else col - nku)
     hk = FK._fd_step(kn, j, h)
     jc = ws.jac[col]
-    jc[:] = 0.0
+    FK._fill(jc, 0.0)
     if hk == 0.0:
         return
     old = kn[j]
@@ -501,11 +506,11 @@ def _knot_column(col, ws, pu, pv, lay, y_data, f_data, h):
             jc[k * dim + c] = (ws.res2[k, c] - ws.res[k, c]) * inv
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_INLINE)
 def _knot_normal(st, ws, alpha, n_res):
     """The penalised normal equations from the Jacobian columns (both directions' chains)."""
     nk = ws.jac.shape[0]
-    r = ws.res.ravel()
+    r = ws.res.reshape(ws.res.size)
     jtj = np.zeros((nk, nk))
     jtr = np.zeros(nk)
     colsum = np.zeros(nk)
@@ -530,7 +535,7 @@ def _knot_normal(st, ws, alpha, n_res):
                        ws.sc[TL], ws.tgrad_vars, alpha)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
 def run_knots(st, ws, rec, lay, y_data, f_data, pu, pv, alpha, eps, lam0, wtol, h, max_solves,
               w_solve, w_normal, budget):
     """Levenberg-Marquardt over both knot vectors (Jupp's log gaps) for ``budget`` work units.
@@ -593,7 +598,7 @@ def run_knots(st, ws, rec, lay, y_data, f_data, pu, pv, alpha, eps, lam0, wtol, 
 # --------------------------------------------------------------------------------------------
 # NURBS on the true residual: the polish (P, log w) and the joint refinement (+ knots)
 # --------------------------------------------------------------------------------------------
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_INLINE)
 def _tensor_row(bs, pu, pv, nbv, i, j, idx, nb):
     """The point's non-zero tensor-product basis: blocks ``idx`` and values ``nb``."""
     s_u = bs.su[i] - pu
@@ -607,7 +612,7 @@ def _tensor_row(bs, pu, pv, nbv, i, j, idx, nb):
             e += 1
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_INLINE)
 def _rational_row(nb, idx, w, pts, nw, x):
     """The NURBS point ``x`` from a basis row; ``nw`` the rational basis ``nb w / W``.
     Returns the weight sum ``W`` (if not positive, ``nw`` and ``x`` are incomplete)."""
@@ -626,12 +631,13 @@ def _rational_row(nb, idx, w, pts, nw, x):
     return big_w
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
 def _moved_tables(kn, p, t, h, spans, vals, lo, hi, step, work):
     """For each interior knot ``r``: the basis on the table ``t`` with that knot moved by a
     forward-difference step (``step[r]``, 0 if none keeps the order) into ``spans[r], vals[r]``,
     and the table rows ``[lo[r], hi[r])`` whose basis it changes."""
-    kt = kn.copy()
+    kt = np.empty(kn.shape[0])
+    FK._copy(kt, kn)
     for r in range(step.shape[0]):
         j = p + 1 + r
         hk = FK._fd_step(kn, j, h)
@@ -647,7 +653,7 @@ def _moved_tables(kn, p, t, h, spans, vals, lo, hi, step, work):
         kt[j] = kn[j]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
 def true_normal(ws, pu, pv, lay, n_free, h, pts, logw, y_data, want_jac):
     """Cost ``sum |S(u_k, v_k) - y_k|^2`` of the NURBS ``(knots, P, w = exp(logw))`` and, if
     ``want_jac``, ``JtJ``, ``Jtr``, column sums and residual sum of its residuals.
@@ -736,7 +742,7 @@ def true_normal(ws, pu, pv, lay, n_free, h, pts, logw, y_data, want_jac):
     return cost, jtj, jtr, colsum, ressum
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_INLINE)
 def _chains(ws):
     """``d knots / d variables`` (block diagonal) and grad Tail in the variables, both
     directions, into ``ws.dmat`` and ``ws.tgrad_vars``."""
@@ -744,7 +750,7 @@ def _chains(ws):
     nkv = ws.theta_v.shape[0]
     L.jupp_chain(ws.gaps_u, ws.tg_u, ws.dm_u, ws.tv_u)
     L.jupp_chain(ws.gaps_v, ws.tg_v, ws.dm_v, ws.tv_v)
-    ws.dmat[:] = 0.0
+    FK._fill(ws.dmat, 0.0)
     for a in range(nku):
         ws.tgrad_vars[a] = ws.tv_u[a]
         for b in range(nku):
@@ -755,7 +761,7 @@ def _chains(ws):
             ws.dmat[nku + a, nku + b] = ws.dm_v[a, b]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(**_OPTS)
 def run_true(st, ws, rec, lay, y_data, pu, pv, n_free, alpha, eps, h, log_wmax, w_cost,
              w_normal, budget):
     """Levenberg-Marquardt on the true residual of the NURBS for ``budget`` work units.
