@@ -22,15 +22,15 @@ Unknowns
 --------
 Per basis function ``j`` there are ``q`` unknowns, stored at ``y[j*q : (j+1)*q]``:
 
-* B-spline: ``q = dim``, the control point; the normal equations ``sum_i N_a(u_i) N_b(u_i) I``
-  (block ``(a, b)``), right-hand side ``sum_i N_a(u_i) M_i``;
+* B-spline: ``q = dim``, the control point; the normal equations ``G c = N^T M`` with the Gram
+  matrix ``G = sum_i N(u_i) N(u_i)^T`` ``(n, degree + 1)`` band, shared by the coordinates;
 * NURBS: ``q = dim + 1``, the homogeneous control point ``(w*P, w)``; Elsässer's system (eq.
   6-12) ``sum_i N_a(u_i) N_b(u_i) Z_i`` with ``Z_i = I - c_i (M_i, 1)(M_i, 1)^T``,
   ``c_i = 1/(1 + |M_i|^2)``, plus ``lambda`` times the Gram matrix of the basis on the weight
   entries; right-hand side ``lambda sum_i N_a(u_i)`` on the weights.
 
 Matrices are symmetric banded, stored lower: ``band[r, k] = M[r, r - k]``, bandwidth
-``(degree + 1) * q - 1``.
+``(degree + 1) * q - 1`` (a NURBS) or ``degree`` (the Gram matrix).
 """
 
 from __future__ import annotations
@@ -170,14 +170,11 @@ def _add_point(a_band, b_band, rhs, s, nv, degree, y_data, z_data, i, q, sign):
     for a in range(p + 1):
         ja = s - p + a
         na = nv[a] * sign
-        if z_data is None:
+        if z_data is None:  # the Gram matrix G (n, p + 1), shared by the coordinates
             for c in range(q):
                 rhs[ja * q + c] += na * y_data[i, c]
             for b in range(a + 1):
-                nn = na * nv[b]
-                off = (a - b) * q
-                for c in range(q):
-                    a_band[ja * q + c, off] += nn
+                a_band[ja, a - b] += na * nv[b]
         else:
             rhs[ja * q + q - 1] += na
             for b in range(a + 1):
@@ -210,11 +207,16 @@ def _solve(a_band, b_band, rhs, q, z_data, lam0, wtol, y, low, mat, r):
     ``wtol`` times the largest (as ``lambda -> inf`` the weights tend to the least-squares fit
     of 1, which is exactly 1). ``low``, ``mat``, ``r`` are scratch (:class:`SolveScratch`).
     """
-    if z_data is None:
-        if band_chol(a_band, low):
-            band_subst(low, rhs, y)
-            return 0.0
-        return -1.0
+    if z_data is None:  # G c = r for each coordinate (r: (n,) scratch)
+        if not band_chol(a_band, low):
+            return -1.0
+        for c in range(q):
+            for j in range(r.shape[0]):
+                r[j] = rhs[j * q + c]
+            band_subst(low, r, r)
+            for j in range(r.shape[0]):
+                y[j * q + c] = r[j]
+        return 0.0
     lam = lam0
     n = rhs.shape[0] // q
     for _ in range(40):
@@ -273,10 +275,11 @@ class SolveScratch(NamedTuple):
 def solve_scratch(n_basis: int, degree: int, dim: int, rational: bool) -> SolveScratch:
     """:class:`SolveScratch` for ``n_basis`` basis functions."""
     q = dim + (1 if rational else 0)
-    nq, bw1 = n_basis * q, (degree + 1) * q
-    big = (nq, bw1) if rational else (1, 1)
-    return SolveScratch(np.zeros((nq, bw1)), np.zeros(big), np.zeros(nq), np.zeros((nq, bw1)),
-                        np.zeros(big), np.zeros(nq if rational else 1), np.zeros(q),
+    nq = n_basis * q
+    band = (nq, (degree + 1) * q) if rational else (n_basis, degree + 1)
+    big = band if rational else (1, 1)
+    return SolveScratch(np.zeros(band), np.zeros(big), np.zeros(nq), np.zeros(band),
+                        np.zeros(big), np.zeros(nq if rational else n_basis), np.zeros(q),
                         np.zeros((2, degree + 1)), np.zeros(degree + 1))
 
 
@@ -346,10 +349,11 @@ def jacobian_scratch(n_knots: int, degree: int, dim: int, rational: bool) -> Jac
     """:class:`JacobianScratch` for ``n_knots`` interior knots."""
     q = dim + (1 if rational else 0)
     n_basis = n_knots + degree + 1
-    nq, bw1 = n_basis * q, (degree + 1) * q
+    nq = n_basis * q
+    band = (nq, (degree + 1) * q) if rational else (n_basis, degree + 1)
     nk = n_knots
     return JacobianScratch(
-        np.zeros((nq, bw1)), np.zeros((nq, bw1) if rational else (1, 1)), np.zeros(nq),
+        np.zeros(band), np.zeros(band if rational else (1, 1)), np.zeros(nq),
         np.zeros((nk, nq)), np.zeros(nk, np.int64), np.zeros(nk, np.int64),
         np.zeros(nk, np.int64), np.zeros((nk, n_basis + degree + 1)), np.zeros(nk),
         np.zeros(nq), np.zeros((nk, nk)), np.zeros(nk), np.zeros(nk), np.zeros((nk, dim)),
