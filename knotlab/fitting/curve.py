@@ -30,8 +30,8 @@ knots*), completed:
 :func:`fit_states` returns the run as a :class:`FitRun`: an iterator of :class:`FitState` whose
 ``result()`` builds the :class:`FitResult` from the states consumed so far; :func:`fit` is that
 run exhausted, so the function, the stream and the dashboard never disagree. A state comes at
-least every :data:`~._core.CHUNK_WORK` work units (about 0.1 s), whatever the data size, and
-the chunking never changes the computation.
+least every :data:`~._core.CHUNK_WORK` work units (about 0.05 s of CPU) plus one step, whatever
+the data size, and the chunking never changes the computation.
 
 Units: ``alpha`` and ``eps`` act on the parameter domain mapped to ``[0, 1]`` (the paper's
 Remark 1) and on the points shifted to zero mean and scaled to unit RMS.
@@ -566,9 +566,9 @@ def fit_states(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
     scanned, ``FitState.n_knots`` telling which), the fixed-knot fits and joint refinement of
     the final choice (``start == n_starts``), and a progress state (the last iterate again,
     with the evaluations so far) after any chunk of about :data:`~._core.CHUNK_WORK` work
-    units without a new iterate, so a state comes about every 0.1 s at most. Above 10 000
-    points the search first runs on a thinned copy of the data (``n_points < m``). The last
-    state is the fit.
+    units without a new iterate, so a state comes about every 0.05 s of CPU at the latest.
+    Above 10 000 points the search first runs on a thinned copy of the data
+    (``n_points < m``). The last state is the fit.
 
     Returns
     -------
