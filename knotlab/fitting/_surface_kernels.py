@@ -349,7 +349,9 @@ def solve(bs, pu, pv, nbu, nbv, lay, y_data, f_data, lam0, wtol, coef, res):
     """
     if f_data.shape[0] == 0:  # a runtime branch: one compiled kernel for both kinds
         g, r = _assemble_bspline(bs, pu, pv, nbu, nbv, lay, y_data)
-        if not _gram_solve(g, r, coef):
+        # the curve's solve: G c = r per coordinate (r flat, point-major as coef)
+        if FK._solve(g, g, r.reshape(r.size), y_data.shape[1], None, 0.0, 0.0, coef,
+                     np.empty(g.shape), g, np.empty(g.shape[0])) < 0:
             return -1.0
         residuals(bs, pu, pv, nbv, lay, y_data, coef, False, res)
         return 0.0
@@ -359,25 +361,6 @@ def solve(bs, pu, pv, nbu, nbv, lay, y_data, f_data, lam0, wtol, coef, res):
     if lam >= 0:
         residuals(bs, pu, pv, nbv, lay, y_data, coef, True, res)
     return lam
-
-
-@njit(**_OPTS)
-def _gram_solve(g, r, out):
-    """``G c = r`` for each coordinate (columns of ``r`` ``(n, dim)``) into ``out``
-    ``(n*dim,)``: one banded Cholesky factor of the Gram matrix ``G`` shared by them."""
-    n, dim = r.shape
-    low = np.empty(g.shape)
-    if not FK.band_chol(g, low):
-        return False
-    col = np.empty(n)
-    sol = np.empty(n)
-    for c in range(dim):
-        for a in range(n):
-            col[a] = r[a, c]
-        FK.band_subst(low, col, sol)
-        for a in range(n):
-            out[a * dim + c] = sol[a]
-    return True
 
 
 @njit(**_OPTS)
