@@ -1,129 +1,243 @@
-"""Compiled kernels of the fit (numba): banded assembly, banded Cholesky, residuals, Jacobian.
+"""Compiled kernels of the curve fit (numba): fixed-knot solves, Jacobians, the two LM pumps.
 
 Private, trusted path (inputs validated by :mod:`knotlab.fitting.curve`): parameters ``u``
-sorted and
-inside the domain, knots non-decreasing, arrays float64 and C-contiguous. Basis values come from
-the one basis evaluator, :func:`knotlab.geometry._kernels.basis_funs`.
+sorted and inside the domain, knots non-decreasing, arrays float64 and C-contiguous. Basis
+values come from the one basis evaluator, :func:`knotlab.geometry._kernels.basis_funs`; the
+Levenberg-Marquardt steps from the one engine, :mod:`knotlab.fitting._lm`, driven by the two
+pumps at the end: :func:`run_knots` (the knots, variable projection) and :func:`run_joint`
+(control points and log-weights of a NURBS on its true residual, with or without its knots:
+the polish and the joint refinement).
+
+B-spline or NURBS
+-----------------
+``z`` is ``None`` for a B-spline and Elsässer's per-point blocks for a NURBS. Numba prunes the
+branches on ``z is None`` at compile time, so one source serves both and a B-spline fit
+compiles no NURBS code. Kernels take arguments of one type each (no literal or duplicate
+specialisations) and allocate little; ``error_model="numpy"``: a division by zero gives
+inf/NaN, which the engine treats as a rejected step, never an exception. Small helpers are
+inlined (``inline="always"``) so that numba does not compile, and re-optimise at every level
+of the call tree, a function of their own.
 
 Unknowns
 --------
 Per basis function ``j`` there are ``q`` unknowns, stored at ``y[j*q : (j+1)*q]``:
 
-* B-spline (``rational=False``): ``q = dim``, the control point;
-* NURBS (``rational=True``): ``q = dim + 1``, the homogeneous control point ``(w*P, w)``.
+* B-spline: ``q = dim``, the control point; the normal equations ``G c = N^T M`` with the Gram
+  matrix ``G = sum_i N(u_i) N(u_i)^T`` ``(n, degree + 1)`` band, shared by the coordinates;
+* NURBS: ``q = dim + 1``, the homogeneous control point ``(w*P, w)``; Elsässer's system (eq.
+  6-12) ``sum_i N_a(u_i) N_b(u_i) Z_i`` with ``Z_i = I - c_i (M_i, 1)(M_i, 1)^T``,
+  ``c_i = 1/(1 + |M_i|^2)``, plus ``lambda`` times the Gram matrix of the basis on the weight
+  entries; right-hand side ``lambda sum_i N_a(u_i)`` on the weights.
 
-The system matrix is ``sum_i sum_ab N_a(u_i) N_b(u_i) Z_i`` (block ``(a, b)``); for a B-spline
-``Z_i = I`` and the right-hand side is ``sum_i N_a(u_i) M_i``; for a NURBS (Elsässer's system,
-eq. 6-12 of the paper) ``Z_i = I - c_i (M_i, 1)(M_i, 1)^T`` with ``c_i = 1/(1 + |M_i|^2)``,
-computed once per data set, and ``lambda`` times the Gram matrix of the basis is added on the
-weight entries; the right-hand side is ``lambda * sum_i N_a(u_i)`` on the weight entries.
 Matrices are symmetric banded, stored lower: ``band[r, k] = M[r, r - k]``, bandwidth
-``(degree + 1) * q - 1``.
+``(degree + 1) * q - 1`` (a NURBS) or ``degree`` (the Gram matrix).
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from ..geometry._kernels import basis_funs, find_span
+from . import _lm as L
 
 _RIDGE = 1e-13
+_OPTS = {"cache": True, "nogil": True, "error_model": "numpy"}
+_INLINE = {**_OPTS, "inline": "always"}
 
 
-@njit(cache=True, nogil=True)
-def basis_rows(knots, degree, u, spans, vals):
-    """Spans ``(m,)`` and the ``degree + 1`` non-zero basis values ``(m, degree + 1)`` at ``u``."""
-    work = np.empty((2, degree + 1))
+# --------------------------------------------------------------------------------------------
+# basis and banded linear algebra
+# --------------------------------------------------------------------------------------------
+@njit(**_OPTS)
+def basis_rows(knots, degree, u, spans, vals, work):
+    """Spans ``(m,)`` and the ``degree + 1`` non-zero basis values ``(m, degree + 1)`` at ``u``.
+
+    ``work`` ``(2, degree + 1)`` is scratch.
+    """
     for i in range(u.shape[0]):
         s = find_span(knots, degree, u[i])
         spans[i] = s
         basis_funs(knots, degree, s, u[i], vals[i], work)
 
 
-@njit(cache=True, nogil=True)
-def _add_point(a_band, b_band, rhs, s, nv, row, degree, y_data, z_data, i, rational, q, sign):
-    """Add (``sign=1``) or remove (``-1``) point ``i`` with basis ``nv[row]`` on span ``s``."""
+@njit(**_INLINE)
+def _fill(a, value):
+    """Every entry of the 1-d or 2-d array ``a`` set to ``value`` (loops: no shape checks)."""
+    b = a.reshape(a.size)
+    for i in range(b.shape[0]):
+        b[i] = value
+
+
+@njit(**_INLINE)
+def _copy(dst, src):
+    """``dst[...] = src`` for C-contiguous arrays of one size (loops: no shape checks)."""
+    d = dst.reshape(dst.size)
+    s = src.reshape(src.size)
+    for i in range(d.shape[0]):
+        d[i] = s[i]
+
+
+@njit(**_INLINE)
+def _first_at_least(u, v):
+    """The first index ``i`` with ``u[i] >= v`` (``u`` sorted)."""
+    lo, hi = 0, u.shape[0]
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if u[mid] < v:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(**_INLINE)
+def _first_above(u, v):
+    """The first index ``i`` with ``u[i] > v`` (``u`` sorted)."""
+    lo, hi = 0, u.shape[0]
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if u[mid] <= v:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(**_OPTS)
+def band_chol(band, low):
+    """Lower banded Cholesky factor of an SPD band matrix into ``low``; ``False`` if it fails.
+
+    A singular matrix (e.g. a basis function with no data in its support) gets a ridge of
+    ``1e-13``, then ``1e-9``, then ``1e-5`` times the largest diagonal entry.
+    """
+    n, w = band.shape
+    bw = w - 1
+    big = 0.0
+    for i in range(n):
+        big = max(big, abs(band[i, 0]))
+    if not (big > 0.0 and big < np.inf):
+        return False
+    for attempt in range(3):
+        ridge = _RIDGE * big * (1e4 ** attempt)
+        ok = True
+        for i in range(n):
+            k0 = min(bw, i)
+            for k in range(k0, 0, -1):
+                j = i - k
+                s = band[i, k]
+                for ll in range(i - k0, j):
+                    s -= low[i, i - ll] * low[j, j - ll]
+                low[i, k] = s / low[j, 0]
+            s = band[i, 0] + ridge
+            for ll in range(i - k0, i):
+                s -= low[i, i - ll] ** 2
+            if not s > ridge * 1e-3:  # also catches NaN
+                ok = False
+                break
+            low[i, 0] = np.sqrt(s)
+        if ok:
+            return True
+    return False
+
+
+@njit(**_OPTS)
+def band_subst(low, rhs, out):
+    """Solve ``L L^T x = rhs`` for one vector ``rhs`` ``(n,)`` into ``out`` ``(n,)``."""
+    n, w = low.shape
+    bw = w - 1
+    for i in range(n):
+        s = rhs[i]
+        for ll in range(max(0, i - bw), i):
+            s -= low[i, i - ll] * out[ll]
+        out[i] = s / low[i, 0]
+    for i in range(n - 1, -1, -1):
+        s = out[i]
+        for ll in range(i + 1, min(n, i + bw + 1)):
+            s -= low[ll, ll - i] * out[ll]
+        out[i] = s / low[i, 0]
+
+
+# --------------------------------------------------------------------------------------------
+# the linear system of one knot vector (B-spline or Elsässer's NURBS)
+# --------------------------------------------------------------------------------------------
+@njit(**_INLINE)
+def add_block(a_band, b_band, ja, jb, scale, blocks, t, bval, q):
+    """Add ``scale * blocks[t]`` (a symmetric ``(q, q)`` block) at the basis pair ``(ja, jb)``,
+    ``ja >= jb``, of Elsässer's band ``A``, and ``bval`` at its weight entry of ``B``.
+
+    The one place that knows the band layout of ``(A, B)``; the curve's and the surface's
+    assemblies (:mod:`._surface_kernels`) add their blocks here (``blocks`` 3-D and indexed, so
+    no array view is made in the hot loop).
+    """
+    off = (ja - jb) * q
+    r0 = ja * q
+    for c1 in range(q):
+        # columns jb*q + c2 <= r: all c2 off the diagonal block, c2 <= c1 on it
+        top = q - 1 if ja > jb else c1
+        for c2 in range(top + 1):
+            a_band[r0 + c1, off + c1 - c2] += scale * blocks[t, c1, c2]
+    b_band[r0 + q - 1, off] += bval
+
+
+@njit(**_OPTS)
+def _add_point(a_band, b_band, rhs, s, nv, degree, y_data, z_data, i, q, sign):
+    """Add (``sign=1``) or remove (``-1``) point ``i`` with basis ``nv`` on span ``s``."""
     p = degree
-    if rational:
-        for a in range(p + 1):
-            ja = s - p + a
-            na = nv[row, a] * sign
-            rhs[ja * q + q - 1] += na
-            for b in range(a + 1):
-                jb = s - p + b
-                nn = na * nv[row, b]
-                off = (ja - jb) * q
-                r0 = ja * q
-                for c1 in range(q):
-                    r = r0 + c1
-                    # columns jb*q + c2 <= r: all c2 off the diagonal block, c2 <= c1 on it
-                    top = q - 1 if ja > jb else c1
-                    for c2 in range(top + 1):
-                        a_band[r, off + c1 - c2] += nn * z_data[i, c1, c2]
-                b_band[r0 + q - 1, off] += nn
-    else:
-        for a in range(p + 1):
-            ja = s - p + a
-            na = nv[row, a] * sign
+    for a in range(p + 1):
+        ja = s - p + a
+        na = nv[a] * sign
+        if z_data is None:  # the Gram matrix G (n, p + 1), shared by the coordinates
             for c in range(q):
                 rhs[ja * q + c] += na * y_data[i, c]
             for b in range(a + 1):
-                jb = s - p + b
-                nn = na * nv[row, b]
-                off = (ja - jb) * q
-                for c in range(q):
-                    a_band[ja * q + c, off] += nn
+                a_band[ja, a - b] += na * nv[b]
+        else:
+            rhs[ja * q + q - 1] += na
+            for b in range(a + 1):
+                nn = na * nv[b]
+                add_block(a_band, b_band, ja, s - p + b, nn, z_data, i, nn, q)
 
 
-@njit(cache=True, nogil=True)
-def assemble(spans, vals, degree, n_basis, y_data, z_data, rational, q):
-    """Band matrices ``A``, ``B`` ``(n_basis*q, (degree+1)*q)`` and right-hand side ``r``."""
-    nq = n_basis * q
-    bw1 = (degree + 1) * q
-    a_band = np.zeros((nq, bw1))
-    b_band = np.zeros((nq, bw1))
-    rhs = np.zeros(nq)
+@njit(**_INLINE)
+def _assemble(spans, vals, degree, y_data, z_data, q, a_band, b_band, rhs):
+    """Band matrices ``A`` (and Elsässer's ``B``) and the right-hand side ``r`` (overwritten)."""
+    _fill(a_band, 0.0)
+    _fill(b_band, 0.0)
+    _fill(rhs, 0.0)
     for i in range(spans.shape[0]):
-        _add_point(a_band, b_band, rhs, spans[i], vals, i, degree, y_data, z_data, i, rational,
-                   q, 1.0)
-    return a_band, b_band, rhs
+        _add_point(a_band, b_band, rhs, spans[i], vals[i], degree, y_data, z_data, i, q, 1.0)
 
 
-@njit(cache=True, nogil=True)
-def band_solve(band, rhs, out):
-    """Solve the SPD banded system (lower storage) by Cholesky; ridge added if it is singular.
-
-    Returns ``False`` only if the matrix is not positive definite even with the ridge.
-    """
-    low, ok = band_chol(band)
-    if ok:
-        _band_subst_col(low, rhs, out)
-    return ok
-
-
-@njit(cache=True, nogil=True)
-def solve(a_band, b_band, rhs, rational, q, lam0, wtol, y):
-    """Coefficients ``y`` of the (Elsässer) system; returns the ``lambda`` used (``-1`` failed).
+@njit(**_OPTS)
+def _solve(a_band, b_band, rhs, q, z_data, lam0, wtol, y, low, mat, r):
+    """Coefficients ``y``; returns the ``lambda`` used (``0`` for a B-spline), ``-1`` failed.
 
     For a NURBS, ``lambda`` starts at ``lam0`` and grows tenfold until every weight exceeds
-    ``wtol`` times the largest (positive weights are guaranteed: as ``lambda -> inf`` the weights
-    tend to the least-squares fit of 1, which is exactly 1).
+    ``wtol`` times the largest (as ``lambda -> inf`` the weights tend to the least-squares fit
+    of 1, which is exactly 1). ``low``, ``mat``, ``r`` are scratch (:class:`SolveScratch`).
     """
-    if not rational:
-        if band_solve(a_band, rhs, y):
-            return 0.0
-        return -1.0
+    if z_data is None:  # G c = r for each coordinate (r: (n,) scratch)
+        if not band_chol(a_band, low):
+            return -1.0
+        for c in range(q):
+            for j in range(r.shape[0]):
+                r[j] = rhs[j * q + c]
+            band_subst(low, r, r)
+            for j in range(r.shape[0]):
+                y[j * q + c] = r[j]
+        return 0.0
     lam = lam0
     n = rhs.shape[0] // q
-    m = a_band.copy()
-    r = np.empty_like(rhs)
     for _ in range(40):
-        for i in range(m.shape[0]):
+        for i in range(mat.shape[0]):
             r[i] = lam * rhs[i]
-            for k in range(m.shape[1]):
-                m[i, k] = a_band[i, k] + lam * b_band[i, k]
-        if band_solve(m, r, y):
+            for k in range(mat.shape[1]):
+                mat[i, k] = a_band[i, k] + lam * b_band[i, k]
+        if band_chol(mat, low):
+            band_subst(low, r, y)
             wmax = 0.0
             wmin = np.inf
             for j in range(n):
@@ -136,51 +250,79 @@ def solve(a_band, b_band, rhs, rational, q, lam0, wtol, y):
     return -1.0
 
 
-@njit(cache=True, nogil=True)
-def _point_value(s, nv, row, degree, y, q, rational, out):
+@njit(**_OPTS)
+def _point_value(s, nv, degree, y, q, z_data, out):
+    """The curve's point ``(dim,)`` into ``out[:dim]`` from basis ``nv`` on span ``s``."""
     p = degree
-    dim = q - 1 if rational else q
     for c in range(q):
         out[c] = 0.0
     base0 = (s - p) * q
     for a in range(p + 1):
-        base = base0 + a * q
-        b = nv[row, a]
+        b = nv[a]
         for c in range(q):
-            out[c] += b * y[base + c]
-    if rational:
-        inv = 1.0 / out[dim]
-        for c in range(dim):
+            out[c] += b * y[base0 + a * q + c]
+    if z_data is not None:
+        inv = 1.0 / out[q - 1]
+        for c in range(q - 1):
             out[c] *= inv
 
 
-@njit(cache=True, nogil=True)
-def residuals(spans, vals, degree, y, q, rational, y_data, out):
-    """Residuals ``X(u_i) - M_i`` into ``out`` ``(m, dim)``."""
-    dim = y_data.shape[1]
-    buf = np.empty(q)
-    for i in range(spans.shape[0]):
-        _point_value(spans[i], vals, i, degree, y, q, rational, buf)
-        for c in range(dim):
-            out[i, c] = buf[c] - y_data[i, c]
+class SolveScratch(NamedTuple):
+    """Buffers of :func:`solve_knots`: the band system ``a_band``, ``b_band`` (``(1, 1)`` for a
+    B-spline), ``rhs``, a Cholesky factor ``low``, ``mat``/``rr`` for Elsässer's ``lambda``
+    loop, a point ``buf`` ``(q,)``, basis scratch ``work`` ``(2, p + 1)`` and ``nv``
+    ``(p + 1,)``."""
+
+    a_band: np.ndarray
+    b_band: np.ndarray
+    rhs: np.ndarray
+    low: np.ndarray
+    mat: np.ndarray
+    rr: np.ndarray
+    buf: np.ndarray
+    work: np.ndarray
+    nv: np.ndarray
 
 
-@njit(cache=True, nogil=True)
-def evaluate(knots, degree, u, y_data, z_data, rational, lam0, wtol, spans, vals, y, res):
-    """Basis, assembly, solve and residuals at one knot vector; returns ``lambda`` (-1 failed)."""
-    if not rational:
-        return evaluate_bspline(knots, degree, u, y_data, spans, vals, y, res)
-    n_basis = knots.shape[0] - degree - 1
-    q = y_data.shape[1] + 1
-    basis_rows(knots, degree, u, spans, vals)
-    a_band, b_band, rhs = assemble(spans, vals, degree, n_basis, y_data, z_data, True, q)
-    lam = solve(a_band, b_band, rhs, True, q, lam0, wtol, y)
+def solve_scratch(n_basis: int, degree: int, dim: int, rational: bool) -> SolveScratch:
+    """:class:`SolveScratch` for ``n_basis`` basis functions."""
+    q = dim + (1 if rational else 0)
+    nq = n_basis * q
+    band = (nq, (degree + 1) * q) if rational else (n_basis, degree + 1)
+    big = band if rational else (1, 1)
+    return SolveScratch(np.zeros(band), np.zeros(big), np.zeros(nq), np.zeros(band),
+                        np.zeros(big), np.zeros(nq if rational else n_basis), np.zeros(q),
+                        np.zeros((2, degree + 1)), np.zeros(degree + 1))
+
+
+@njit(**_INLINE)
+def solve_knots(knots, degree, u, y_data, z_data, lam0, wtol, spans, vals, y, res, sc):
+    """Basis, solve and residuals ``X(u_i) - M_i`` at one knot vector into ``spans, vals, y,
+    res`` (``sc``: :class:`SolveScratch`). Returns the ``lambda`` of Elsässer's solve (``0`` for
+    a B-spline), ``-1`` if it failed."""
+    return _solve_knots(knots, degree, u, y_data, z_data, lam0, wtol, spans, vals, y, res,
+                        sc.a_band, sc.b_band, sc.rhs, sc.low, sc.mat, sc.rr, sc.buf, sc.work)
+
+
+@njit(**_OPTS)
+def _solve_knots(knots, degree, u, y_data, z_data, lam0, wtol, spans, vals, y, res, a_band,
+                 b_band, rhs, low, mat, rr, buf, work):
+    """:func:`solve_knots` on the scratch arrays (compiled helpers take arrays, not records)."""
+    p = degree
+    m, dim = y_data.shape
+    q = dim if z_data is None else dim + 1
+    basis_rows(knots, p, u, spans, vals, work)
+    _assemble(spans, vals, p, y_data, z_data, q, a_band, b_band, rhs)
+    lam = _solve(a_band, b_band, rhs, q, z_data, lam0, wtol, y, low, mat, rr)
     if lam >= 0:
-        residuals(spans, vals, degree, y, q, True, y_data, res)
+        for i in range(m):
+            _point_value(spans[i], vals[i], p, y, q, z_data, buf)
+            for c in range(dim):
+                res[i, c] = buf[c] - y_data[i, c]
     return lam
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(**_INLINE)
 def _fd_step(knots, j, h):
     """Forward-difference step of knot ``j``: ``h``, or ``-h`` where the next knot is closer
     than ``h``; ``0`` if neither keeps the knots ordered."""
@@ -191,84 +333,135 @@ def _fd_step(knots, j, h):
     return h
 
 
-@njit(cache=True, nogil=True)
-def jacobian_normal(knots, degree, u, y_data, z_data, rational, lam, wtol, free, h,
-                    spans, vals, y, res):
-    """Forward-difference Jacobian of the residuals w.r.t. the knots ``knots[free]``, reduced.
+class JacobianScratch(NamedTuple):
+    """Buffers of :func:`knot_jacobian` for ``K`` interior knots: the updated system ``a2``,
+    ``b2``, ``r2``, the columns' coefficients ``ys`` ``(K, n_basis*q)``, ``ok``, ``lo``, ``hi``
+    (int), moved knot vectors ``kts``, ``step``, ``yk``, the outputs ``jtj`` ``(K, K)``,
+    ``jtr``, ``colsum`` ``(K,)``, a row buffer ``row`` ``(K, dim)`` and the progress ``prog``
+    (next column, next point) of a Jacobian computed over several calls."""
 
-    Each knot ``free[k]`` moves by ``h[k]`` (sign chosen so the knots stay ordered); only the
-    points in the support window of the moved knot get new basis values, the band system is
-    updated there and solved again; then one pass over the points accumulates
-    ``JtJ (K, K)``, ``Jtr (K,)`` and the column sums ``sum_i J_i (K,)`` without storing ``J``.
-    ``spans, vals, y, res`` are the base state from :func:`evaluate`.
-    Returns ``(JtJ, Jtr, colsum, n_solves)``; a column whose solve failed is zero.
+    a2: np.ndarray
+    b2: np.ndarray
+    r2: np.ndarray
+    ys: np.ndarray
+    ok: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    kts: np.ndarray
+    step: np.ndarray
+    yk: np.ndarray
+    jtj: np.ndarray
+    jtr: np.ndarray
+    colsum: np.ndarray
+    row: np.ndarray
+    prog: np.ndarray
+
+
+def jacobian_scratch(n_knots: int, degree: int, dim: int, rational: bool) -> JacobianScratch:
+    """:class:`JacobianScratch` for ``n_knots`` interior knots."""
+    q = dim + (1 if rational else 0)
+    n_basis = n_knots + degree + 1
+    nq = n_basis * q
+    band = (nq, (degree + 1) * q) if rational else (n_basis, degree + 1)
+    nk = n_knots
+    return JacobianScratch(
+        np.zeros(band), np.zeros(band if rational else (1, 1)), np.zeros(nq),
+        np.zeros((nk, nq)), np.zeros(nk, np.int64), np.zeros(nk, np.int64),
+        np.zeros(nk, np.int64), np.zeros((nk, n_basis + degree + 1)), np.zeros(nk),
+        np.zeros(nq), np.zeros((nk, nk)), np.zeros(nk), np.zeros(nk), np.zeros((nk, dim)),
+        np.zeros(2, np.int64))
+
+
+@njit(**_INLINE)
+def knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res, sc, jc,
+                  w_window, w_point, budget):
+    """Forward-difference Jacobian products of the residuals w.r.t. the interior knots.
+
+    Each interior knot moves by ``h`` (sign chosen so the knots stay ordered); only the points
+    in the support window of the moved knot get new basis values, the band system is updated
+    there and solved again (a NURBS at the base state's ``lambda``: the derivative of one smooth
+    branch); then one pass over the points accumulates ``JtJ (K, K)``, ``Jtr (K,)`` and the
+    column sums ``sum_i J_i (K,)`` into ``jc`` (:class:`JacobianScratch`) without storing
+    ``J``. ``spans, vals, y, res`` are the base state from :func:`solve_knots` (whose scratch
+    ``sc`` is reused).
+
+    Resumable: ``jc.prog`` holds the next column and the next point; the call stops once it has
+    spent ``budget`` work units (``w_window`` per point of a column's window, ``w_point`` per
+    point and column of the accumulation) and a later call continues. Returns
+    ``(done, n_solves, work)``; a column whose solve failed is zero.
     """
+    return _knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res,
+                          sc.a_band, sc.b_band, sc.rhs, sc.low, sc.mat, sc.rr, sc.buf, sc.work,
+                          sc.nv, jc.a2, jc.b2, jc.r2, jc.ys, jc.ok, jc.lo, jc.hi, jc.kts,
+                          jc.step, jc.yk, jc.jtj, jc.jtr, jc.colsum, jc.row, jc.prog, w_window,
+                          w_point, budget)
+
+
+@njit(**_OPTS)
+def _knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res, a_band,
+                   b_band, rhs, low, mat, rr, buf, work, nv, a2, b2, r2, ys, ok, lo, hi, kts,
+                   step, yk, jtj, jtr, colsum, row, prog, w_window, w_point, budget):
+    """:func:`knot_jacobian` on the scratch arrays."""
     p = degree
     n_basis = knots.shape[0] - p - 1
-    dim = y_data.shape[1]
-    q = dim + (1 if rational else 0)
-    m = u.shape[0]
-    nk = free.shape[0]
-    a_band, b_band, rhs = assemble(spans, vals, p, n_basis, y_data, z_data, rational, q)
-    ys = np.zeros((nk, n_basis * q))
-    ok = np.zeros(nk, dtype=np.bool_)
-    lo = np.empty(nk, dtype=np.int64)
-    hi = np.empty(nk, dtype=np.int64)
-    kts = np.empty((nk, knots.shape[0]))
-    step = np.empty(nk)
-    work = np.empty((2, p + 1))
-    nv = np.empty((1, p + 1))
+    nk = n_basis - p - 1
+    m, dim = y_data.shape
+    q = dim if z_data is None else dim + 1
+    nq = n_basis * q
     n_solves = 0
-    for k in range(nk):
-        j = free[k]
-        hk = _fd_step(knots, j, h[k])
+    spent = 0
+    if prog[0] == 0 and prog[1] == 0:
+        _assemble(spans, vals, p, y_data, z_data, q, a_band, b_band, rhs)
+        _fill(jtj, 0.0)
+        _fill(jtr, 0.0)
+        _fill(colsum, 0.0)
+        _fill(row, 0.0)
+    while prog[0] < nk and spent < budget:
+        k = prog[0]
+        prog[0] = k + 1
+        ok[k] = 0
+        lo[k] = 0
+        hi[k] = 0
+        step[k] = 0.0
+        j = p + 1 + k
+        hk = _fd_step(knots, j, h)
         if hk == 0.0:
-            step[k] = 0.0
-            lo[k] = 0
-            hi[k] = 0
             continue
-        kn = knots.copy()
+        kn = kts[k]
+        for r in range(knots.shape[0]):
+            kn[r] = knots[r]
         kn[j] += hk
-        kts[k] = kn
         step[k] = hk
-        lo[k] = np.searchsorted(u, kn[j - p - 1], side="left")
-        hi[k] = np.searchsorted(u, kn[j + p + 1], side="right")
-        a2 = a_band.copy()
-        b2 = b_band.copy()
-        r2 = rhs.copy()
+        lo[k] = _first_at_least(u, kn[j - p - 1])
+        hi[k] = _first_above(u, kn[j + p + 1])
+        _copy(a2, a_band)
+        _copy(b2, b_band)
+        _copy(r2, rhs)
         for i in range(lo[k], hi[k]):
-            _add_point(a2, b2, r2, spans[i], vals, i, p, y_data, z_data, i, rational, q, -1.0)
+            _add_point(a2, b2, r2, spans[i], vals[i], p, y_data, z_data, i, q, -1.0)
             s = find_span(kn, p, u[i])
-            basis_funs(kn, p, s, u[i], nv[0], work)
-            _add_point(a2, b2, r2, s, nv, 0, p, y_data, z_data, i, rational, q, 1.0)
-        yk = np.empty(n_basis * q)
-        if rational:
-            # same lambda as the base state: the derivative of one smooth branch
-            lam_k = solve(a2, b2, r2, rational, q, lam, 0.0, yk)
-        else:
-            lam_k = solve(a2, b2, r2, rational, q, 0.0, 0.0, yk)
+            basis_funs(kn, p, s, u[i], nv, work)
+            _add_point(a2, b2, r2, s, nv, p, y_data, z_data, i, q, 1.0)
         n_solves += 1
-        if lam_k >= 0:
-            ys[k] = yk
-            ok[k] = True
-    jtj = np.zeros((nk, nk))
-    jtr = np.zeros(nk)
-    colsum = np.zeros(nk)
-    row = np.empty((nk, dim))
-    buf = np.empty(q)
-    for i in range(m):
+        spent += w_window * (hi[k] - lo[k])
+        if _solve(a2, b2, r2, q, z_data, lam, 0.0, yk, low, mat, rr) >= 0:
+            for r in range(nq):
+                ys[k, r] = yk[r]
+            ok[k] = 1
+    while prog[0] == nk and prog[1] < m and spent < budget:
+        i = prog[1]
+        prog[1] = i + 1
+        spent += w_point * nk
         for k in range(nk):
-            if not ok[k]:
-                for c in range(dim):
-                    row[k, c] = 0.0
+            if ok[k] == 0:
                 continue
             if lo[k] <= i < hi[k]:
                 kn = kts[k]
                 s = find_span(kn, p, u[i])
-                basis_funs(kn, p, s, u[i], nv[0], work)
-                _point_value(s, nv, 0, p, ys[k], q, rational, buf)
+                basis_funs(kn, p, s, u[i], nv, work)
+                _point_value(s, nv, p, ys[k], q, z_data, buf)
             else:
-                _point_value(spans[i], vals, i, p, ys[k], q, rational, buf)
+                _point_value(spans[i], vals[i], p, ys[k], q, z_data, buf)
             inv = 1.0 / step[k]
             for c in range(dim):
                 row[k, c] = (buf[c] - y_data[i, c] - res[i, c]) * inv
@@ -279,241 +472,29 @@ def jacobian_normal(knots, degree, u, y_data, z_data, rational, lam, wtol, free,
                 colsum[a] += ra
                 for b in range(a + 1):
                     jtj[a, b] += ra * row[b, c]
+    if prog[0] < nk or prog[1] < m:
+        return False, n_solves, spent
     for a in range(nk):
         for b in range(a):
             jtj[b, a] = jtj[a, b]
-    return jtj, jtr, colsum, n_solves
+    prog[0] = 0
+    prog[1] = 0
+    return True, n_solves, spent
 
 
 # --------------------------------------------------------------------------------------------
-# Levenberg-Marquardt over the knots (one start), compiled
+# a NURBS on its true residual, variables (knots, P, s = log w)
 # --------------------------------------------------------------------------------------------
-@njit(cache=True, nogil=True)
-def jupp_to_knots(z, out):
-    """Interior knots in (0, 1) from Jupp's log gaps ``z_j = log(g_j / g_{j-1})``."""
-    k = z.shape[0]
-    logg = np.empty(k + 1)
-    logg[0] = 0.0
-    for j in range(k):
-        logg[j + 1] = logg[j] + z[j]
-    top = logg.max()
-    g = np.exp(logg - top)
-    g /= g.sum()
-    acc = 0.0
-    for j in range(k):
-        acc += g[j]
-        out[j] = acc
-    return g
-
-
-@njit(cache=True, nogil=True)
-def jupp_jacobian(g):
-    """``d theta / d z`` (K, K) from the normalised gaps ``g`` (K+1,)."""
-    k = g.shape[0] - 1
-    # dg_i/dz_l = g_i * ([i >= l+1] - sum_{r >= l+1} g_r)
-    tail_sum = np.empty(k + 1)
-    acc = 0.0
-    for r in range(k, -1, -1):
-        acc += g[r]
-        tail_sum[r] = acc
-    out = np.zeros((k, k))
-    for j in range(k):  # theta_j = sum_{i <= j} g_i
-        for ll in range(k):
-            s = 0.0
-            for i in range(j + 1):
-                ind = 1.0 if i >= ll + 1 else 0.0
-                s += g[i] * (ind - tail_sum[ll + 1])
-            out[j, ll] = s
-    return out
-
-
-@njit(cache=True, nogil=True)
-def tail(raw, eps, grad):
-    """``Tail`` (eq. 18) of the raw interior knots with the ends 0, 1; gradient into ``grad``."""
-    k = raw.shape[0]
-    total = 0.0
-    prev = 0.0
-    dprev = 0.0
-    for j in range(k + 1):
-        cur = raw[j] if j < k else 1.0
-        gap = cur - prev - eps
-        v = -gap if gap < 0 else 0.0
-        total += v * v * v
-        d = -3.0 * v * v
-        if j > 0:
-            grad[j - 1] = dprev - d
-        dprev = d
-        prev = cur
-    return total
-
-
-@njit(cache=True, nogil=True)
-def _lm_eval(x, jupp, kn, degree, u, y_data, z_data, rational, lam0, wtol, alpha, eps,
-             spans, vals, coef, res, theta, tgrad):
-    k = x.shape[0]
-    p = degree
-    if jupp:
-        jupp_to_knots(x, theta)
-    else:
-        for j in range(k):
-            theta[j] = min(max(x[j], 0.0), 1.0)
-        theta.sort()
-    for j in range(k):
-        kn[p + 1 + j] = theta[j]
-    lam = evaluate(kn, p, u, y_data, z_data, rational, lam0, wtol, spans, vals, coef, res)
-    if lam < 0:
-        return np.inf, np.inf, lam, 0.0, 0.0
-    rss = 0.0
-    ssum = 0.0
-    for i in range(res.shape[0]):
-        for c in range(res.shape[1]):
-            rss += res[i, c] ** 2
-            ssum += res[i, c]
-    tl = tail(theta if jupp else x, eps, tgrad)
-    n = res.size
-    cost = rss + 2.0 * alpha * tl * ssum + n * (alpha * tl) ** 2
-    return cost, rss, lam, tl, ssum
-
-
-@njit(cache=True, nogil=True)
-def lm(x0, jupp, degree, u, y_data, z_data, rational, lam0, wtol, alpha, eps, h, ftol,
-       max_iter, max_solves):
-    """Levenberg-Marquardt on the penalised residuals ``S + alpha Tail`` from ``x0``.
-
-    ``jupp``: ``x`` are Jupp's log gaps, else the knots (sorted and clipped for the basis).
-    Marquardt scaling, Nielsen's damping update. Returns the accepted iterates
-    ``(xs (n, K), costs (n,), rss (n,), solves (n,))``, starting with ``x0``; the last is the
-    best. Stops on a relative cost decrease below ``ftol``, a damping blow-up, ``max_iter``
-    steps or ``max_solves`` linear solves.
-    """
-    k = x0.shape[0]
-    p = degree
-    m = u.shape[0]
-    dim = y_data.shape[1]
-    q = dim + (1 if rational else 0)
-    n_basis = k + p + 1
-    kn = np.zeros(n_basis + p + 1)
-    for j in range(p + 1):
-        kn[n_basis + j] = 1.0
-    spans = np.empty(m, dtype=np.int64)
-    vals = np.empty((m, p + 1))
-    coef = np.empty(n_basis * q)
-    res = np.empty((m, dim))
-    theta = np.empty(k)
-    tgrad = np.empty(k)
-    free = np.arange(p + 1, p + 1 + k)
-    hh = np.full(k, h)
-    xs = np.empty((max_iter + 1, k))
-    costs = np.empty(max_iter + 1)
-    rsss = np.empty(max_iter + 1)
-    solves = np.empty(max_iter + 1, dtype=np.int64)
-    x = x0.copy()
-    cost, rss, lam, tl, ssum = _lm_eval(x, jupp, kn, p, u, y_data, z_data, rational, lam0,
-                                        wtol, alpha, eps, spans, vals, coef, res, theta, tgrad)
-    ns = 1
-    if not np.isfinite(cost):
-        return xs[:0], costs[:0], rsss[:0], solves[:0]
-    xs[0] = x
-    costs[0] = cost
-    rsss[0] = rss
-    solves[0] = ns
-    n_out = 1
-    mu = 1e-3
-    nu = 2.0
-    n_res = m * dim
-    for _ in range(max_iter):
-        if ns >= max_solves:
-            break
-        if rational:
-            jtj, jtr, colsum, nj = jacobian_normal(kn, p, u, y_data, z_data, rational,
-                                                   max(lam, 0.0), wtol, free, hh, spans, vals,
-                                                   coef, res)
-        else:
-            jtj, jtr, colsum, nj = jacobian_bspline(kn, p, u, y_data, free, hh, spans, vals,
-                                                    coef, res)
-        ns += nj
-        if jupp:
-            g = jupp_to_knots(x, theta)
-            dmat = jupp_jacobian(g)
-        else:
-            dmat = np.zeros((k, k))
-            perm = np.argsort(x)
-            for r in range(k):
-                if 0.0 < x[perm[r]] < 1.0:
-                    dmat[r, perm[r]] = 1.0
-        tg = dmat.T @ tgrad if jupp else tgrad.copy()
-        hs = dmat.T @ jtj @ dmat
-        gs = dmat.T @ jtr
-        cs = dmat.T @ colsum
-        hmat = hs + alpha * (np.outer(cs, tg) + np.outer(tg, cs)) \
-            + n_res * alpha * alpha * np.outer(tg, tg)
-        grad = gs + alpha * tl * cs + alpha * tg * ssum + n_res * alpha * alpha * tl * tg
-        dmax = 0.0
-        for r in range(k):
-            dmax = max(dmax, hmat[r, r])
-        diag = np.empty(k)
-        for r in range(k):
-            diag[r] = max(hmat[r, r], 1e-12 * max(dmax, 1e-300))
-        accepted = False
-        cn = np.inf
-        rn = np.inf
-        xn = x
-        while nu < 2.0**40:
-            a = hmat.copy()
-            for r in range(k):
-                a[r, r] += mu * diag[r]
-            step = np.linalg.solve(a, -grad)
-            if not np.all(np.isfinite(step)):
-                mu *= nu
-                nu *= 2.0
-                continue
-            xn = x + step
-            cn, rn, lamn, tln, ssn = _lm_eval(xn, jupp, kn, p, u, y_data, z_data, rational,
-                                              lam0, wtol, alpha, eps, spans, vals, coef, res,
-                                              theta, tgrad)
-            ns += 1
-            pred = -2.0 * (step @ grad) - step @ hmat @ step
-            if np.isfinite(cn) and cn < cost:
-                rho = (cost - cn) / pred if pred > 0 else 0.0
-                mu *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
-                nu = 2.0
-                accepted = True
-                lam, tl, ssum = lamn, tln, ssn
-                break
-            mu *= nu
-            nu *= 2.0
-            if ns >= max_solves:
-                break
-        if not accepted:
-            break
-        small = np.max(np.abs(xn - x)) <= 1e-9 * (1.0 + np.max(np.abs(x)))
-        done = cost - cn <= ftol * cost or small
-        x = xn
-        cost = cn
-        rss = rn
-        xs[n_out] = x
-        costs[n_out] = cost
-        rsss[n_out] = rss
-        solves[n_out] = ns
-        n_out += 1
-        if done:
-            break
-    return xs[:n_out], costs[:n_out], rsss[:n_out], solves[:n_out]
-
-
-# --------------------------------------------------------------------------------------------
-# NURBS polish on the true residual, variables (P, s = log w)
-# --------------------------------------------------------------------------------------------
-@njit(cache=True, nogil=True, inline="always")
-def _rational_point(nb, row, p, w, pts, s0, nw, x):
-    """The NURBS point ``x`` ``(dim,)`` from the basis ``nb[row]`` ``(p + 1,)`` of the span whose
-    first control point is ``s0``; ``nw`` gets the rational basis ``nb[row] * w / W``.
+@njit(**_OPTS)
+def _rational_point(nb, p, w, pts, s0, nw, x):
+    """The NURBS point ``x`` ``(dim,)`` from the basis ``nb`` ``(p + 1,)`` of the span whose
+    first control point is ``s0``; ``nw`` gets the rational basis ``nb * w / W``.
 
     Returns the weight sum ``W``; if it is not positive, ``nw`` and ``x`` are incomplete.
     """
     big_w = 0.0
     for a in range(p + 1):
-        nw[a] = nb[row, a] * w[s0 + a]
+        nw[a] = nb[a] * w[s0 + a]
         big_w += nw[a]
     if big_w > 0:
         for a in range(p + 1):
@@ -526,100 +507,115 @@ def _rational_point(nb, row, p, w, pts, s0, nw, x):
     return big_w
 
 
-@njit(cache=True, nogil=True)
-def polish_normal(spans, vals, degree, pts, logw, y_data, want_jac):
-    """Cost ``sum |X_i - M_i|^2`` and, if ``want_jac``, ``(JtJ, Jtr)`` w.r.t. ``(P, log w)``.
+@njit(**_OPTS)
+def _rational_cost(spans, vals, degree, pts, logw, y_data, w, nw, x):
+    """``(sum |X_i - M_i|^2, sum (X_i - M_i))``; ``inf`` where a weight sum is not positive.
 
-    Columns: ``P[a, c]`` at ``a*dim + c``, ``log w[a]`` at ``n*dim + a``. Returns
-    ``(cost, JtJ, Jtr, ressum)``; ``cost`` is ``inf`` where a weight sum is not positive.
+    ``w`` ``(n,)``, ``nw`` ``(p + 1,)``, ``x`` ``(dim,)`` are scratch.
     """
     p = degree
     m, dim = y_data.shape
-    n = pts.shape[0]
-    nv = n * (dim + 1)
-    w = np.exp(logw)
-    jtj = np.zeros((nv, nv)) if want_jac else np.zeros((1, 1))
-    jtr = np.zeros(nv) if want_jac else np.zeros(1)
-    cols = np.empty(2 * (p + 1), dtype=np.int64)
-    jv = np.empty(2 * (p + 1))
-    nw = np.empty(p + 1)
-    x = np.empty(dim)
+    for a in range(w.shape[0]):
+        w[a] = np.exp(logw[a])
     cost = 0.0
     ressum = 0.0
     for i in range(m):
-        s0 = spans[i] - p
-        if not _rational_point(vals, i, p, w, pts, s0, nw, x) > 0:
-            return np.inf, jtj, jtr, 0.0
+        if not _rational_point(vals[i], p, w, pts, spans[i] - p, nw, x) > 0:
+            return np.inf, 0.0
         for c in range(dim):
             r = x[c] - y_data[i, c]
             cost += r * r
             ressum += r
-            if not want_jac:
-                continue
-            for a in range(p + 1):
-                cols[a] = (s0 + a) * dim + c
-                jv[a] = nw[a]
-                cols[p + 1 + a] = n * dim + s0 + a
-                jv[p + 1 + a] = nw[a] * (pts[s0 + a, c] - x[c])
-            for e in range(2 * (p + 1)):
-                ce = cols[e]
-                ve = jv[e]
-                jtr[ce] += ve * r
-                for f in range(2 * (p + 1)):
-                    jtj[ce, cols[f]] += ve * jv[f]
-    return cost, jtj, jtr, ressum
+    return cost, ressum
 
 
-@njit(cache=True, nogil=True)
-def joint_normal(knots, degree, u, free, h, pts, logw, y_data):
+class JointScratch(NamedTuple):
+    """Buffers of :func:`joint_normal` and the joint pump's cost: the outputs ``jtj``, ``jtr``,
+    ``colsum``, the knot columns' ``lo``, ``hi`` (int), ``step``, ``kts``, basis ``work``,
+    ``nb``, ``nw``, points ``x``, ``xk``, a row's columns ``cols`` (int) and entries ``jv``,
+    the weights ``w``, the control-point columns ``pbase`` (int) of a point."""
+
+    jtj: np.ndarray
+    jtr: np.ndarray
+    colsum: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    step: np.ndarray
+    kts: np.ndarray
+    work: np.ndarray
+    nb: np.ndarray
+    nw: np.ndarray
+    x: np.ndarray
+    xk: np.ndarray
+    cols: np.ndarray
+    jv: np.ndarray
+    w: np.ndarray
+    pbase: np.ndarray
+
+
+def joint_scratch(n_basis: int, n_free: int, degree: int, dim: int) -> JointScratch:
+    """:class:`JointScratch` for ``n_basis`` basis functions and ``n_free`` free knots."""
+    nvar = n_free + n_basis * (dim + 1)
+    p1 = degree + 1
+    ne = 2 * p1 + n_free
+    return JointScratch(
+        np.zeros((nvar, nvar)), np.zeros(nvar), np.zeros(nvar), np.zeros(n_free, np.int64),
+        np.zeros(n_free, np.int64), np.zeros(n_free), np.zeros((n_free, n_basis + p1)),
+        np.zeros((2, p1)), np.zeros(p1), np.zeros(p1), np.zeros(dim), np.zeros(dim),
+        np.zeros(ne, np.int64), np.zeros((ne, dim)), np.zeros(n_basis), np.zeros(p1, np.int64))
+
+
+@njit(**_INLINE)
+def joint_normal(knots, degree, u, n_free, h, pts, logw, y_data, js):
     """Cost, ``JtJ``, ``Jtr``, column sums and residual sum of the true NURBS residuals.
 
-    Unknowns, in column order: the knots ``knots[free]`` (K), ``P[a, c]`` at ``K + a*dim + c``,
-    ``log w[a]`` at ``K + n*dim + a``. Knot columns are forward differences (step ``h``, sign
-    flipped where the next knot is closer) over the support window of the moved knot only;
-    control point and weight columns are analytic. Returns
-    ``(cost, JtJ, Jtr, colsum, ressum)``; ``cost`` is ``inf`` if a weight sum is not positive.
+    Unknowns, in column order: the first ``n_free`` interior knots (0: knots fixed, the
+    polish), ``P[a, c]`` at ``K + a*dim + c``, ``log w[a]`` at ``K + n*dim + a``. Knot columns are
+    forward differences (step ``h``, sign flipped where the next knot is closer) over the
+    support window of the moved knot only; control point and weight columns are analytic.
+    ``JtJ``, ``Jtr`` and the column sums go to ``js`` (:class:`JointScratch`). Returns
+    ``(cost, ressum)``; ``cost`` is ``inf`` if a weight sum is not positive.
     """
+    return _joint_normal(knots, degree, u, n_free, h, pts, logw, y_data, js.jtj, js.jtr,
+                         js.colsum, js.lo, js.hi, js.step, js.kts, js.work, js.nb, js.nw, js.x,
+                         js.xk, js.cols, js.jv, js.w, js.pbase)
+
+
+@njit(**_OPTS)
+def _joint_normal(knots, degree, u, n_free, h, pts, logw, y_data, jtj, jtr, colsum, lo, hi,
+                  step, kts, work, nb, nw, x, xk, cols, jv, w, pbase):
+    """:func:`joint_normal` on the scratch arrays."""
     p = degree
     m, dim = y_data.shape
     n = pts.shape[0]
-    nk = free.shape[0]
-    nvar = nk + n * (dim + 1)
-    w = np.exp(logw)
-    jtj = np.zeros((nvar, nvar))
-    jtr = np.zeros(nvar)
-    colsum = np.zeros(nvar)
+    nk = n_free
+    _fill(jtj, 0.0)
+    _fill(jtr, 0.0)
+    _fill(colsum, 0.0)
+    for a in range(n):
+        w[a] = np.exp(logw[a])
     ressum = 0.0
-    lo = np.zeros(nk, dtype=np.int64)
-    hi = np.zeros(nk, dtype=np.int64)
-    step = np.zeros(nk)
-    kts = np.empty((nk, knots.shape[0]))
     for k in range(nk):
-        j = free[k]
+        lo[k] = 0
+        hi[k] = 0
+        step[k] = 0.0
+        j = p + 1 + k
         hk = _fd_step(knots, j, h)
         if hk == 0.0:
             continue
-        kts[k] = knots
+        for r in range(knots.shape[0]):
+            kts[k, r] = knots[r]
         kts[k, j] += hk
         step[k] = hk
-        lo[k] = np.searchsorted(u, kts[k, j - p - 1], side="left")
-        hi[k] = np.searchsorted(u, kts[k, j + p + 1], side="right")
-    work = np.empty((2, p + 1))
-    nb2 = np.empty((1, p + 1))
-    nb = nb2[0]
-    nw = np.empty(p + 1)
-    x = np.empty(dim)
-    xk = np.empty(dim)
-    ne = 2 * (p + 1) + nk
-    cols = np.empty(ne, dtype=np.int64)
-    jv = np.empty((ne, dim))
+        lo[k] = _first_at_least(u, kts[k, j - p - 1])
+        hi[k] = _first_above(u, kts[k, j + p + 1])
     cost = 0.0
     for i in range(m):
         s = find_span(knots, p, u[i])
         basis_funs(knots, p, s, u[i], nb, work)
         s0 = s - p
-        if not _rational_point(nb2, 0, p, w, pts, s0, nw, x) > 0:
-            return np.inf, jtj, jtr, colsum, ressum
+        if not _rational_point(nb, p, w, pts, s0, nw, x) > 0:
+            return np.inf, ressum
         # entries of this point's Jacobian rows (one row per coordinate)
         e = 0
         for a in range(p + 1):
@@ -645,320 +641,276 @@ def joint_normal(knots, degree, u, free, h, pts, logw, y_data):
             for c in range(dim):
                 jv[e, c] = (xk[c] - x[c]) / step[k]
             e += 1
+        for a in range(p + 1):
+            pbase[a] = nk + (s0 + a) * dim
         for c in range(dim):
             r = x[c] - y_data[i, c]
             cost += r * r
             ressum += r
-            # P columns of coordinate c
-            for a in range(p + 1):
-                ca = nk + (s0 + a) * dim + c
-                va = nw[a]
-                jtr[ca] += va * r
-                colsum[ca] += va
-                for f in range(e):
-                    jtj[ca, cols[f]] += va * jv[f, c]
-                    jtj[cols[f], ca] += va * jv[f, c]
-                for b in range(p + 1):
-                    jtj[ca, nk + (s0 + b) * dim + c] += va * nw[b]
-            for f in range(e):
-                cf = cols[f]
-                vf = jv[f, c]
-                jtr[cf] += vf * r
-                colsum[cf] += vf
-                for g in range(e):
-                    jtj[cf, cols[g]] += vf * jv[g, c]
-    return cost, jtj, jtr, colsum, ressum
+            add_residual_row(jtj, jtr, colsum, pbase, nw, c, cols, jv, e, r)
+    return cost, ressum
+
+
+@njit(**_INLINE)
+def add_residual_row(jtj, jtr, colsum, pbase, pval, c, cols, jv, e, r):
+    """Add one residual ``r`` (coordinate ``c`` of a point) to ``JtJ``, ``Jtr`` and ``J^T 1``.
+
+    Its Jacobian row has ``pval[a]`` at the control-point columns ``pbase[a] + c`` and
+    ``jv[f, c]`` at ``cols[f]`` for ``f < e`` (weights, knots). Shared by the curve's and the
+    surface's true-residual problems (:func:`joint_normal`, :mod:`._surface_kernels`).
+    """
+    for a in range(pbase.shape[0]):
+        ca = pbase[a] + c
+        va = pval[a]
+        jtr[ca] += va * r
+        colsum[ca] += va
+        for f in range(e):
+            jtj[ca, cols[f]] += va * jv[f, c]
+            jtj[cols[f], ca] += va * jv[f, c]
+        for b in range(pbase.shape[0]):
+            jtj[ca, pbase[b] + c] += va * pval[b]
+    for f in range(e):
+        cf = cols[f]
+        vf = jv[f, c]
+        jtr[cf] += vf * r
+        colsum[cf] += vf
+        for g in range(e):
+            jtj[cf, cols[g]] += vf * jv[g, c]
 
 
 # --------------------------------------------------------------------------------------------
-# B-spline fast path: Gram matrix G (n, degree+1) shared by the coordinates (G kron I)
+# the pumps: each problem's requests answered for the one engine (knotlab.fitting._lm)
 # --------------------------------------------------------------------------------------------
-@njit(cache=True, nogil=True)
-def _gram_point(g, r, s, nv, row, degree, y_data, i, sign):
-    p = degree
-    dim = y_data.shape[1]
-    for a in range(p + 1):
-        ja = s - p + a
-        na = nv[row, a] * sign
+class Records(NamedTuple):
+    """Accepted iterates of a pump call: rows ``0 .. n[0]`` are filled.
+
+    ``theta`` (R, K) unit-interval interior knots, ``coef`` (R, n_coef) coefficients (as
+    :func:`solve_knots` returns them; homogeneous for a NURBS), ``rss`` (R,), ``solves`` (R,)
+    running count of linear solves, ``work`` (R,) running work, ``n`` (1,) rows filled.
+    """
+
+    theta: np.ndarray
+    coef: np.ndarray
+    rss: np.ndarray
+    solves: np.ndarray
+    work: np.ndarray
+    n: np.ndarray
+
+
+class Workspace(NamedTuple):
+    """A pump's buffers at the last point it evaluated (so a run resumes where it stopped).
+
+    ``kn`` full knot vector, ``spans, vals, coef, res`` its basis, coefficients and residuals,
+    ``theta`` the free interior knots, ``gaps`` Jupp's gaps, ``tgrad`` grad Tail in the knots,
+    ``tgrad_vars`` in the variables, ``dmat`` d knots / d variables, ``sc`` floats
+    (lambda, Tail, residual sum), ``cnt`` ints (linear solves, work), and the kernels'
+    scratch: ``solve`` (:class:`SolveScratch`) and ``jac`` (:class:`JacobianScratch` for the
+    knot pump, :class:`JointScratch` for the joint pump).
+    """
+
+    kn: np.ndarray
+    spans: np.ndarray
+    vals: np.ndarray
+    coef: np.ndarray
+    res: np.ndarray
+    theta: np.ndarray
+    gaps: np.ndarray
+    tgrad: np.ndarray
+    tgrad_vars: np.ndarray
+    dmat: np.ndarray
+    sc: np.ndarray
+    cnt: np.ndarray
+    solve: SolveScratch
+    jac: JacobianScratch | JointScratch
+
+
+LAM, TL, SSUM = 0, 1, 2
+SOLVES, WORK = 0, 1
+
+
+@njit(**_INLINE)
+def residual_sums(res):
+    """``(sum r^2, sum r)`` of the residuals ``res`` ``(m, dim)`` (a pump's trial cost)."""
+    rss = 0.0
+    ssum = 0.0
+    for i in range(res.shape[0]):
+        for c in range(res.shape[1]):
+            rss += res[i, c] ** 2
+            ssum += res[i, c]
+    return rss, ssum
+
+
+@njit(**_INLINE)
+def homogeneous_into(v, start, n, dim, coef):
+    """Homogeneous coefficients ``(w P, w)`` into ``coef`` ``(n*(dim+1),)`` from the
+    true-residual variables ``v[start:] = (P (n*dim), log w (n))``, the weights scaled to
+    geometric mean 1 (what the true-residual pumps record)."""
+    w0 = start + n * dim
+    mean = 0.0
+    for a in range(n):
+        mean += v[w0 + a]
+    mean /= n
+    for a in range(n):
+        wa = np.exp(v[w0 + a] - mean)
         for c in range(dim):
-            r[ja, c] += na * y_data[i, c]
-        for b in range(a + 1):
-            g[ja, a - b] += na * nv[row, b]
+            coef[a * (dim + 1) + c] = v[start + a * dim + c] * wa
+        coef[a * (dim + 1) + dim] = wa
 
 
-@njit(cache=True, nogil=True)
-def band_chol(band):
-    """Lower banded Cholesky factor of an SPD band matrix (ridge added if singular)."""
-    n, w = band.shape
-    bw = w - 1
-    big = 0.0
-    for i in range(n):
-        big = max(big, abs(band[i, 0]))
-    low = np.empty((n, w))
-    if big == 0.0:
-        return low, False
-    for attempt in range(3):
-        ridge = _RIDGE * big * (1e4 ** attempt)
-        ok = True
-        for i in range(n):
-            k0 = min(bw, i)
-            for k in range(k0, 0, -1):
-                j = i - k
-                s = band[i, k]
-                for ll in range(i - k0, j):
-                    s -= low[i, i - ll] * low[j, j - ll]
-                low[i, k] = s / low[j, 0]
-            s = band[i, 0] + ridge
-            for ll in range(i - k0, i):
-                s -= low[i, i - ll] ** 2
-            if s <= ridge * 1e-3:
-                ok = False
+@njit(**_INLINE)
+def _record(rec, theta, coef, rss, cnt):
+    r = rec.n[0]
+    for j in range(theta.shape[0]):
+        rec.theta[r, j] = theta[j]
+    for j in range(coef.shape[0]):
+        rec.coef[r, j] = coef[j]
+    rec.rss[r] = rss
+    rec.solves[r] = cnt[SOLVES]
+    rec.work[r] = cnt[WORK]
+    rec.n[0] = r + 1
+    return r + 1 >= rec.rss.shape[0]
+
+
+@njit(**_OPTS)
+def run_knots(st, ws, rec, u, y_data, z_data, degree, raw, alpha, eps, lam0, wtol, h,
+              max_solves, w_cost, w_window, w_point, budget):
+    """Levenberg-Marquardt over the interior knots (variable projection) for ``budget`` work.
+
+    The variables are Jupp's log gaps (``raw=None``) or the paper's raw knots (``raw=True``;
+    sorted and clipped for the basis while ``Tail`` sees them as they are; pruned at compile
+    time like ``z``); residuals ``S + alpha Tail`` (eq. 17)
+    of the coefficients that :func:`solve_knots` solves for. Stops when the run ends, after
+    ``max_solves`` linear solves in all (``BUDGET``), when ``rec`` is full, or once ``budget``
+    work units were spent in this call (then a later call resumes exactly, also in the middle
+    of a Jacobian); a cost evaluation costs ``w_cost`` units per point, the Jacobian as
+    :func:`knot_jacobian` counts it.
+    """
+    m, dim = y_data.shape
+    p = degree
+    n_res = m * dim
+    x_sc, cnt = ws.sc, ws.cnt
+    spent = 0
+    while spent < budget:
+        status = st.i[L.STATUS]
+        if status != L.NEED_COST and status != L.NEED_NORMAL:
+            break
+        if cnt[SOLVES] >= max_solves and ws.jac.prog[0] + ws.jac.prog[1] == 0:
+            st.i[L.STATUS] = L.BUDGET  # (never in the middle of a Jacobian)
+            break
+        if status == L.NEED_COST:
+            x = st.trial
+            if raw is None:
+                L.jupp_to_knots(x, ws.theta, ws.gaps)
+            else:
+                L.raw_knots(x, ws.theta)
+            for j in range(ws.theta.shape[0]):
+                ws.kn[p + 1 + j] = ws.theta[j]
+            lam = -1.0
+            if L.finite(ws.theta):
+                lam = solve_knots(ws.kn, p, u, y_data, z_data, lam0, wtol, ws.spans, ws.vals,
+                                  ws.coef, ws.res, ws.solve)
+            cnt[SOLVES] += 1
+            cnt[WORK] += w_cost * m
+            spent += w_cost * m
+            cost = np.inf
+            rss = np.inf
+            tl = 0.0
+            ssum = 0.0
+            if lam >= 0:
+                rss, ssum = residual_sums(ws.res)
+                tl = L.tail(ws.theta if raw is None else x, eps, ws.tgrad)
+                cost = L.penalised_cost(rss, ssum, n_res, tl, alpha)
+            if L.lm_next(st, cost, rss):
+                x_sc[LAM], x_sc[TL], x_sc[SSUM] = lam, tl, ssum
+                if _record(rec, ws.theta, ws.coef, rss, cnt):
+                    break
+        else:
+            done, nj, w = knot_jacobian(ws.kn, p, u, y_data, z_data, x_sc[LAM], h, ws.spans,
+                                        ws.vals, ws.coef, ws.res, ws.solve, ws.jac, w_window,
+                                        w_point, budget - spent)
+            cnt[SOLVES] += nj
+            cnt[WORK] += w
+            spent += w
+            if not done:  # the rest of the Jacobian in the next call
                 break
-            low[i, 0] = np.sqrt(s)
-        if ok:
-            return low, True
-    return low, False
+            if raw is None:
+                L.jupp_chain(ws.gaps, ws.tgrad, ws.dmat, ws.tgrad_vars)
+            else:
+                L.raw_chain(st.x, ws.dmat)
+                for j in range(ws.tgrad.shape[0]):
+                    ws.tgrad_vars[j] = ws.tgrad[j]
+            L.normal_equations(st, ws.jac.jtj, ws.jac.jtr, ws.jac.colsum, x_sc[SSUM],
+                               st.f[L.RSS], n_res, ws.dmat, x_sc[TL], ws.tgrad_vars, alpha)
+            L.lm_next(st, 0.0, 0.0)
 
 
-@njit(cache=True, nogil=True, inline="always")
-def _band_subst_col(low, rhs, out):
-    """Solve ``L L^T x = rhs`` for one vector ``rhs`` ``(n,)`` into ``out`` ``(n,)``."""
-    n, w = low.shape
-    bw = w - 1
-    for i in range(n):
-        s = rhs[i]
-        for ll in range(max(0, i - bw), i):
-            s -= low[i, i - ll] * out[ll]
-        out[i] = s / low[i, 0]
-    for i in range(n - 1, -1, -1):
-        s = out[i]
-        for ll in range(i + 1, min(n, i + bw + 1)):
-            s -= low[ll, ll - i] * out[ll]
-        out[i] = s / low[i, 0]
+@njit(**_INLINE)
+def _centre_clip(v, start, log_wmax):
+    """Centre ``v[start:]`` (log-weights) at zero mean and clip it to ``+-log_wmax``."""
+    n = v.shape[0] - start
+    mean = 0.0
+    for r in range(start, v.shape[0]):
+        mean += v[r]
+    mean /= n
+    for r in range(start, v.shape[0]):
+        v[r] = min(max(v[r] - mean, -log_wmax), log_wmax)
 
 
-@njit(cache=True, nogil=True)
-def band_subst(low, rhs, out):
-    """Solve ``L L^T x = rhs`` for every column of ``rhs`` ``(n, d)`` into ``out``."""
-    for c in range(rhs.shape[1]):
-        _band_subst_col(low, rhs[:, c], out[:, c])
+@njit(**_OPTS)
+def run_joint(st, ws, rec, u, y_data, degree, alpha, eps, h, log_wmax, w_cost, w_normal,
+              budget):
+    """Levenberg-Marquardt on a NURBS's true residual ``S_i = X(t_i) - M_i``.
 
-
-@njit(cache=True, nogil=True)
-def evaluate_bspline(knots, degree, u, y_data, spans, vals, y, res):
-    """:func:`evaluate` for a B-spline via the Gram matrix; returns ``0`` (``-1`` failed)."""
-    p = degree
-    m, dim = y_data.shape
-    n = knots.shape[0] - p - 1
-    basis_rows(knots, p, u, spans, vals)
-    g = np.zeros((n, p + 1))
-    r = np.zeros((n, dim))
-    for i in range(m):
-        _gram_point(g, r, spans[i], vals, i, p, y_data, i, 1.0)
-    low, ok = band_chol(g)
-    if not ok:
-        return -1.0
-    c = y.reshape((n, dim))
-    band_subst(low, r, c)
-    for i in range(m):
-        s0 = spans[i] - p
-        for cc in range(dim):
-            acc = 0.0
-            for a in range(p + 1):
-                acc += vals[i, a] * c[s0 + a, cc]
-            res[i, cc] = acc - y_data[i, cc]
-    return 0.0
-
-
-@njit(cache=True, nogil=True)
-def jacobian_bspline(knots, degree, u, y_data, free, h, spans, vals, y, res):
-    """:func:`jacobian_normal` for a B-spline, exploiting ``J = N Delta + E``.
-
-    Moving knot ``k`` by ``h_k`` changes the coefficients by ``h_k Delta_k`` (a band solve
-    with the Gram matrix updated on the knot's support window) and the basis only inside the
-    window, where ``E_ik = (N'_i - N_i) c_k / h_k``. Hence
-    ``JtJ = Delta^T G Delta + Delta^T F + F^T Delta + E^T E`` with ``F = N^T E``; only window
-    entries are visited. Same returns as :func:`jacobian_normal`.
+    Variables ``(z (K), P (n*dim), log w (n))``: Jupp's log gaps of the ``K = len(ws.theta)``
+    free interior knots (``K = 0``: knots fixed, the polish; ``ws.kn``, ``ws.spans`` and
+    ``ws.vals`` then hold the fixed basis), the control points and the log-weights, which stay
+    within ``log_wmax`` of their mean. With free knots the residuals are penalised as in eq. 17.
+    Records carry the homogeneous coefficients ``(w P, w)``.
     """
-    p = degree
     m, dim = y_data.shape
-    n = knots.shape[0] - p - 1
-    nk = free.shape[0]
-    g = np.zeros((n, p + 1))
-    rr = np.zeros((n, dim))
-    ntr = np.zeros((n, dim))  # N^T r
-    nt1 = np.zeros(n)  # N^T 1
-    for i in range(m):
-        _gram_point(g, rr, spans[i], vals, i, p, y_data, i, 1.0)
-        s0 = spans[i] - p
-        for a in range(p + 1):
-            nt1[s0 + a] += vals[i, a]
-            for c in range(dim):
-                ntr[s0 + a, c] += vals[i, a] * res[i, c]
-    c0 = y.reshape((n, dim))
-    lo = np.zeros(nk, dtype=np.int64)
-    hi = np.zeros(nk, dtype=np.int64)
-    for k in range(nk):
-        j = free[k]
-        lo[k] = np.searchsorted(u, min(knots[j - p - 1], knots[j]), side="left")
-        hi[k] = np.searchsorted(u, knots[j + p + 1], side="right")
-    off = np.zeros(nk + 1, dtype=np.int64)
-    for k in range(nk):
-        off[k + 1] = off[k] + hi[k] - lo[k]
-    e_val = np.zeros((off[nk], dim))
-    delta = np.zeros((nk, n, dim))
-    fmat = np.zeros((nk, n, dim))  # F_k = N^T E_k
-    ok = np.zeros(nk, dtype=np.bool_)
-    wmax = 0
-    for k in range(nk):
-        wmax = max(wmax, hi[k] - lo[k])
-    wsp = np.empty(wmax, dtype=np.int64)
-    wv = np.empty((max(wmax, 1), p + 1))
-    work = np.empty((2, p + 1))
-    ck = np.empty((n, dim))
-    jtr = np.zeros(nk)
-    colsum = np.zeros(nk)
-    n_solves = 0
-    for k in range(nk):
-        j = free[k]
-        hk = _fd_step(knots, j, h[k])
-        if hk == 0.0:
-            continue
-        kn = knots.copy()
-        kn[j] += hk
-        g2 = g.copy()
-        r2 = rr.copy()
-        for ii in range(lo[k], hi[k]):
-            w = ii - lo[k]
-            _gram_point(g2, r2, spans[ii], vals, ii, p, y_data, ii, -1.0)
-            s = find_span(kn, p, u[ii])
-            wsp[w] = s
-            basis_funs(kn, p, s, u[ii], wv[w], work)
-            _gram_point(g2, r2, s, wv, w, p, y_data, ii, 1.0)
-        low, good = band_chol(g2)
-        n_solves += 1
-        if not good:
-            continue
-        band_subst(low, r2, ck)
-        ok[k] = True
-        inv = 1.0 / hk
-        for a in range(n):
-            for c in range(dim):
-                delta[k, a, c] = (ck[a, c] - c0[a, c]) * inv
-        for ii in range(lo[k], hi[k]):
-            w = ii - lo[k]
-            s_new = wsp[w] - p
-            s_old = spans[ii] - p
-            for c in range(dim):
-                v = 0.0
-                for a in range(p + 1):
-                    v += wv[w, a] * ck[s_new + a, c] - vals[ii, a] * ck[s_old + a, c]
-                v *= inv
-                e_val[off[k] + w, c] = v
-                jtr[k] += v * res[ii, c]
-                colsum[k] += v
-                for a in range(p + 1):
-                    fmat[k, s_old + a, c] += vals[ii, a] * v
-    # assemble JtJ, Jtr, colsum
-    jtj = np.zeros((nk, nk))
-    gd = np.zeros((nk, n, dim))  # G Delta_k (G symmetric band)
-    for k in range(nk):
-        if not ok[k]:
-            continue
-        for c in range(dim):
-            for a in range(n):
-                acc = g[a, 0] * delta[k, a, c]
-                for b in range(max(0, a - p), a):
-                    acc += g[a, a - b] * delta[k, b, c]
-                for b in range(a + 1, min(n, a + p + 1)):
-                    acc += g[b, b - a] * delta[k, b, c]
-                gd[k, a, c] = acc
-    for k in range(nk):
-        if not ok[k]:
-            continue
-        for c in range(dim):
-            for a in range(n):
-                jtr[k] += delta[k, a, c] * ntr[a, c]
-                colsum[k] += delta[k, a, c] * nt1[a]
-        for ll in range(k + 1):
-            if not ok[ll]:
-                continue
-            acc = 0.0
-            for c in range(dim):
-                for a in range(n):
-                    acc += delta[k, a, c] * (gd[ll, a, c] + fmat[ll, a, c]) \
-                        + fmat[k, a, c] * delta[ll, a, c]
-            i0 = max(lo[k], lo[ll])
-            i1 = min(hi[k], hi[ll])
-            for ii in range(i0, i1):
-                for c in range(dim):
-                    acc += e_val[off[k] + ii - lo[k], c] * e_val[off[ll] + ii - lo[ll], c]
-            jtj[k, ll] = acc
-            jtj[ll, k] = acc
-    return jtj, jtr, colsum, n_solves
-
-
-@njit(cache=True, nogil=True)
-def polish_lm(spans, vals, degree, v0, n, y_data, log_wmax, max_iter):
-    """Levenberg-Marquardt on ``(P, log w)`` for the true NURBS residual (compiled loop).
-
-    ``v0`` ``(n*(dim+1),)``: control points (row-major) then log-weights. Marquardt scaling;
-    the damping ``mu`` grows by ``nu`` (doubling ``nu``) until a step lowers the cost or
-    ``nu >= 2**30``; a trial point's log-weights are centred and clipped to ``+-log_wmax``.
-    Stops when the relative decrease is below ``1e-14``, the cost below ``1e-30``, no step is
-    accepted, or after ``max_iter`` steps. Returns ``(v, cost)``; the cost never increases.
-    """
-    dim = y_data.shape[1]
-    w0 = n * dim
-    nv = v0.shape[0]
-    v = v0.copy()
-    cost, hmat, grad, _ = polish_normal(spans, vals, degree, v[:w0].reshape(n, dim),
-                                        np.ascontiguousarray(v[w0:]), y_data, True)
-    mu = 1e-6
-    nu = 2.0
-    vn = np.empty(nv)
-    for _ in range(max_iter):
-        dmax = 0.0
-        for r in range(nv):
-            dmax = max(dmax, hmat[r, r])
-        floor = 1e-12 * max(dmax, 1e-300)
-        accepted = False
-        cn = np.inf
-        while nu < 2.0**30:
-            a = hmat.copy()
-            for r in range(nv):
-                a[r, r] += mu * max(hmat[r, r], floor)
-            ok = True
-            step = np.zeros(nv)
-            try:
-                step = np.linalg.solve(a, -grad)
-            except Exception:  # numba: a generic error on a singular a
-                ok = False
-            if ok:
-                for r in range(nv):
-                    vn[r] = v[r] + step[r]
-                mean = 0.0
-                for r in range(w0, nv):
-                    mean += vn[r]
-                mean /= nv - w0
-                for r in range(w0, nv):
-                    vn[r] = min(max(vn[r] - mean, -log_wmax), log_wmax)
-                if np.all(np.isfinite(vn)):
-                    cn = polish_normal(spans, vals, degree, vn[:w0].reshape(n, dim),
-                                       np.ascontiguousarray(vn[w0:]), y_data, False)[0]
-                    if np.isfinite(cn) and cn < cost:
-                        mu = max(mu / 3.0, 1e-12)
-                        nu = 2.0
-                        accepted = True
-                        break
-            mu *= nu
-            nu *= 2.0
-        if not accepted:
+    p = degree
+    nf = ws.theta.shape[0]  # free knots
+    n = ws.kn.shape[0] - p - 1
+    w0 = nf + n * dim
+    n_res = m * dim
+    x_sc, cnt, js = ws.sc, ws.cnt, ws.jac
+    spent = 0
+    while spent < budget:
+        status = st.i[L.STATUS]
+        if status == L.NEED_COST:
+            v = st.trial
+            if st.i[L.STARTED]:
+                _centre_clip(v, w0, log_wmax)
+            rss, ssum, tl = np.inf, 0.0, 0.0
+            if L.finite(v):
+                if nf > 0:
+                    L.jupp_to_knots(v[:nf], ws.theta, ws.gaps)
+                    for j in range(nf):
+                        ws.kn[p + 1 + j] = ws.theta[j]
+                    basis_rows(ws.kn, p, u, ws.spans, ws.vals, js.work)
+                    tl = L.tail(ws.theta, eps, ws.tgrad)
+                rss, ssum = _rational_cost(ws.spans, ws.vals, p, v[nf:w0].reshape((n, dim)),
+                                           v[w0:], y_data, js.w, js.nw, js.x)
+            cost = L.penalised_cost(rss, ssum, n_res, tl, alpha)
+            cnt[SOLVES] += 1
+            cnt[WORK] += w_cost * m
+            spent += w_cost * m
+            if L.lm_next(st, cost, rss):
+                x_sc[TL], x_sc[SSUM] = tl, ssum
+                homogeneous_into(v, nf, n, dim, ws.coef)
+                if _record(rec, ws.theta, ws.coef, rss, cnt):
+                    break
+        elif status == L.NEED_NORMAL:
+            v = st.x
+            rss, ressum = joint_normal(ws.kn, p, u, nf, h, v[nf:w0].reshape((n, dim)), v[w0:],
+                                       y_data, js)
+            cnt[SOLVES] += max(nf, 1)
+            cnt[WORK] += w_normal * m
+            spent += w_normal * m
+            if nf > 0:
+                L.jupp_chain(ws.gaps, ws.tgrad, ws.dmat, ws.tgrad_vars)
+            L.normal_equations(st, js.jtj, js.jtr, js.colsum, ressum, rss, n_res, ws.dmat,
+                               x_sc[TL], ws.tgrad_vars, alpha)
+            L.lm_next(st, 0.0, 0.0)
+        else:
             break
-        done = cost - cn <= 1e-14 * cost or cn <= 1e-30
-        v[:] = vn
-        cost, hmat, grad, _ = polish_normal(spans, vals, degree, v[:w0].reshape(n, dim),
-                                            np.ascontiguousarray(v[w0:]), y_data, True)
-        if done:
-            break
-    return v, cost
