@@ -15,5 +15,5 @@ if __package__ in (None, ""):  # run as a script by `panel serve dashboard/app.p
 from dashboard.application import create_app
 
 if pn.state.served:
-    pn.extension("filedropper", notifications=False)
+    pn.extension("filedropper", "plotly", notifications=False)
     create_app().servable()

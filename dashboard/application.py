@@ -26,7 +26,7 @@ from bokeh.protocol.exceptions import ProtocolError
 
 from .compare_view import CompareView
 from .fairing_view import FairingView
-from .fit_view import FitView
+from .fit_view import FitTab
 from .models import report_state
 from .sweep_view import SweepView
 
@@ -52,19 +52,26 @@ Press **Run**, watch the energy fall; **Stop** pauses, **Run** resumes, **Reset*
 
 
 def preload() -> None:
-    """Run tiny fairing, patch and fit problems: loads knotlab's compiled kernels (numba cache).
+    """Run tiny fairing, patch, curve and surface fit problems: loads knotlab's compiled
+    kernels (numba cache).
 
     ``panel serve --setup dashboard/warmup.py`` calls this before the server listens.
     """
     from knotlab import shapes
-    from knotlab.data import w_form
+    from knotlab.data import franke, w_form
     from knotlab.fairing.fair import fair
     from knotlab.fitting.curve import fit
+    from knotlab.fitting.surface import fit_surface
 
     fair(shapes.curve("wave"), cooling=0.9, rng=0, every=5)
     fair(shapes.surface("gauss"), cooling=0.8, rng=0, every=5)
     t, y = w_form(n=30, rng=0)
     fit(t, y, n_knots=2, rng=0, n_starts=1)
+    u, v, z = franke(8, rng=0)
+    for rational in (True, False):
+        fit_surface(u, v, z, n_knots=1, rational=rational, rng=0, n_starts=1)
+    u, v, z = franke(40, grid=False, rng=0)
+    fit_surface(u, v, z, n_knots=1, rng=0, n_starts=1)
 
 
 def warm_up() -> None:
@@ -100,14 +107,16 @@ class KnotlabApp(pn.viewable.Viewer):
     def __init__(self, **params: Any) -> None:
         super().__init__(**params)
         self.fairing = FairingView()
-        self.fit = FitView()
+        self.fit_tab = FitTab()
+        self.fit, self.fit_surface = self.fit_tab.views
         self.compare = CompareView()
         self.sweep = SweepView()
-        self._views = [self.fairing, self.fit, self.compare, self.sweep]
+        self._views = [self.fairing, self.fit_tab, self.compare, self.sweep]
         self.models = {"fairing": self.fairing.model, "fit": self.fit.model,
+                       "fit_surface": self.fit_surface.model,
                        "compare": self.compare.model, "sweep": self.sweep.model}
         self._stops_logged: dict[str, float] = {}
-        self.tabs = pn.Tabs(("Fairing", self.fairing), ("Free-knot fit", self.fit),
+        self.tabs = pn.Tabs(("Fairing", self.fairing), ("Free-knot fit", self.fit_tab),
                             ("Compare samplers", self.compare), ("Sweep explorer", self.sweep),
                             dynamic=True,
                             sizing_mode="stretch_width", css_classes=["main-tabs"])

@@ -1,14 +1,16 @@
-"""The Fairing tab: controls, the live curve (or patch) and the traces of a FairingModel."""
+"""The Fairing tab: controls, the live curve with its curvature comb (or the shaded patch),
+the traces of a FairingModel, CAD uploads and the download of the faired shape."""
 
 from __future__ import annotations
 
+import io
 from typing import Any
 
 import numpy as np
 import panel as pn
 import param
 
-from . import plots
+from . import plots, shaded
 from .live import ShapePlot, TracePlots
 from .models import METRIC_LABELS, OWN_SHAPE, FairingModel
 from .views import (
@@ -31,6 +33,10 @@ __all__ = ["FairingView"]
 HISTORY = 8  # faded earlier states kept in the curve plot
 HISTORY_EVERY = 3  # figure updates between two faded snapshots
 PLOT_EVERY = 0.2  # seconds between two figure updates while running (at most)
+PATCH_EVERY = 0.6  # seconds between two updates of the shaded patch (a larger message)
+UPLOAD_HINT = ("Upload a shape: a Rhino .3dm or geomdl .json file (pick one of its curves or "
+               "surfaces), JSON {\"control_points\": [[x, y], …], \"weights\": […], "
+               "\"degree\": 3} or CSV with columns x, y[, z][, w].")
 
 
 class FairingView(ModelView):
@@ -44,13 +50,27 @@ class FairingView(ModelView):
         self._ticks = 0
         self._pending: list = []
         self._throttle = Throttle(PLOT_EVERY)
+        self._patch_throttle = Throttle(PATCH_EVERY)
         self._history: list[tuple[np.ndarray, np.ndarray]] = []
+        self._comb_scale: float | None = None
 
         # -- controls -------------------------------------------------------------------
         self.w_problem = pn.widgets.Select.from_param(
             m.param.problem, name="Curve or patch", sizing_mode="stretch_width")
         self.w_upload = upload_widget()
         self.w_upload.visible = False
+        self.w_pick = pn.widgets.Select(label="Curve or surface of the file", options=[],
+                                        visible=False, sizing_mode="stretch_width",
+                                        css_classes=["cad-pick"])
+        self.w_pick.param.watch(self._picked, "value")
+        self.cad_note = pn.pane.HTML("", visible=False, margin=(0, 10),
+                                     css_classes=["cad-note"])
+        self.w_download = pn.widgets.FileDownload(
+            callback=self._faired_file, filename=m.download_name, label="Download faired shape",
+            color="primary", variant="outline", sizing_mode="stretch_width",
+            css_classes=["shape-download"],
+            description="A .3dm of the fairest shape so far (from an uploaded .3dm: the whole "
+                        "file, the picked object with its new knots).")
         self.w_metric = labelled_select(
             m, "metric", "Energy to minimise",
             {label: key for key, label in METRIC_LABELS.items()})
@@ -93,6 +113,15 @@ class FairingView(ModelView):
         self.trace_plots = TracePlots()
         self.shape_pane = pn.pane.Bokeh(self.shape_plot.figure, sizing_mode="stretch_width",
                                         height=560)
+        self.w_colour = pn.widgets.RadioButtonGroup(
+            label="Colour", options=shaded.PATCH_COLOURS, value="mean", color="primary",
+            variant="outline", css_classes=["patch-colour"])
+        self.w_colour.param.watch(self._recolour, "value")
+        self.patch_pane = pn.pane.Plotly(None, sizing_mode="stretch_width", height=560,
+                                         config={"displaylogo": False, "responsive": True},
+                                         css_classes=["patch-view"])
+        self.patch_box = pn.Column(self.w_colour, self.patch_pane, visible=False,
+                                   sizing_mode="stretch_width")
         self.readout = pn.pane.HTML("", sizing_mode="stretch_width", css_classes=["readout-pane"],
                                     stylesheets=[READOUT_CSS], min_height=60)
         tp = self.trace_plots
@@ -110,7 +139,8 @@ class FairingView(ModelView):
     def controls(self) -> pn.Column:
         return pn.Column(
             pn.pane.Markdown("### Problem", margin=(0, 10)),
-            self.w_problem, self.w_upload, self.w_metric, self.w_sampler,
+            self.w_problem, self.w_upload, self.w_pick, self.cad_note, self.w_metric,
+            self.w_sampler,
             pn.pane.Markdown("### Annealing", margin=(0, 10)),
             self.w_cooling,
             hint("T ← rate · T every iteration. Further right: slower cooling, "
@@ -122,6 +152,7 @@ class FairingView(ModelView):
             self.w_tmin, hint("The run ends when T falls below Tmin."),
             self.w_bound, self.w_sweeps, self.w_move, pn.Row(self.w_seed, self.w_speed),
             pn.Row(self.b_run, self.b_stop, self.b_reset),
+            self.w_download,
             sizing_mode="stretch_width",
         )
 
@@ -129,7 +160,7 @@ class FairingView(ModelView):
         return pn.Column(
             pn.Row(self.status, self.readout, sizing_mode="stretch_width"),
             self.message,
-            pn.Row(pn.Column(self.shape_pane, sizing_mode="stretch_width"),
+            pn.Row(pn.Column(self.shape_pane, self.patch_box, sizing_mode="stretch_width"),
                    pn.Column(self.traces, sizing_mode="stretch_width", max_width=560),
                    sizing_mode="stretch_width"),
             sizing_mode="stretch_width",
@@ -137,28 +168,53 @@ class FairingView(ModelView):
 
     # -- plots ----------------------------------------------------------------------------
     def _frame(self) -> dict[str, Any]:
+        """The curve frame of the current state, with its comb on the problem's scale."""
         m = self.model
-        current = m.current_shape
-        if m.is_patch:
-            return plots.patch_frame(m.shape, current)
-        return plots.curve_frame(m.shape, current, self._history)
+        frame = plots.curve_frame(m.shape, m.current_shape, self._history)
+        comb = plots.comb_frame(m.current_shape, self._comb_scale)
+        self._comb_scale = comb["scale"]
+        frame["comb"] = comb
+        return frame
+
+    def _patch_figure(self) -> Any:
+        m = self.model
+        name = m.problem.split(": ", 1)[-1]
+        return shaded.patch_view(m.shape, m.current_shape, self.w_colour.value,
+                                 title=f"{name}: shaded, rotatable (drag); black lines at the "
+                                       "knots")
 
     def _new_shape_plot(self) -> None:
         """Show the selected problem: its shape, ranges and title; empty traces."""
         m = self.model
         self._history = []
+        self._comb_scale = None
         self.trace_plots.set_label(m.metric_label)
         try:
-            frame = self._frame()
+            patch = m.is_patch
+            if patch:
+                figure = self._patch_figure()
+            else:
+                frame = self._frame()
         except (ValueError, TypeError) as exc:
             show_message(self.message, str(exc))
+            self._download_state()
             return
-        name = m.problem.split(": ", 1)[-1]
-        space = not m.is_patch and m.shape.dim == 3
-        title = (f"{name} patch, oblique view: black lines at the knots" if m.is_patch
-                 else f"{name}{' (oblique view)' if space else ''}: grey the original, "
-                      "black the current curve")
-        self.shape_plot.show(frame, m.is_patch, title, space=space)
+        self.shape_pane.visible = not patch
+        self.patch_box.visible = patch
+        if patch:
+            self.patch_pane.object = figure
+        else:
+            self._comb_scale = frame["comb"]["scale"]
+            name = m.problem.split(": ", 1)[-1]
+            space = m.shape.dim == 3
+            self.shape_plot.show(frame, f"{name}{' (oblique view)' if space else ''}: grey the "
+                                        "original, black the current curve, blue its "
+                                        "curvature comb", space=space)
+        self._download_state()
+
+    def _recolour(self, *events: Any) -> None:
+        if self.patch_box.visible:
+            self.patch_pane.object = self._patch_figure()
 
     # -- events ---------------------------------------------------------------------------
     def tick(self) -> bool:
@@ -179,11 +235,16 @@ class FairingView(ModelView):
         chunk = {k: np.asarray([float(getattr(s, k)) for s in new]) for k in m.TRACE_KEYS}
         with self._throttle, pn.io.hold():
             self.trace_plots.stream(chunk)
-            snap = not m.is_patch and self._ticks % HISTORY_EVERY == 0
-            if snap:
-                self._history = [*self._history[-(HISTORY - 1):],
-                                 plots.curve_xy(m.current_shape)]
-            self.shape_plot.update(self._frame(), m.is_patch, history=snap)
+            if m.is_patch:
+                if not m.running or self._patch_throttle.due():
+                    with self._patch_throttle:
+                        self.patch_pane.object = self._patch_figure()
+            else:
+                snap = self._ticks % HISTORY_EVERY == 0
+                if snap:
+                    self._history = [*self._history[-(HISTORY - 1):],
+                                     plots.curve_xy(m.current_shape)]
+                self.shape_plot.update(self._frame(), history=snap)
             self._update_text()
         return True
 
@@ -225,11 +286,46 @@ class FairingView(ModelView):
             self._update_text()
 
     def _problem_changed(self, event: Any) -> None:
-        self.w_upload.visible = event.new == OWN_SHAPE
-        if event.new == OWN_SHAPE and self.model._own_shape is None:
-            show_message(self.message, "Upload a shape: JSON {\"control_points\": [[x, y], …], "
-                         "\"weights\": […], \"degree\": 3} or CSV with columns x, y[, z][, w].",
-                         "info")
+        own = event.new == OWN_SHAPE
+        self.w_upload.visible = own
+        self._show_picks()
+        if own and self.model.own_shape_file is None:
+            show_message(self.message, UPLOAD_HINT, "info")
+
+    def _show_picks(self) -> None:
+        """The pick list and note of an uploaded CAD file (hidden for other problems)."""
+        m = self.model
+        picks = m.cad_objects if m.problem == OWN_SHAPE else {}
+        self.w_pick.options = list(picks)
+        if picks and self.w_pick.value != m.own_object:
+            self.w_pick.value = m.own_object
+        self.w_pick.visible = bool(picks)
+        self.cad_note.object = f"<small>{text(m.cad_summary)}</small>" if picks else ""
+        self.cad_note.visible = bool(picks)
+
+    def _picked(self, event: Any) -> None:
+        m = self.model
+        if event.new is not None and event.new != m.own_object:
+            m.own_object = event.new  # a new problem: the model resets (see Runner)
+
+    def _download_state(self) -> None:
+        """The download button: the file name of the selected problem, or disabled (and the
+        reason as its tooltip) when the shape cannot go into a .3dm."""
+        m = self.model
+        try:
+            problem = m.download_problem
+        except (ValueError, TypeError):  # no shape yet (an upload is awaited)
+            problem = "no shape yet"
+        self.w_download.filename = m.download_name
+        self.w_download.disabled = bool(problem)
+        self.w_download.description = (
+            f"Not available: {problem}" if problem else
+            "A .3dm of the fairest shape so far (from an uploaded .3dm: the whole file, the "
+            "picked object with its new knots).")
+
+    def _faired_file(self) -> io.BytesIO:
+        """The FileDownload callback: :meth:`dashboard.models.FairingModel.faired_file`."""
+        return io.BytesIO(self.model.faired_file())
 
     def _sampler_settings(self, *events: Any) -> None:
         metropolis = self.model.sampler == "metropolis"
@@ -242,3 +338,4 @@ class FairingView(ModelView):
 
     def _load(self, data: bytes, name: str) -> None:
         self.model.load_own_shape(data, name)
+        self._show_picks()

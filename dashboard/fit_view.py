@@ -176,3 +176,46 @@ class FitView(ModelView):
 
     def _load(self, data: bytes, name: str) -> None:
         self.model.load_csv(data, name)
+
+
+class FitTab(pn.viewable.Viewer):
+    """The Free-knot fit tab: the curve fit (:class:`FitView`) or, in surface mode, the
+    surface fit (:class:`~dashboard.surface_fit_view.SurfaceFitView`); each keeps its own
+    model and run (switching pauses neither)."""
+
+    def __init__(self, **params: Any) -> None:
+        from .surface_fit_view import SurfaceFitView
+
+        super().__init__(**params)
+        self.curve = FitView()
+        self.surface = SurfaceFitView()
+        self.w_mode = pn.widgets.RadioButtonGroup(
+            label="Fit", options=["Curve", "Surface"], value="Curve", color="primary",
+            sizing_mode="stretch_width", css_classes=["fit-mode"])
+        # each mode's layout is built once (its panes wrap the views' Bokeh figures)
+        self.layouts = {"Curve": (self.curve.controls, self.curve.__panel__()),
+                        "Surface": (self.surface.controls, self.surface.__panel__())}
+        controls, main = self.layouts["Curve"]
+        self._controls = pn.Column(controls, sizing_mode="stretch_width")
+        self._main = pn.Column(main, sizing_mode="stretch_width")
+        self.w_mode.param.watch(self._mode_changed, "value")
+
+    @property
+    def views(self) -> tuple[FitView, Any]:
+        return self.curve, self.surface
+
+    @property
+    def controls(self) -> pn.Column:
+        return pn.Column(self.w_mode, self._controls, sizing_mode="stretch_width")
+
+    def __panel__(self) -> pn.viewable.Viewable:
+        return self._main
+
+    def _mode_changed(self, event: Any) -> None:
+        controls, main = self.layouts[event.new]
+        self._controls.objects = [controls]
+        self._main.objects = [main]
+
+    def tick(self) -> bool:
+        a, b = self.curve.tick(), self.surface.tick()
+        return a or b

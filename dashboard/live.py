@@ -21,7 +21,7 @@ from bokeh.plotting import figure
 
 from . import plots
 
-__all__ = ["FitPlots", "ShapePlot", "TracePlots"]
+__all__ = ["FitPlots", "ShapePlot", "TracePlots", "TraceSource", "rss_figure"]
 
 _FONT = {"axis_label_text_font_size": "15px", "major_label_text_font_size": "13px"}
 
@@ -40,108 +40,92 @@ def _multi(paths: list[tuple[np.ndarray, np.ndarray]]) -> dict[str, list]:
     return {"xs": [np.asarray(x) for x, _ in paths], "ys": [np.asarray(y) for _, y in paths]}
 
 
-def glyph_data(frame: dict[str, Any], patch: bool) -> dict[str, dict[str, Any]]:
-    """The data of every glyph source from a curve or patch frame of :mod:`dashboard.plots`."""
-    if patch:
-        def pts(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            return a[:, 0], a[:, 1]
+def _comb(comb: dict[str, Any] | None) -> dict[str, np.ndarray]:
+    keys = ("x0", "y0", "x1", "y1")
+    if comb is None:
+        return {k: np.zeros(0) for k in keys}
+    return {k: np.asarray(comb[k], dtype=float) for k in keys}
 
-        original = [pts(a) for a in frame["original"]]
-        current = [pts(a) for a in frame["current"]]
-        knot_lines = [pts(a) for a in frame["borders"]]
-        net = [pts(a) for a in frame["net"]]
-        history: list = []
-        border_pts = (np.zeros(0), np.zeros(0))
-    else:
-        original = [frame["original"]]
-        current = [frame["current"]]
-        knot_lines = []
-        net = [frame["control"]]
-        history = frame.get("history") or []
-        border_pts = frame["borders"]
+
+def glyph_data(frame: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """The data of every glyph source from a curve frame of :mod:`dashboard.plots` (with its
+    curvature comb, ``frame["comb"]``, a :func:`dashboard.plots.comb_frame`, if any)."""
+    history = frame.get("history") or []
     n = len(history)
     alpha = [0.08 + 0.35 * (i + 1) / n for i in range(n)]
+    comb = _comb(frame.get("comb"))
     return {
-        "original": _multi(original),
-        "current": _multi(current),
-        "knot_lines": _multi(knot_lines),
-        "net": _multi(net),
+        "original": _multi([frame["original"]]),
+        "current": _multi([frame["current"]]),
+        "net": _multi([frame["control"]]),
         "history": {**_multi(history), "alpha": alpha},
         "control": {"x": np.asarray(frame["control"][0]), "y": np.asarray(frame["control"][1])},
-        "borders": {"x": np.asarray(border_pts[0]), "y": np.asarray(border_pts[1])},
+        "borders": {"x": np.asarray(frame["borders"][0]), "y": np.asarray(frame["borders"][1])},
+        "comb": comb,
     }
 
 
 class ShapePlot:
-    """The curve (or patch wireframe) with control points ▲ and segment borders ■."""
+    """The curve with control points ▲, segment borders ■ and its live curvature comb (teeth
+    to the convex side, their length proportional to the curvature)."""
 
     def __init__(self) -> None:
+        empty = (np.zeros(0), np.zeros(0))
         self.sources = {k: ColumnDataSource(data=v) for k, v in glyph_data(
-            {"original": (np.zeros(0), np.zeros(0)), "current": (np.zeros(0), np.zeros(0)),
-             "control": (np.zeros(0), np.zeros(0)), "borders": (np.zeros(0), np.zeros(0))},
-            patch=False).items()}
+            {"original": empty, "current": empty, "control": empty, "borders": empty}).items()}
         self.x_range, self.y_range = Range1d(0, 1), Range1d(0, 1)
         fig = figure(x_range=self.x_range, y_range=self.y_range, match_aspect=True,
                      sizing_mode="stretch_width", height=560, min_width=420,
                      tools="pan,wheel_zoom,box_zoom,reset,save", toolbar_location="above",
                      x_axis_label="x", y_axis_label="y")
         s = self.sources
-        self.r_orig = r_orig = fig.multi_line("xs", "ys", source=s["original"],
-                                              line_color=plots.GREY, line_width=3)
+        r_teeth = fig.segment("x0", "y0", "x1", "y1", source=s["comb"], line_color=plots.COMB,
+                              line_width=1, line_alpha=0.55)
+        fig.line("x1", "y1", source=s["comb"], line_color=plots.COMB, line_width=1.5)
+        r_orig = fig.multi_line("xs", "ys", source=s["original"], line_color=plots.GREY,
+                                line_width=3)
         fig.multi_line("xs", "ys", source=s["history"], line_color=plots.ACCENT, line_width=1.5,
                        line_alpha="alpha")
-        self.r_net = fig.multi_line("xs", "ys", source=s["net"], line_color=plots.INK,
-                                    line_width=1, line_dash="dotted", line_alpha=0.6)
-        self.r_current = fig.multi_line("xs", "ys", source=s["current"], line_color=plots.INK,
-                                        line_width=3)
-        r_knots = fig.multi_line("xs", "ys", source=s["knot_lines"], line_color=plots.INK,
-                                 line_width=2.5)
-        self.r_cp = r_cp = fig.scatter("x", "y", source=s["control"], marker="triangle", size=17,
+        fig.multi_line("xs", "ys", source=s["net"], line_color=plots.INK, line_width=1,
+                       line_dash="dotted", line_alpha=0.6)
+        r_current = fig.multi_line("xs", "ys", source=s["current"], line_color=plots.INK,
+                                   line_width=3)
+        r_cp = fig.scatter("x", "y", source=s["control"], marker="triangle", size=17,
                            fill_color=plots.INK, line_color=plots.INK)
         r_b = fig.scatter("x", "y", source=s["borders"], marker="square", size=10,
                           fill_color="white", line_color=plots.INK, line_width=2)
         self.legend = Legend(items=[
             LegendItem(label="original", renderers=[r_orig]),
-            LegendItem(label="current", renderers=[self.r_current]),
+            LegendItem(label="current", renderers=[r_current]),
             LegendItem(label="control points", renderers=[r_cp]),
             LegendItem(label="segment borders", renderers=[r_b]),
-            LegendItem(label="knot lines", renderers=[r_knots]),
+            LegendItem(label="curvature comb", renderers=[r_teeth]),
         ], orientation="horizontal", location="center", label_text_font_size="14px")
         fig.add_layout(self.legend, "below")
         self.figure = _style(fig)
 
-    def show(self, frame: dict[str, Any], patch: bool, title: str, space: bool = False) -> None:
-        """A new problem: all glyphs, the ranges and the title."""
-        data = glyph_data(frame, patch)
+    def show(self, frame: dict[str, Any], title: str, space: bool = False) -> None:
+        """A new problem: all glyphs, the ranges (curve, control points and comb) and the
+        title."""
+        data = glyph_data(frame)
         for key, src in self.sources.items():
             src.data = data[key]
-        xs = np.concatenate([*data["original"]["xs"], data["control"]["x"]])
-        ys = np.concatenate([*data["original"]["ys"], data["control"]["y"]])
+        comb = data["comb"]
+        xs = np.concatenate([*data["original"]["xs"], data["control"]["x"], comb["x1"]])
+        ys = np.concatenate([*data["original"]["ys"], data["control"]["y"], comb["y1"]])
+        xs, ys = xs[np.isfinite(xs)], ys[np.isfinite(ys)]
         wx = float(xs.max() - xs.min()) or 1.0
         wy = float(ys.max() - ys.min()) or 1.0
         self.x_range.start, self.x_range.end = xs.min() - 0.06 * wx, xs.max() + 0.06 * wx
         self.y_range.start, self.y_range.end = ys.min() - 0.1 * wy, ys.max() + 0.1 * wy
         self.figure.title.text = title
-        labels = ("original", "current", "control points") + (
-            ("knot lines",) if patch else ("segment borders",))
-        for item in self.legend.items:
-            item.visible = item.label["value"] in labels
-        # a patch is a dense wireframe: thinner, lighter lines and smaller points
-        self.r_current.glyph.line_width = 1 if patch else 3
-        self.r_current.glyph.line_color = plots.ACCENT if patch else plots.INK
-        self.r_current.glyph.line_alpha = 0.55 if patch else 1.0
-        self.r_orig.glyph.line_width = 1 if patch else 3
-        self.r_orig.glyph.line_alpha = 0.45 if patch else 1.0
-        self.r_net.glyph.line_alpha = 0.3 if patch else 0.6
-        self.r_cp.glyph.size = 9 if patch else 17
-        flat = not (patch or space)  # a projected 3-D view has no x, y axes to name
-        self.figure.xaxis.axis_label = "x" if flat else ""
-        self.figure.yaxis.axis_label = "y" if flat else ""
+        self.figure.xaxis.axis_label = "" if space else "x"  # a projected 3-D view has no
+        self.figure.yaxis.axis_label = "" if space else "y"  # x, y axes to name
 
-    def update(self, frame: dict[str, Any], patch: bool, history: bool = False) -> None:
+    def update(self, frame: dict[str, Any], history: bool = False) -> None:
         """A new state: only the glyphs that move (the faded history when ``history``)."""
-        data = glyph_data(frame, patch)
-        for key in ("current", "borders", "knot_lines") + (("history",) if history else ()):
+        data = glyph_data(frame)
+        for key in ("current", "borders", "comb") + (("history",) if history else ()):
             self.sources[key].data = data[key]
 
 
@@ -203,14 +187,43 @@ def _knot_lines(knots: Any, lo: float, hi: float) -> dict[str, list]:
     return {"xs": [np.array([k, k]) for k in ks], "ys": [np.array([lo, hi]) for _ in ks]}
 
 
-class FitPlots:
-    """The Free-knot fit tab's four figures, updated in place from a ``plots.fit_frame``:
-    data with the initial, current and best fits and the knots; rss against iteration;
-    residuals; weights (see the module docstring for why not DynamicMaps)."""
+def rss_figure(source: ColumnDataSource, height: int = 420) -> Any:
+    """RSS (iterate, grey; best, blue) against iteration from ``source``'s ``iteration``,
+    ``rss`` and ``best_rss`` columns (log scale); the curve and surface fits stream into it."""
+    r = figure(height=height, min_width=300, max_width=520, y_axis_type="log",
+               title="RSS against iteration (jumps: a new start)", x_axis_label="iteration",
+               y_axis_label="rss", sizing_mode="stretch_width", toolbar_location="above",
+               tools="pan,wheel_zoom,box_zoom,reset,save")
+    r.line("iteration", "rss", source=source, color=plots.GREY, line_width=1.5,
+           legend_label="iterate")
+    r.line("iteration", "best_rss", source=source, color=plots.ACCENT, line_width=3,
+           legend_label="best")
+    r.legend.location = "top_right"
+    return _style(r)
+
+
+class TraceSource:
+    """The streamed trace of a fit (``KEYS`` columns) behind :func:`rss_figure`."""
 
     KEYS = ("iteration", "rss", "best_rss")
 
     def __init__(self) -> None:
+        self.trace = ColumnDataSource(data={k: np.zeros(0) for k in self.KEYS})
+
+    def clear(self) -> None:
+        self.trace.data = {k: np.zeros(0) for k in self.KEYS}
+
+    def stream(self, chunk: dict[str, np.ndarray]) -> None:
+        self.trace.stream({k: chunk[k] for k in self.KEYS})
+
+
+class FitPlots(TraceSource):
+    """The Free-knot fit tab's four figures, updated in place from a ``plots.fit_frame``:
+    data with the initial, current and best fits and the knots; rss against iteration;
+    residuals; weights (see the module docstring for why not DynamicMaps)."""
+
+    def __init__(self) -> None:
+        super().__init__()
         xy = {"x": np.zeros(0), "y": np.zeros(0)}
         lines = {"xs": [], "ys": []}
         self.src = {k: ColumnDataSource(data=dict(xy)) for k in (
@@ -218,7 +231,6 @@ class FitPlots:
         self.src["knots"] = ColumnDataSource(data=dict(lines))
         self.src["res_knots"] = ColumnDataSource(data=dict(lines))
         self.src["residuals"] = ColumnDataSource(data={"x": np.zeros(0), "y": np.zeros(0)})
-        self.trace = ColumnDataSource(data={k: np.zeros(0) for k in self.KEYS})
         common = dict(sizing_mode="stretch_width", toolbar_location="above",
                       tools="pan,wheel_zoom,box_zoom,reset,save")
         s = self.src
@@ -240,14 +252,7 @@ class FitPlots:
         ]
         f.add_layout(Legend(items=[LegendItem(label=k, renderers=[r]) for k, r in items],
                             location="top_left", label_text_font_size="13px"))
-        r = figure(height=420, min_width=300, max_width=520, y_axis_type="log",
-                   title="RSS against iteration (jumps: a new start)", x_axis_label="iteration",
-                   y_axis_label="rss", **common)
-        r.line("iteration", "rss", source=self.trace, color=plots.GREY, line_width=1.5,
-               legend_label="iterate")
-        r.line("iteration", "best_rss", source=self.trace, color=plots.ACCENT, line_width=3,
-               legend_label="best")
-        r.legend.location = "top_right"
+        r = rss_figure(self.trace)
         e = figure(height=220, min_width=420, title="Residuals (vertical lines: knots)",
                    x_axis_label="t", y_axis_label="residual", **common)
         e.multi_line("xs", "ys", source=s["res_knots"], line_color=plots.INK, line_alpha=0.35)
@@ -261,7 +266,8 @@ class FitPlots:
         w.scatter("x", "y", source=s["weights"], color=plots.INK, size=8)
         w.add_layout(Span(location=1.0, dimension="width", line_color=plots.GREY,
                           line_dash="dashed"))
-        self.fit, self.rss, self.residual, self.weights = (_style(g) for g in (f, r, e, w))
+        self.fit, self.residual, self.weights = (_style(g) for g in (f, e, w))
+        self.rss = r
 
     def show(self, frame: dict[str, Any] | None) -> None:
         """A frame of ``plots.fit_frame`` (None: no data)."""
@@ -290,9 +296,3 @@ class FitPlots:
         wts = frame.get("weights")
         wts = np.zeros(0) if wts is None else np.asarray(wts, dtype=float)
         self.src["weights"].data = {"x": np.arange(len(wts), dtype=float), "y": wts}
-
-    def clear(self) -> None:
-        self.trace.data = {k: np.zeros(0) for k in self.KEYS}
-
-    def stream(self, chunk: dict[str, np.ndarray]) -> None:
-        self.trace.stream({k: chunk[k] for k in self.KEYS})

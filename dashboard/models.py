@@ -9,7 +9,6 @@ so the tests drive them without a browser or a server.
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Iterator
 from types import SimpleNamespace
 from typing import Any
@@ -21,12 +20,19 @@ import knotlab as kl
 
 from .experiments import CompareModel
 from .runner import Runner
-from .uploads import check_size, parse_shape_upload, shape_labels
+from .uploads import (
+    is_cad_upload,
+    parse_cad_upload,
+    parse_shape_upload,
+    read_csv_upload,
+    shape_labels,
+)
 
 __all__ = [
     "COOLING_BOUNDS",
     "FairingModel",
     "FitModel",
+    "SurfaceFitModel",
     "report_state",
 ]
 
@@ -83,7 +89,10 @@ class FairingModel(Runner):
     seed = param.Integer(default=0, bounds=(0, None), doc="Random seed (same seed, same run).")
     every = param.Integer(default=20, bounds=(1, None),
                           doc="Iterations per streamed state (small: quick Stop, smooth plots).")
-    own_shape_file = param.Parameter(default=None, doc="(filename, bytes) of an uploaded shape.")
+    own_shape_file = param.Parameter(default=None, doc="The file name of the uploaded shape.")
+    own_object = param.Selector(default=None, objects=[], allow_None=True, check_on_set=False,
+                                doc="The curve or surface of an uploaded CAD file to fair "
+                                    "(a label of cad_choices).")
     delay = param.Number(default=0.01, bounds=(0.0, 1.0),
                          doc="Seconds between two streamed states (animation pace).")
 
@@ -94,21 +103,52 @@ class FairingModel(Runner):
         self.param.problem.objects = [*labels, OWN_SHAPE]
         self.problem = problem
         self._own_shape: Any = None
+        self._cad: Any = None  # the uploaded .3dm / geomdl JSON (a knotlab.io.CadModel)
+        self._cad_choices: dict[str, int] = {}
         self._shape: Any = None
         self._fproblem: Any = None
         self._initial_energy: float | None = None
         self._preview_t0: float | None = None
+        self._download_problem: str | None = None
 
     # -- the problem ----------------------------------------------------------------------
     def load_own_shape(self, data: bytes, filename: str) -> None:
-        """Validate an uploaded shape and select it; raises ValueError with a message."""
-        shape = parse_shape_upload(data, filename)
-        self._own_shape = shape
-        self.own_shape_file = filename
+        """Validate an uploaded shape and select it; raises ValueError with a message.
+
+        A ``.3dm`` or geomdl JSON is read whole (:func:`~dashboard.uploads.parse_cad_upload`):
+        its curves and surfaces become the pick list :attr:`own_object` (the first one
+        picked); a CSV or the dashboard's own shape JSON is the shape itself.
+        """
+        if is_cad_upload(data, filename):
+            cad, choices = parse_cad_upload(data, filename)
+            shape = None
+        else:
+            shape = parse_shape_upload(data, filename)
+            cad, choices = None, {}
+        with param.parameterized.discard_events(self):  # one reset below, not one per change
+            self._own_shape, self._cad, self._cad_choices = shape, cad, choices
+            self.param.own_object.objects = list(choices)
+            self.own_object = next(iter(choices), None)
+            self.own_shape_file = filename
         if self.problem == OWN_SHAPE:
             self.reset()
         else:
             self.problem = OWN_SHAPE
+
+    @property
+    def cad_objects(self) -> dict[str, int]:
+        """The pick list of the uploaded CAD file: ``{label: object index}`` (empty: none)."""
+        return dict(self._cad_choices)
+
+    @property
+    def cad_summary(self) -> str:
+        """What the uploaded CAD file holds, as text ("" for no CAD file)."""
+        if self._cad is None:
+            return ""
+        kinds = [o.kind for o in self._cad.objects]
+        return (f"{self.own_shape_file}: {len(kinds)} object(s), {kinds.count('curve')} "
+                f"curve(s), {kinds.count('surface')} surface(s), {len(self._cad_choices)} "
+                f"to fair; the others are kept in the download")
 
     @property
     def is_patch(self) -> bool:
@@ -121,14 +161,69 @@ class FairingModel(Runner):
             from knotlab import shapes
 
             if self.problem == OWN_SHAPE:
-                if self._own_shape is None:
-                    raise ValueError("upload a .json or .csv shape first")
-                self._shape = self._own_shape
+                self._shape = self._picked_shape()
             else:
                 kind, name = self.problem.split(": ", 1)
                 make = shapes.curve if kind == "Curve" else shapes.surface
                 self._shape = make(name)
         return self._shape
+
+    def _picked_shape(self) -> kl.NurbsCurve | kl.NurbsSurface:
+        if self._cad is not None:
+            if self.own_object not in self._cad_choices:
+                raise ValueError(f"{self.own_shape_file}: pick a curve or surface of the file")
+            return self._cad.objects[self._cad_choices[self.own_object]].shape
+        if self._own_shape is None:
+            raise ValueError("upload a .3dm, .json or .csv shape first")
+        return self._own_shape
+
+    # -- the download -----------------------------------------------------------------------
+    @property
+    def download_name(self) -> str:
+        """The file name of :meth:`faired_file`: ``<file or shape>-faired.3dm``."""
+        if self.problem == OWN_SHAPE and self.own_shape_file:
+            stem = os.path.splitext(os.path.basename(str(self.own_shape_file)))[0]
+        else:
+            stem = self.problem.split(": ", 1)[-1]
+        return f"{stem or 'shape'}-faired.3dm"
+
+    def faired_file(self) -> bytes:
+        """A ``.3dm`` holding :attr:`best_shape` (the fairest state so far, or the original).
+
+        From an uploaded ``.3dm``: the uploaded file with the picked object replaced
+        (:meth:`knotlab.io.CadModel.to_bytes`: every other object, and the object's name,
+        layer and attributes, kept). Otherwise a new file holding the shape alone, named after
+        it (a scalar function as its graph ``(t, f(t))``).
+
+        Raises
+        ------
+        ValueError
+            The shape cannot go into a .3dm (:attr:`download_problem` says so beforehand).
+        """
+        return self._file_of(self.best_shape)
+
+    def _file_of(self, shape: kl.NurbsCurve | kl.NurbsSurface) -> bytes:
+        from knotlab import io as kio
+
+        if self._cad is not None and self.problem == OWN_SHAPE and self._cad.format == "3dm":
+            return self._cad.to_bytes({self._cad_choices[self.own_object]: shape})
+        if not shape.meta.get("name"):
+            shape = shape.with_meta(name=self.download_name[: -len("-faired.3dm")])
+        if isinstance(shape, kl.NurbsCurve) and shape.dim == 1:
+            shape = kio.graph_curve(shape)
+        return kio.dumps([shape], "3dm")
+
+    @property
+    def download_problem(self) -> str:
+        """Why :meth:`faired_file` cannot write the selected shape ("" when it can; fairing
+        changes only knots, so the original shape tells; cached until the problem changes)."""
+        if self._download_problem is None:
+            try:
+                self._file_of(self.shape)
+                self._download_problem = ""
+            except (ValueError, TypeError, ImportError) as exc:
+                self._download_problem = str(exc)
+        return self._download_problem
 
     @property
     def fairing_problem(self) -> Any:
@@ -158,6 +253,7 @@ class FairingModel(Runner):
 
     def _on_reset(self) -> None:
         self._shape = None
+        self._download_problem = None
         self._fproblem = None
         self._initial_energy = None
         self._preview_t0 = None
@@ -283,20 +379,7 @@ class FitModel(Runner):
 
     def load_csv(self, data: bytes, filename: str) -> None:
         """Validate an uploaded CSV with knotlab.data.read_csv; raises ValueError."""
-        from knotlab import data as kd
-
-        check_size(data, filename)
-        if not filename.lower().endswith(".csv"):
-            raise ValueError(f"{filename}: expected a .csv file (header row, first column t)")
-        fd, path = tempfile.mkstemp(suffix=".csv")
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(data)
-            t, points = kd.read_csv(path)
-        except ValueError as exc:
-            raise ValueError(str(exc).replace(path, filename)) from exc
-        finally:
-            os.unlink(path)
+        t, points = read_csv_upload(data, filename, "header row, first column t")
         self._upload = (np.asarray(t), np.asarray(points))
         self.upload_name = filename
         if self.dataset == "upload":
@@ -374,6 +457,145 @@ class FitModel(Runner):
             return None
         return SimpleNamespace(curve=self.best.curve, rss=float(self.best.rss),
                                n_evaluations=int(self.latest.n_evaluations))
+
+
+# ------------------------------------------------------------------------------------------
+# free-knot surface fit
+# ------------------------------------------------------------------------------------------
+SURFACE_DATASETS = ("Franke (grid)", "Franke (scattered)", "upload")
+
+
+class SurfaceFitModel(Runner):
+    """The free-knot surface fit (:func:`knotlab.fit_surface_states`), streamed state by
+    state: Franke's function on a grid or scattered, or an uploaded ``u, v, z`` CSV."""
+
+    TRACE_KEYS = ("iteration", "rss", "best_rss", "start", "n_evaluations")
+    _display_params = (*Runner._display_params, "upload_name")
+
+    dataset = param.Selector(default=SURFACE_DATASETS[0], objects=list(SURFACE_DATASETS),
+                             doc="The data to approximate.")
+    n_grid = param.Integer(default=25, bounds=(5, 100), doc="Grid points per axis (grid).")
+    n_scattered = param.Integer(default=500, bounds=(30, 5000),
+                                doc="Number of scattered points.")
+    noise = param.Number(default=0.01, bounds=(0.0, 0.2), doc="Noise of Franke's samples.")
+    n_knots_u = param.Integer(default=4, bounds=(1, 15), doc="Interior (free) knots in u.")
+    n_knots_v = param.Integer(default=4, bounds=(1, 15), doc="Interior (free) knots in v.")
+    degree = param.Integer(default=3, bounds=(1, 5), doc="Degree in u and v.")
+    rational = param.Boolean(default=True, doc="NURBS (True) or B-spline (False).")
+    alpha = param.Number(default=1e9, bounds=(1e-4, 1e12), doc="Order penalty α.")
+    eps = param.Number(default=1e-3, bounds=(1e-6, 0.1),
+                       doc="Minimum knot gap ε (fraction of each direction's domain).")
+    seed = param.Integer(default=0, bounds=(0, None), doc="Random seed (data and starts).")
+    upload_name = param.String(default="", doc="Name of the uploaded CSV file.")
+    delay = param.Number(default=0.01, bounds=(0.0, 1.0),
+                         doc="Seconds between two streamed states (animation pace).")
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**params)
+        self._upload: tuple[np.ndarray, np.ndarray, np.ndarray, bool] | None = None
+        self._data: tuple[np.ndarray, np.ndarray, np.ndarray, bool] | None = None
+        self._shown: tuple[tuple[int, int], tuple[Any, float]] | None = None
+
+    def load_csv(self, data: bytes, filename: str) -> None:
+        """An uploaded CSV with columns ``u, v, z`` (or ``x, y, z``): gridded when its rows
+        hold every (u, v) pair of a grid exactly once, scattered otherwise; raises ValueError."""
+        from knotlab.cli.fit import as_grid
+
+        u, rest = read_csv_upload(data, filename, "header row, then columns u, v, z")
+        if rest.shape[1] != 2:
+            raise ValueError(f"{filename}: expected 3 columns u, v, z, got {1 + rest.shape[1]}")
+        v, z = rest[:, 0], rest[:, 1:]
+        grid = as_grid(u, v, z)
+        self._upload = (*grid, True) if grid is not None else (u, v, z[:, 0], False)
+        self.upload_name = filename
+        if self.dataset == "upload":
+            self.reset()
+        else:
+            self.dataset = "upload"
+
+    @property
+    def data(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+        """``(u, v, z, grid)`` of the selected data set (``knotlab.fit_surface``'s layout)."""
+        if self._data is None:
+            from knotlab import data as kd
+
+            if self.dataset == "upload":
+                if self._upload is None:
+                    raise ValueError("upload a CSV file first (header row, columns u, v, z)")
+                self._data = self._upload
+            else:
+                grid = self.dataset == "Franke (grid)"
+                n = self.n_grid if grid else self.n_scattered
+                self._data = (*kd.franke(int(n), grid=grid, noise=float(self.noise),
+                                         rng=int(self.seed)), grid)
+        return self._data
+
+    @property
+    def n_points(self) -> int:
+        u, v, _, grid = self.data
+        return int(u.size * v.size) if grid else int(u.size)
+
+    def _on_reset(self) -> None:
+        self._data = None
+
+    def _build(self) -> Iterator:
+        from knotlab.fitting.surface import fit_surface_states
+
+        u, v, z, grid = self.data
+        return fit_surface_states(u, v, z, n_knots=(int(self.n_knots_u), int(self.n_knots_v)),
+                                  degree=int(self.degree), rational=bool(self.rational),
+                                  alpha=float(self.alpha), eps=float(self.eps),
+                                  rng=int(self.seed), grid=grid)
+
+    def _record(self, state: Any) -> dict[str, float]:
+        return {k: float(getattr(state, k)) for k in self.TRACE_KEYS}
+
+    def shown(self) -> tuple[Any, float | None]:
+        """``(surface, rss)`` the tab draws: the latest state's while the run streams; once
+        it is paused or over (no state in flight), the run's own ``run.result()`` (its best
+        fit so far).
+        ``(None, None)`` before the first state."""
+        if self.latest is None:
+            return None, None
+        if self.running or not self.wait(0):  # never wait here for the state in flight
+            return self.latest.surface, float(self.latest.rss)
+        key = (self._run_id, self.n_states)
+        if self._shown is None or self._shown[0] != key:
+            res = self.result()
+            self._shown = (key, (res.surface, float(res.rss)) if res is not None
+                           else (self.latest.surface, float(self.latest.rss)))
+        return self._shown[1]
+
+    def readout(self) -> dict[str, str]:
+        s = self.latest
+        surface, rss = self.shown()
+
+        def knots(a: Any) -> str:
+            return vector_text(a, "{:.3g}")
+
+        if surface is None:
+            ku = kv = "–"
+        else:
+            nu, nv = surface.shape
+            ku = knots(surface.knots_u[surface.degree_u + 1:nu])
+            kv = knots(surface.knots_v[surface.degree_v + 1:nv])
+        return {
+            "rss": "–" if rss is None else f"{rss:.6g}",
+            "best": "–" if s is None else f"{s.best_rss:.6g}",
+            "start": "–" if s is None else f"{s.start + 1:d}",
+            "iteration": "0" if s is None else f"{s.iteration:d}",
+            "evaluations": "0" if s is None else f"{s.n_evaluations:d}",
+            "knots_u": ku, "knots_v": kv,
+        }
+
+    def state_label(self) -> str:
+        s = self.latest
+        return "" if s is None else f"rss {s.rss:.6g}"
+
+    def parameters(self) -> dict[str, Any]:
+        return {p: getattr(self, p) for p in (
+            "dataset", "n_grid", "n_scattered", "noise", "n_knots_u", "n_knots_v", "degree",
+            "rational", "alpha", "eps", "seed")}
 
 
 def report_state(fairing: FairingModel, fit: FitModel, compare: CompareModel) -> dict[str, Any]:

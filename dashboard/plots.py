@@ -1,6 +1,6 @@
 """Drawing: knotlab objects in, arrays and HoloViews elements out (no optimisation numerics).
 
-The frames (``curve_frame``, ``patch_frame``, ``fit_frame``) sample a shape with the knotlab
+The frames (``curve_frame``, ``comb_frame``, ``fit_frame``) sample a shape with the knotlab
 API (``evaluate``) into plain arrays; :mod:`dashboard.live` draws them with Bokeh;
 ``quantile_elements`` are the Compare tab's HoloViews elements. The style
 follows the fairing paper's Figures 4 and 6: control points as big black triangles, the
@@ -21,10 +21,10 @@ from knotlab.report.figures import project as report_project
 hv.extension("bokeh", logo=False)
 
 __all__ = [
+    "comb_frame",
     "curve_frame",
     "curve_xy",
     "fit_frame",
-    "patch_frame",
     "project",
     "quantile_elements",
 ]
@@ -33,6 +33,7 @@ INK = "#111111"
 GREY = "#9a9a9a"
 ACCENT = "#1f5fa8"
 WARM = "#c2410c"
+COMB = "#2a7ab0"
 FONT = {"title": 15, "labels": 14, "xticks": 12, "yticks": 12, "legend": 12}
 N_SAMPLES = 240
 MAX_SAMPLES = 4000  # samples of a curve with very many segments
@@ -84,38 +85,28 @@ def curve_frame(original: kl.NurbsCurve, current: kl.NurbsCurve,
     }
 
 
-def _paths(xys: list[tuple[np.ndarray, np.ndarray]]) -> list[np.ndarray]:
-    return [np.column_stack(xy) for xy in xys]
+COMB_TEETH = 1200  # teeth of a live comb (about; per span at most 16, at least 2)
 
 
-def _grid_lines(surface: kl.NurbsSurface, us: np.ndarray, vs: np.ndarray,
-                n: int = 60) -> tuple[list[np.ndarray], list[np.ndarray]]:
-    """Projected iso-parameter lines u = const (for us) and v = const (for vs)."""
-    (u0, u1), (v0, v1) = surface.domain
-    along_v = surface.evaluate(np.asarray(us, float), np.linspace(v0, v1, n))  # (len(us), n, 3)
-    along_u = surface.evaluate(np.linspace(u0, u1, n), np.asarray(vs, float))  # (n, len(vs), 3)
-    lines_u = [np.column_stack(project(along_v[i])) for i in range(len(us))]
-    lines_v = [np.column_stack(project(along_u[:, j])) for j in range(len(vs))]
-    return lines_u, lines_v
+def comb_frame(curve: kl.NurbsCurve, scale: float | None = None) -> dict[str, Any]:
+    """The curvature comb of ``curve`` (:func:`knotlab.geometry.curvature.comb`) as drawn:
+    teeth from the curve ``(x0, y0)`` to the comb's outline ``(x1, y1)``, projected like the
+    curve; ``scale`` the tooth length per unit
+    curvature (None: the comb's own, longest tooth 20 % of the curve's size) and the one used
+    in ``frame["scale"]`` (give it back to keep the teeth comparable while a run streams).
+    A scalar function (drawn against its index) has no comb: empty arrays."""
+    from knotlab.geometry import curvature as KC
 
-
-def patch_frame(original: kl.NurbsSurface, current: kl.NurbsSurface) -> dict[str, Any]:
-    """Wireframes of a patch: fine grid, knot iso-lines (segment borders), control net."""
-    def fine(s: kl.NurbsSurface) -> list[np.ndarray]:
-        us = np.linspace(*s.domain[0], 9)
-        vs = np.linspace(*s.domain[1], 9)
-        a, b = _grid_lines(s, us, vs)
-        return a + b
-
-    bu = _border_params(current.knots_u, current.domain[0])
-    bv = _border_params(current.knots_v, current.domain[1])
-    a, b = _grid_lines(current, bu, bv)
-    cp = np.asarray(current.control_points)
-    net = [np.column_stack(project(cp[i])) for i in range(cp.shape[0])]
-    net += [np.column_stack(project(cp[:, j])) for j in range(cp.shape[1])]
-    cx, cy = project(cp.reshape(-1, cp.shape[-1]))
-    return {"original": fine(original), "current": fine(current), "borders": a + b,
-            "net": net, "control": (cx, cy)}
+    empty = np.zeros(0)
+    if curve.dim == 1:
+        return {"x0": empty, "y0": empty, "x1": empty, "y1": empty, "scale": scale}
+    spans = max(1, len(np.unique(curve.interior_knots)) + 1)
+    per_span = int(np.clip(COMB_TEETH // spans, 2, 16))
+    cb = KC.comb(curve, per_span=per_span, scale=scale or None)
+    keep = thin(len(cb.u))
+    x0, y0 = project(cb.points[keep])
+    x1, y1 = project(cb.tips[keep])
+    return {"x0": x0, "y0": y0, "x1": x1, "y1": y1, "scale": cb.scale}
 
 
 # ------------------------------------------------------------------------------------------

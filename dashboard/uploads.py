@@ -1,4 +1,5 @@
-"""Uploaded files: the size limit, and a user's own curve or patch (JSON or CSV).
+"""Uploaded files: the size limit, a user's own curve or patch (JSON or CSV), and CAD files
+(Rhino's ``.3dm``, geomdl's JSON) read by :func:`knotlab.io.load`.
 
 Every check that a shape can be faired is knotlab's own (the constructors of
 :class:`knotlab.NurbsCurve`/:class:`knotlab.NurbsSurface` and
@@ -10,14 +11,16 @@ user's data as text: the views show them escaped (:func:`dashboard.views.show_me
 from __future__ import annotations
 
 import json
+import os
+import tempfile
 from typing import Any
 
 import numpy as np
 
 import knotlab as kl
 
-__all__ = ["MAX_UPLOAD_BYTES", "MAX_UPLOAD_TEXT", "check_size", "parse_shape_upload",
-           "shape_labels"]
+__all__ = ["MAX_UPLOAD_BYTES", "MAX_UPLOAD_TEXT", "cad_choices", "check_size", "is_cad_upload",
+           "parse_cad_upload", "parse_shape_upload", "read_csv_upload", "shape_labels"]
 
 #: The largest file any upload takes (the browser refuses larger ones before sending).
 MAX_UPLOAD_BYTES = 5 * 1024 * 1024
@@ -29,6 +32,26 @@ def check_size(data: bytes, filename: str) -> None:
     if len(data) > MAX_UPLOAD_BYTES:
         raise ValueError(f"{filename}: {len(data) / 1e6:.1f} MB is larger than the "
                          f"{MAX_UPLOAD_BYTES // (1024 * 1024)} MB limit")
+
+
+def read_csv_upload(data: bytes, filename: str, layout: str) -> tuple[np.ndarray, np.ndarray]:
+    """An uploaded data CSV through :func:`knotlab.data.read_csv`: ``(first column, the other
+    columns (m, n))``; a ValueError naming ``filename`` (``layout`` says what is expected)."""
+    from knotlab import data as kd
+
+    check_size(data, filename)
+    if not filename.lower().endswith(".csv"):
+        raise ValueError(f"{filename}: expected a .csv file ({layout})")
+    fd, path = tempfile.mkstemp(suffix=".csv")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        first, rest = kd.read_csv(path)
+    except ValueError as exc:
+        raise ValueError(str(exc).replace(path, filename)) from exc
+    finally:
+        os.unlink(path)
+    return np.asarray(first), np.asarray(rest)
 
 
 def shape_labels() -> list[str]:
@@ -65,15 +88,86 @@ def parse_shape_upload(data: bytes, filename: str) -> kl.NurbsCurve | kl.NurbsSu
             shape = _from_csv(text, filename)
         else:
             raise ValueError(f"{filename}: expected a .json or .csv file")
-        from knotlab.fairing.problem import FairingProblem
-
-        FairingProblem(shape)  # dimension, interior knots: what a fairing run needs
+        check_fairable(shape)
     except (ValueError, TypeError) as exc:
-        text = str(exc)
-        if not text.startswith(f"{filename}:"):
-            text = f"{filename}: {text}"
-        raise type(exc)(text) from exc
+        raise _named(exc, filename) from exc
     return shape
+
+
+def _named(exc: Exception, prefix: str) -> Exception:
+    """``exc`` again, its message starting with ``prefix: `` (a file name, an object)."""
+    text = str(exc)
+    if not text.startswith(f"{prefix}:"):
+        text = f"{prefix}: {text}"
+    return type(exc)(text)
+
+
+def check_fairable(shape: kl.NurbsCurve | kl.NurbsSurface) -> None:
+    """What a fairing run needs (dimension, interior knots): knotlab's own
+    :class:`~knotlab.fairing.problem.FairingProblem` checks, raising ValueError/TypeError."""
+    from knotlab.fairing.problem import FairingProblem
+
+    FairingProblem(shape)
+
+
+def is_cad_upload(data: bytes, filename: str) -> bool:
+    """Whether an upload is a CAD file for :func:`parse_cad_upload`: a ``.3dm``, or a ``.json``
+    in geomdl's exchange format (an object with a ``"shape"`` entry; the dashboard's own shape
+    JSON has ``"control_points"`` at the top)."""
+    name = filename.lower()
+    if name.endswith(".3dm"):
+        return True
+    if not name.endswith(".json"):
+        return False
+    try:
+        spec = json.loads(data.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError):
+        return False  # parse_shape_upload names the problem
+    return isinstance(spec, dict) and "shape" in spec and "control_points" not in spec
+
+
+def parse_cad_upload(data: bytes, filename: str) -> tuple[Any, dict[str, int]]:
+    """An uploaded ``.3dm`` or geomdl JSON as a :class:`knotlab.io.CadModel` and its pick list.
+
+    Objects knotlab cannot read (periodic curves, trimmed surfaces, meshes, ...) are kept as
+    ``"other"`` (a download writes them back untouched); the pick list holds the curves and
+    surfaces that can be faired (:func:`cad_choices`).
+
+    Raises
+    ------
+    ValueError
+        Naming the file: not a .3dm / malformed JSON, or no curve or surface to fair (with the
+        reason for each one that cannot be).
+    ImportError
+        rhino3dm is missing (a .3dm).
+    """
+    from knotlab import io as kio
+
+    check_size(data, filename)
+    model = kio.load(data, name=filename, unsupported="keep")
+    choices, refused = cad_choices(model)
+    if not choices:
+        why = "; ".join(refused) or "it holds no curves or surfaces"
+        raise ValueError(f"{filename}: no curve or surface that can be faired ({why})")
+    return model, choices
+
+
+def cad_choices(model: Any) -> tuple[dict[str, int], list[str]]:
+    """The pick list of a CAD model: ``{label: object index}`` of the curves and surfaces that
+    can be faired (label: name, kind, the file's type), and why the others cannot."""
+    choices: dict[str, int] = {}
+    refused: list[str] = []
+    for obj in model.objects:
+        if obj.shape is None:
+            continue
+        try:
+            check_fairable(obj.shape)
+        except (ValueError, TypeError) as exc:
+            refused.append(f"{obj.label()}: {exc}")
+            continue
+        name = obj.name or "(unnamed)"
+        choices[f"{obj.index}: {name} ({obj.kind}, {obj.source})"] = obj.index
+    return choices, refused
 
 
 def _from_json(text: str, filename: str) -> kl.NurbsCurve | kl.NurbsSurface:

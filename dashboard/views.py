@@ -89,7 +89,7 @@ class ModelView(pn.viewable.Viewer):
         name, data = upload
         try:
             self._load(data, name)
-        except (ValueError, TypeError, OSError) as exc:
+        except (ValueError, TypeError, OSError, ImportError) as exc:
             show_message(self.message, f"Could not use the file: {exc}")
             return False
         show_message(self.message, "")

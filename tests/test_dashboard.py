@@ -444,12 +444,15 @@ def test_stop_on_every_tab_and_close_ends_every_thread():
     app.fit.model.param.update(dataset="synthetic", n_points=2000, n_knots=20)
     app.compare.model.param.update(budget=50_000, n_seeds=10)
     app.sweep.model.param.update(seeds=5)
+    app.fit_surface.model.param.update(dataset="Franke (scattered)", n_scattered=5000,
+                                       n_knots_u=15, n_knots_v=15)
     models = app.models
+    assert len(models) == 5
     for model in models.values():
         model.start()
         assert model.status == "running", model.message
     time.sleep(0.5)
-    assert app.pause_all() == 4
+    assert app.pause_all() == 5
     for tab, model in models.items():
         assert model.status == ("stopped" if tab == "compare" else "paused"), tab
         assert model.wait(30.0), f"{tab}: the state in flight did not end"
