@@ -67,8 +67,7 @@ class FairingView(ModelView):
                                      css_classes=["cad-note"])
         self.w_download = pn.widgets.FileDownload(
             callback=self._faired_file, filename=m.download_name, label="Download faired shape",
-            color="primary", variant="outline", sizing_mode="stretch_width",
-            css_classes=["shape-download"],
+            color="primary", sizing_mode="stretch_width", css_classes=["shape-download"],
             description="A .3dm of the fairest shape so far (from an uploaded .3dm: the whole "
                         "file, the picked object with its new knots).")
         self.w_metric = labelled_select(
@@ -122,6 +121,8 @@ class FairingView(ModelView):
                                          css_classes=["patch-view"])
         self.patch_box = pn.Column(self.w_colour, self.patch_pane, visible=False,
                                    sizing_mode="stretch_width")
+        # (shown and hidden through a Column: Panel's Bokeh pane fails on its own visible)
+        self.curve_box = pn.Column(self.shape_pane, sizing_mode="stretch_width")
         self.readout = pn.pane.HTML("", sizing_mode="stretch_width", css_classes=["readout-pane"],
                                     stylesheets=[READOUT_CSS], min_height=60)
         tp = self.trace_plots
@@ -160,7 +161,7 @@ class FairingView(ModelView):
         return pn.Column(
             pn.Row(self.status, self.readout, sizing_mode="stretch_width"),
             self.message,
-            pn.Row(pn.Column(self.shape_pane, self.patch_box, sizing_mode="stretch_width"),
+            pn.Row(pn.Column(self.curve_box, self.patch_box, sizing_mode="stretch_width"),
                    pn.Column(self.traces, sizing_mode="stretch_width", max_width=560),
                    sizing_mode="stretch_width"),
             sizing_mode="stretch_width",
@@ -199,7 +200,7 @@ class FairingView(ModelView):
             show_message(self.message, str(exc))
             self._download_state()
             return
-        self.shape_pane.visible = not patch
+        self.curve_box.visible = not patch
         self.patch_box.visible = patch
         if patch:
             self.patch_pane.object = figure

@@ -48,7 +48,7 @@ def patch_view(original: kl.NurbsSurface, current: kl.NurbsSurface, color: str =
     fig.layout.updatemenus = ()
     fig.update_layout(uirevision="patch", height=560,
                       margin=dict(l=0, r=0, t=70 if title else 40, b=0))
-    fig.update_scenes(uirevision="patch")
+    fig.update_scenes(uirevision="patch", camera=dict(eye=dict(x=1.9, y=1.9, z=1.6)))
     return fig
 
 
@@ -103,7 +103,7 @@ def surface_fit_figure(data: tuple[np.ndarray, np.ndarray, np.ndarray, bool],
         s = _graph(surface, np.linspace(u0, u1, SURFACE_GRID), np.linspace(v0, v1, SURFACE_GRID))
         traces.append(go.Surface(x=s[..., 0], y=s[..., 1], z=s[..., 2], name="fit",
                                  colorscale=[[0, "#c6dbef"], [1, ACCENT]], opacity=0.85,
-                                 showscale=False, hoverinfo="skip"))
+                                 showscale=False, showlegend=True, hoverinfo="skip"))
         k = _knot_paths(surface)
         traces.append(go.Scatter3d(x=k[:, 0], y=k[:, 1], z=k[:, 2], mode="lines",
                                    name="knot lines", line=dict(color=INK, width=3),

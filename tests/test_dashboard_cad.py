@@ -167,7 +167,7 @@ def test_the_fairing_view_streams_the_comb_and_shades_a_patch(designer):
 
     view = FairingView(model=_fast())
     comb = view.shape_plot.sources["comb"]
-    assert len(comb.data["x0"]) > 0 and view.shape_pane.visible and not view.patch_box.visible
+    assert len(comb.data["x0"]) > 0 and view.curve_box.visible and not view.patch_box.visible
     first = np.array(comb.data["x1"])
     view.model.step(10)
     view.model._queue.put((view.model._run_id, "state", view.model.latest))  # as the worker
@@ -176,7 +176,7 @@ def test_the_fairing_view_streams_the_comb_and_shades_a_patch(designer):
     assert view._upload(_event("designer.3dm", designer))
     assert view.w_pick.visible and view.w_pick.options == list(view.model.cad_objects)
     view.w_pick.value = "2: hood (surface, NurbsSurface)"
-    assert view.model.is_patch and view.patch_box.visible and not view.shape_pane.visible
+    assert view.model.is_patch and view.patch_box.visible and not view.curve_box.visible
     fig = view.patch_pane.object
     assert isinstance(fig, go.Figure)
     assert [type(t).__name__ for t in fig.data] == ["Surface", "Scatter3d"] * 2
