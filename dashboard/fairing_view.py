@@ -67,9 +67,7 @@ class FairingView(ModelView):
                                      css_classes=["cad-note"])
         self.w_download = pn.widgets.FileDownload(
             callback=self._faired_file, filename=m.download_name, label="Download faired shape",
-            color="primary", sizing_mode="stretch_width", css_classes=["shape-download"],
-            description="A .3dm of the fairest shape so far (from an uploaded .3dm: the whole "
-                        "file, the picked object with its new knots).")
+            color="primary", sizing_mode="stretch_width", css_classes=["shape-download"])
         self.w_metric = labelled_select(
             m, "metric", "Energy to minimise",
             {label: key for key, label in METRIC_LABELS.items()})
@@ -179,10 +177,9 @@ class FairingView(ModelView):
 
     def _patch_figure(self) -> Any:
         m = self.model
-        name = m.problem.split(": ", 1)[-1]
         return shaded.patch_view(m.shape, m.current_shape, self.w_colour.value,
-                                 title=f"{name}: shaded, rotatable (drag); black lines at the "
-                                       "knots")
+                                 title=f"{m.shape_name}: shaded, rotatable (drag); black lines "
+                                       "at the knots")
 
     def _new_shape_plot(self) -> None:
         """Show the selected problem: its shape, ranges and title; empty traces."""
@@ -206,11 +203,11 @@ class FairingView(ModelView):
             self.patch_pane.object = figure
         else:
             self._comb_scale = frame["comb"]["scale"]
-            name = m.problem.split(": ", 1)[-1]
-            space = m.shape.dim == 3
-            self.shape_plot.show(frame, f"{name}{' (oblique view)' if space else ''}: grey the "
-                                        "original, black the current curve, blue its "
-                                        "curvature comb", space=space)
+            cp = m.shape.control_points
+            space = m.shape.dim == 3 and bool(np.ptp(cp[:, 2]) > 0)  # not a curve in z = 0
+            self.shape_plot.show(frame, f"{m.shape_name}{' (oblique view)' if space else ''}: "
+                                        "original grey, current black, curvature comb blue",
+                                 space=space)
         self._download_state()
 
     def _recolour(self, *events: Any) -> None:

@@ -177,6 +177,15 @@ class FairingModel(Runner):
             raise ValueError("upload a .3dm, .json or .csv shape first")
         return self._own_shape
 
+    @property
+    def shape_name(self) -> str:
+        """How titles name the selected shape: the library name, or an upload's object name
+        (else its file name)."""
+        if self.problem != OWN_SHAPE:
+            return self.problem.split(": ", 1)[-1]
+        name = self.shape.meta.get("name") if self._cad is not None else ""
+        return str(name or self.own_shape_file or "own shape")
+
     # -- the download -----------------------------------------------------------------------
     @property
     def download_name(self) -> str:
