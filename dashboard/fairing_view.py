@@ -33,7 +33,6 @@ __all__ = ["FairingView"]
 HISTORY = 8  # faded earlier states kept in the curve plot
 HISTORY_EVERY = 3  # figure updates between two faded snapshots
 PLOT_EVERY = 0.2  # seconds between two figure updates while running (at most)
-PATCH_EVERY = 0.6  # seconds between two updates of the shaded patch (a larger message)
 UPLOAD_HINT = ("Upload a shape: a Rhino .3dm or geomdl .json file (pick one of its curves or "
                "surfaces), JSON {\"control_points\": [[x, y], …], \"weights\": […], "
                "\"degree\": 3} or CSV with columns x, y[, z][, w].")
@@ -50,7 +49,7 @@ class FairingView(ModelView):
         self._ticks = 0
         self._pending: list = []
         self._throttle = Throttle(PLOT_EVERY)
-        self._patch_throttle = Throttle(PATCH_EVERY)
+        self._patch_due = False  # the shaded patch waits for a tick with no run going
         self._history: list[tuple[np.ndarray, np.ndarray]] = []
         self._comb_scale: float | None = None
 
@@ -179,7 +178,7 @@ class FairingView(ModelView):
         m = self.model
         return shaded.patch_view(m.shape, m.current_shape, self.w_colour.value,
                                  title=f"{m.shape_name}: shaded, rotatable (drag); black lines "
-                                       "at the knots")
+                                       "at the knots; redrawn when the run pauses or ends")
 
     def _new_shape_plot(self) -> None:
         """Show the selected problem: its shape, ranges and title; empty traces."""
@@ -189,9 +188,7 @@ class FairingView(ModelView):
         self.trace_plots.set_label(m.metric_label)
         try:
             patch = m.is_patch
-            if patch:
-                figure = self._patch_figure()
-            else:
+            if not patch:
                 frame = self._frame()
         except (ValueError, TypeError) as exc:
             show_message(self.message, str(exc))
@@ -200,7 +197,7 @@ class FairingView(ModelView):
         self.curve_box.visible = not patch
         self.patch_box.visible = patch
         if patch:
-            self.patch_pane.object = figure
+            self._patch_due = True  # drawn by the next tick, in a message of its own
         else:
             self._comb_scale = frame["comb"]["scale"]
             cp = m.shape.control_points
@@ -209,6 +206,21 @@ class FairingView(ModelView):
                                         "original grey, current black, curvature comb blue",
                                  space=space)
         self._download_state()
+
+    def _draw_patch(self) -> bool:
+        """Draw the shaded patch when it is due and no state is in flight (True when drawn).
+
+        Not at every state: a WebGL render of the two views took 6-15 s in the headless
+        chromium of the browser tests (software GL, load 5-8; a GPU takes milliseconds), and
+        renders queued behind each other would delay everything the page shows, Stop included.
+        So the patch is drawn for a new problem, a new colouring, and when a run pauses or ends;
+        the readout and the traces stream live meanwhile."""
+        m = self.model
+        if not (self._patch_due and self.patch_box.visible) or m.running or not m.wait(0):
+            return False
+        self._patch_due = False
+        self.patch_pane.object = self._patch_figure()
+        return True
 
     def _recolour(self, *events: Any) -> None:
         if self.patch_box.visible:
@@ -223,8 +235,11 @@ class FairingView(ModelView):
         new = m.drain()
         if new:
             self._pending.extend(new)
-        if not self._pending:
-            return False
+        shown = self._stream() if self._pending else False
+        return self._draw_patch() or shown  # the patch after the text: it renders slowly
+
+    def _stream(self) -> bool:
+        m = self.model
         if m.running and not self._throttle.due():
             self._update_text()
             return True
@@ -233,11 +248,7 @@ class FairingView(ModelView):
         chunk = {k: np.asarray([float(getattr(s, k)) for s in new]) for k in m.TRACE_KEYS}
         with self._throttle, pn.io.hold():
             self.trace_plots.stream(chunk)
-            if m.is_patch:
-                if not m.running or self._patch_throttle.due():
-                    with self._patch_throttle:
-                        self.patch_pane.object = self._patch_figure()
-            else:
+            if not m.is_patch:
                 snap = self._ticks % HISTORY_EVERY == 0
                 if snap:
                     self._history = [*self._history[-(HISTORY - 1):],
@@ -275,6 +286,8 @@ class FairingView(ModelView):
     def _status_changed(self, *events: Any) -> None:
         super()._status_changed()
         self._update_text()
+        if not self.model.running:
+            self._patch_due = True  # paused or over: the patch as it stands (next tick)
 
     def _reset_plots(self, *events: Any) -> None:
         self._pending = []

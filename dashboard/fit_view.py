@@ -23,12 +23,60 @@ from .views import (
     upload_widget,
 )
 
-__all__ = ["FitView"]
+__all__ = ["FitTab", "FitView", "StreamedFitView"]
 
 PLOT_EVERY = 0.3  # seconds between two updates of the fit plots while running
 
 
-class FitView(ModelView):
+class StreamedFitView(ModelView):
+    """The live part every fit view shares: new states go to the readout at every tick, and
+    to the figures (the trace, ``_traces``: a :class:`~dashboard.live.TraceSource`, and
+    :meth:`_send_frame`) as often as a :class:`Throttle` of ``PLOT_EVERY`` s allows."""
+
+    PLOT_EVERY = PLOT_EVERY
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**params)
+        self._pending: list = []
+        self._throttle = Throttle(self.PLOT_EVERY)
+        self.model.param.watch(self._reset_plots, "resets")
+
+    def _send_frame(self) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _update_readout(self) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _idle_tick(self) -> bool:
+        """Hook: a tick with no new state (True when it redrew)."""
+        return False
+
+    def tick(self) -> bool:
+        m = self.model
+        new = m.drain()
+        if new:
+            self._pending.extend(new)
+        if not self._pending:
+            return self._idle_tick()
+        if m.running and not self._throttle.due():
+            self._update_readout()
+            return True
+        chunk = {k: np.asarray([float(getattr(s, k)) for s in self._pending])
+                 for k in m.TRACE_KEYS}
+        self._pending = []
+        with self._throttle, pn.io.hold():
+            self._traces.stream(chunk)
+            self._send_frame()
+        return True
+
+    def _reset_plots(self, *events: Any) -> None:
+        self._pending = []
+        with pn.io.hold():
+            self._traces.clear()
+            self._send_frame()
+
+
+class FitView(StreamedFitView):
     model = param.ClassSelector(class_=FitModel)
 
     def __init__(self, **params: Any) -> None:
@@ -68,12 +116,9 @@ class FitView(ModelView):
 
         self.w_upload.param.watch(self._upload, "value")
         m.param.watch(self._dataset_changed, "dataset")
-        m.param.watch(self._reset_plots, "resets")
         self._dataset_changed()
 
-        self._pending: list = []
-        self._throttle = Throttle(PLOT_EVERY)
-        self.plots = FitPlots()
+        self.plots = self._traces = FitPlots()
         self.readout = pn.pane.HTML("", sizing_mode="stretch_width", stylesheets=[READOUT_CSS],
                                     min_height=60)
         self._send_frame()
@@ -141,32 +186,6 @@ class FitView(ModelView):
         self.readout.object = readout_html(
             fields, f"iteration <b>{r['iteration']}</b> · start {r['start']} · "
                     f"{r['evaluations']} linear solves · {len(t)} data points")
-
-    def tick(self) -> bool:
-        """New states: the readout at every tick, the four figures as often as
-        :class:`Throttle` allows (at most every PLOT_EVERY seconds while running)."""
-        m = self.model
-        new = m.drain()
-        if new:
-            self._pending.extend(new)
-        if not self._pending:
-            return False
-        if m.running and not self._throttle.due():
-            self._update_readout()
-            return True
-        chunk = {k: np.asarray([float(getattr(s, k)) for s in self._pending])
-                 for k in m.TRACE_KEYS}
-        self._pending = []
-        with self._throttle, pn.io.hold():
-            self.plots.stream(chunk)
-            self._send_frame()
-        return True
-
-    def _reset_plots(self, *events: Any) -> None:
-        self._pending = []
-        with pn.io.hold():
-            self.plots.clear()
-            self._send_frame()
 
     def _dataset_changed(self, *events: Any) -> None:
         m = self.model

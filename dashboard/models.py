@@ -357,6 +357,16 @@ class FairingModel(Runner):
 # ------------------------------------------------------------------------------------------
 # free-knot fit
 # ------------------------------------------------------------------------------------------
+def _select_upload(model: Runner, filename: str) -> None:
+    """A fit model's new upload: named, and selected (its data set is ``"upload"``; a new
+    problem either way)."""
+    model.upload_name = filename
+    if model.dataset == "upload":
+        model.reset()
+    else:
+        model.dataset = "upload"
+
+
 class FitModel(Runner):
     """Free-knot NURBS approximation (the second paper), streamed iteration by iteration."""
 
@@ -390,11 +400,7 @@ class FitModel(Runner):
         """Validate an uploaded CSV with knotlab.data.read_csv; raises ValueError."""
         t, points = read_csv_upload(data, filename, "header row, first column t")
         self._upload = (np.asarray(t), np.asarray(points))
-        self.upload_name = filename
-        if self.dataset == "upload":
-            self.reset()
-        else:
-            self.dataset = "upload"
+        _select_upload(self, filename)
 
     @property
     def data(self) -> tuple[np.ndarray, np.ndarray]:
@@ -516,11 +522,7 @@ class SurfaceFitModel(Runner):
         v, z = rest[:, 0], rest[:, 1:]
         grid = as_grid(u, v, z)
         self._upload = (*grid, True) if grid is not None else (u, v, z[:, 0], False)
-        self.upload_name = filename
-        if self.dataset == "upload":
-            self.reset()
-        else:
-            self.dataset = "upload"
+        _select_upload(self, filename)
 
     @property
     def data(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:

@@ -22,7 +22,7 @@ __all__ = ["PATCH_COLOURS", "patch_view", "surface_fit_figure"]
 #: The patch view's colourings (knotlab.report.cad_figures.patch_figure's ``color``).
 PATCH_COLOURS = {"mean curvature": "mean", "Gaussian curvature": "gaussian",
                  "zebra stripes": "zebra"}
-PATCH_GRID = 60  # grid points along a patch's longer direction (at most 10 per span)
+PATCH_GRID = 24  # grid points along a patch's longer direction (at most 10 per span)
 SURFACE_GRID = 41  # grid points per direction of the fitted surface
 
 

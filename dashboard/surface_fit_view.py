@@ -6,16 +6,15 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
 import panel as pn
 import param
 
 from . import shaded
+from .fit_view import StreamedFitView
 from .live import TraceSource, rss_figure
 from .models import SurfaceFitModel
 from .views import (
     READOUT_CSS,
-    ModelView,
     Throttle,
     hint,
     log_slider,
@@ -27,12 +26,18 @@ from .views import (
 
 __all__ = ["SurfaceFitView"]
 
-PLOT_EVERY = 0.6  # seconds between two updates of the 3-D view while running (at most)
+PLOT_EVERY = 0.6  # seconds between two updates of the rss trace while running (at most)
+#: Seconds between two redraws of the 3-D view while running (at most). A WebGL render took
+#: 4-7 s in the headless chromium of the browser tests (software GL, load 5-8; a GPU takes
+#: milliseconds): renders queued behind each other would delay all the page shows, Stop too.
+VIEW_EVERY = 8.0
 
 
-class SurfaceFitView(ModelView):
-    """Controls, readout, the 3-D view and the rss trace of a surface fit."""
+class SurfaceFitView(StreamedFitView):
+    """Controls, readout, the 3-D view and the rss trace of a surface fit (its states drawn
+    as the curve fit's: :class:`~dashboard.fit_view.StreamedFitView`)."""
 
+    PLOT_EVERY = PLOT_EVERY
     model = param.ClassSelector(class_=SurfaceFitModel)
 
     def __init__(self, **params: Any) -> None:
@@ -68,13 +73,11 @@ class SurfaceFitView(ModelView):
 
         self.w_upload.param.watch(self._upload, "value")
         m.param.watch(self._dataset_changed, "dataset")
-        m.param.watch(self._reset_plots, "resets")
         self._dataset_changed()
 
-        self._pending: list = []
         self._result_due = False
-        self._throttle = Throttle(PLOT_EVERY)
-        self.trace = TraceSource()
+        self._view_throttle = Throttle(VIEW_EVERY)
+        self.trace = self._traces = TraceSource()
         self.rss = rss_figure(self.trace.trace, height=460)
         self.view = pn.pane.Plotly(None, height=560, sizing_mode="stretch_width",
                                    config={"displaylogo": False, "responsive": True},
@@ -109,7 +112,10 @@ class SurfaceFitView(ModelView):
             sizing_mode="stretch_width",
         )
 
-    def _send_frame(self) -> None:
+    def _send_frame(self, final: bool = False) -> None:
+        """The readout, and the 3-D view: while running at most every VIEW_EVERY s; before a
+        run at once; a paused or finished run's ``result()`` by :meth:`_idle_tick`
+        (``final``), in a message of its own once no state is in flight."""
         m = self.model
         try:
             data = m.data
@@ -118,11 +124,16 @@ class SurfaceFitView(ModelView):
             self.view.object = None
             self.readout.object = ""
             return
-        surface, _ = m.shown()
-        title = ("Data and the fitted surface (black: knot lines)" if surface is not None
-                 else "Data: press ▶ Run")
-        self.view.object = shaded.surface_fit_figure(data, surface, title)
         self._update_readout()
+        if not m.running and m.latest is not None and not final:
+            self._result_due = True
+            return
+        if final or not m.running or self._view_throttle.due():
+            surface, _ = m.shown()
+            title = ("Data and the fitted surface (black: knot lines)" if surface is not None
+                     else "Data: press ▶ Run")
+            with self._view_throttle:
+                self.view.object = shaded.surface_fit_figure(data, surface, title)
 
     def _update_readout(self) -> None:
         m = self.model
@@ -139,41 +150,19 @@ class SurfaceFitView(ModelView):
             f"iteration <b>{r['iteration']}</b> · start {r['start']} · "
             f"{r['evaluations']} linear solves · {n} data points")
 
-    def tick(self) -> bool:
-        """New states: the readout at every tick, the 3-D view and the rss trace as often as
-        :class:`Throttle` allows (at most every PLOT_EVERY seconds while running)."""
+    def _idle_tick(self) -> bool:
         m = self.model
-        new = m.drain()
-        if new:
-            self._pending.extend(new)
-        if not self._pending:
-            if self._result_due and not m.running and m.wait(0):
-                self._result_due = False  # paused or over, nothing in flight: result()
-                self._send_frame()
-                return True
-            return False
-        if m.running and not self._throttle.due():
-            self._update_readout()
+        if self._result_due and not m.running and m.wait(0):
+            self._result_due = False  # paused or over, nothing in flight: result()
+            self._send_frame(final=True)
             return True
-        chunk = {k: np.asarray([float(getattr(s, k)) for s in self._pending])
-                 for k in m.TRACE_KEYS}
-        self._pending = []
-        with self._throttle, pn.io.hold():
-            self.trace.stream(chunk)
-            self._send_frame()
-        return True
+        return False
 
     def _status_changed(self, *events: Any) -> None:
         super()._status_changed()
         # paused or over: draw the run's own result() once the state in flight is done
         # (tick; never wait for it here, on the event loop)
         self._result_due = not self.model.running and self.model.latest is not None
-
-    def _reset_plots(self, *events: Any) -> None:
-        self._pending = []
-        with pn.io.hold():
-            self.trace.clear()
-            self._send_frame()
 
     def _dataset_changed(self, *events: Any) -> None:
         m = self.model

@@ -177,12 +177,28 @@ def test_the_fairing_view_streams_the_comb_and_shades_a_patch(designer):
     assert view.w_pick.visible and view.w_pick.options == list(view.model.cad_objects)
     view.w_pick.value = "2: hood (surface, NurbsSurface)"
     assert view.model.is_patch and view.patch_box.visible and not view.curve_box.visible
+    assert view.patch_pane.object is None  # drawn by the next tick, a message of its own
+    assert view.tick() and view._patch_due is False
     fig = view.patch_pane.object
     assert isinstance(fig, go.Figure)
     assert [type(t).__name__ for t in fig.data] == ["Surface", "Scatter3d"] * 2
     assert fig.layout.updatemenus == () and fig.layout.uirevision == "patch"
     view.w_colour.value = "zebra"
     assert view.patch_pane.object.data[0].cmin == -1.0  # zebra: sin of the stripe phase
+    m = view.model
+    m.start()  # a run: the patch is not redrawn at each state, but once it pauses
+    shown = view.patch_pane.object
+    for _ in range(400):
+        if m.n_states or m.drain():
+            break
+        m.wait(0.05)  # (returns after 0.05 s while the run goes on)
+    assert m.running and m.latest is not None
+    view.tick()
+    assert view.patch_pane.object is shown
+    m.stop()
+    assert m.wait(20)
+    assert view.tick() and view.patch_pane.object is not shown
+    view.model.dispose()
 
 
 # -- the surface fit mode --------------------------------------------------------------------
@@ -258,8 +274,11 @@ def test_the_surface_view_draws_points_surface_and_knot_lines():
     assert [t.name for t in fig.data] == ["data"] and len(fig.data[0].x) == 144
     view.model.step(5)
     view.model._queue.put((view.model._run_id, "state", view.model.latest))
+    assert view.tick()  # the readout and the trace; the paused run's result() next tick
+    assert [t.name for t in view.view.object.data] == ["data"]
     assert view.tick()
     assert [t.name for t in view.view.object.data] == ["data", "fit", "knot lines"]
+    assert not view.tick()  # drawn once
     assert "rss-value" in view.readout.object and "144 data points" in view.readout.object
     assert len(view.trace.trace.data["rss"]) == 1
 

@@ -20,6 +20,10 @@ pytestmark = pytest.mark.ui
 # page, never for the server: the server's own timings are checked in its log).
 UPDATE_DEADLINE = 20.0
 UPDATE_MS = 1000 * UPDATE_DEADLINE
+# The same for a Plotly 3-D view (the shaded patch, the fitted surface): its WebGL render runs
+# on software GL here and took 6-33 s per figure at load 5-8 (measured with Plotly.react alone).
+PLOTLY_DEADLINE = 120.0
+PLOTLY_MS = 1000 * PLOTLY_DEADLINE
 
 
 def _wait_change(read, old: str, timeout: float, poll: float = 0.1) -> str:
@@ -191,6 +195,7 @@ def test_patch_and_fit_and_compare_render(app_page):
     p.open()
     p.page.get_by_role("combobox").first.select_option(label="Patch: gauss")
     p.page.get_by_text("Knot vectors").first.wait_for(timeout=UPDATE_MS)
+    p.page.locator(".patch-view .main-svg").first.wait_for(timeout=PLOTLY_MS)  # shaded
     _click(p.page, "▶ Run")
     _wait_change(lambda: p.text(".iteration-value"), "0", timeout=UPDATE_DEADLINE)
     time.sleep(1.0)

@@ -18,6 +18,8 @@ import knotlab as kl
 
 from .cad_files import CURVE_POINTS, DEGREE, chord_knots, designer_3dm, read_back, surface_points
 from .test_app import (
+    PLOTLY_DEADLINE,
+    PLOTLY_MS,
     UPDATE_DEADLINE,
     UPDATE_MS,
     _click,
@@ -97,12 +99,11 @@ def test_upload_a_3dm_pick_fair_and_download_it(app_page, server, tmp_path):
     # -- the surface: shaded, rotatable, zebra; download --------------------------------
     pick.select_option(label=HOOD)
     page.get_by_text("Knot vectors").first.wait_for(timeout=UPDATE_MS)
-    view = page.locator(".patch-view .main-svg").first
-    view.wait_for(timeout=UPDATE_MS)
+    page.locator(".patch-view .main-svg").first.wait_for(timeout=PLOTLY_MS)
     _fair_until_better(p, server)
-    page.get_by_role("button", name="zebra stripes").first.click()
+    page.get_by_role("button", name="zebra stripes").first.click(timeout=PLOTLY_MS)
     title = page.locator(".patch-view .cbtitle").first
-    assert _wait_for(lambda: "zebra" in (title.text_content() or ""), timeout=UPDATE_DEADLINE)
+    assert _wait_for(lambda: "zebra" in (title.text_content() or ""), timeout=PLOTLY_DEADLINE)
     box = page.locator(".patch-view .gl-container, .patch-view canvas").first.bounding_box()
     page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
     page.mouse.down()  # rotate the first view a little
@@ -146,8 +147,8 @@ def test_the_surface_fit_mode_runs_and_stops(app_page, server):
     page = p.page
     _tab(page, "Free-knot fit").click()
     page.get_by_role("button", name="Surface").first.click()
-    page.locator(".surface-fit-view .main-svg").first.wait_for(timeout=UPDATE_MS)
     page.get_by_text("625 data points").first.wait_for(timeout=UPDATE_MS)  # Franke, 25 x 25
+    page.locator(".surface-fit-view .main-svg").first.wait_for(timeout=PLOTLY_MS)
     page.get_by_role("combobox").first.select_option(label="Franke (scattered)")
     page.get_by_text(re.compile(r"^Scattered points")).first.wait_for(timeout=UPDATE_MS)
     _max_sliders(page, which=(0, 2, 3))  # 5000 points, 15 x 15 knots: a long NURBS fit
@@ -156,11 +157,10 @@ def test_the_surface_fit_mode_runs_and_stops(app_page, server):
     _click(page, "▶ Run")
     rss = _wait_change(lambda: p.text(".rss-value"), "–", timeout=UPDATE_DEADLINE)
     assert rss != "–"
-    legend = page.locator(".surface-fit-view .legendtext")
-    assert _wait_for(lambda: "knot lines" in legend.all_text_contents(), timeout=UPDATE_DEADLINE)
     _stop_and_measure(p, server, "fit_surface", None)
-    shown = p.text(".rss-value")
-    assert float(shown) > 0
+    assert float(p.text(".rss-value")) > 0
+    legend = page.locator(".surface-fit-view .legendtext")  # the run's result(), drawn
+    assert _wait_for(lambda: sorted(legend.all_text_contents()) == ["data", "fit", "knot lines"],
+                     timeout=PLOTLY_DEADLINE)
     p.shot("surface_fit_stopped")
-    assert sorted(legend.all_text_contents()) == ["data", "fit", "knot lines"]
     assert p.errors == []
