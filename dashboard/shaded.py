@@ -22,7 +22,7 @@ __all__ = ["PATCH_COLOURS", "patch_view", "surface_fit_figure"]
 #: The patch view's colourings (knotlab.report.cad_figures.patch_figure's ``color``).
 PATCH_COLOURS = {"mean curvature": "mean", "Gaussian curvature": "gaussian",
                  "zebra stripes": "zebra"}
-PATCH_GRID = 24  # grid points along a patch's longer direction (at most 10 per span)
+PATCH_GRID = 60  # grid points along a patch's longer direction (at most 10 per span)
 SURFACE_GRID = 41  # grid points per direction of the fitted surface
 
 
@@ -32,23 +32,33 @@ def _spans(knots: np.ndarray, degree: int, n: int) -> int:
 
 def patch_view(original: kl.NurbsSurface, current: kl.NurbsSurface, color: str = "mean",
                title: str = "") -> Any:
-    """The original and current patch side by side, shaded and coloured by ``color``
-    (``"mean"``, ``"gaussian"`` or ``"zebra"``), knot lines in black; rotatable.
+    """The current patch, shaded and coloured by ``color`` (``"mean"``, ``"gaussian"`` or
+    ``"zebra"``), knot lines in black; rotatable.
 
-    :func:`knotlab.report.cad_figures.patch_figure` (the report's figure) without its own
-    colour buttons (the tab's control chooses), at most :data:`PATCH_GRID` points a side.
+    The right-hand view of :func:`knotlab.report.cad_figures.patch_figure` (the report's
+    before/after figure: the colour scale and the zebra lights are those of the pair, so the
+    colours compare with the original's), alone: one WebGL scene, half the render of two
+    (see :meth:`dashboard.fairing_view.FairingView._draw_patch`); without the figure's own
+    colour buttons (the tab's control chooses); at most :data:`PATCH_GRID` points a side.
     """
+    import plotly.graph_objects as go
+
     from knotlab.report.cad_figures import patch_figure
 
     spans = max(_spans(current.knots_u, current.degree_u, current.shape[0]),
                 _spans(current.knots_v, current.degree_v, current.shape[1]))
     per_span = int(np.clip(PATCH_GRID // spans, 2, 10))
-    fig = patch_figure(original, current, title, color=color, per_span=per_span,
-                       labels=("original", "current"))
-    fig.layout.updatemenus = ()
-    fig.update_layout(uirevision="patch", height=560,
-                      margin=dict(l=0, r=0, t=70 if title else 40, b=0))
-    fig.update_scenes(uirevision="patch", camera=dict(eye=dict(x=1.9, y=1.9, z=1.6)))
+    pair = patch_figure(original, current, title, color=color, per_span=per_span,
+                        labels=("original", "current"))
+    traces = [t for t in pair.data if t.scene == "scene2"]
+    for t in traces:
+        t.scene = "scene"
+    fig = go.Figure(traces)
+    scene = pair.layout.scene2.to_plotly_json()
+    scene.pop("domain", None)
+    fig.update_layout(scene=scene, title=title or None, uirevision="patch", height=560,
+                      margin=dict(l=0, r=0, t=50 if title else 10, b=0), showlegend=False)
+    fig.update_scenes(uirevision="patch", camera=dict(eye=dict(x=1.6, y=1.6, z=1.3)))
     return fig
 
 

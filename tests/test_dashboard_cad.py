@@ -181,7 +181,7 @@ def test_the_fairing_view_streams_the_comb_and_shades_a_patch(designer):
     assert view.tick() and view._patch_due is False
     fig = view.patch_pane.object
     assert isinstance(fig, go.Figure)
-    assert [type(t).__name__ for t in fig.data] == ["Surface", "Scatter3d"] * 2
+    assert [type(t).__name__ for t in fig.data] == ["Surface", "Scatter3d"]  # current only
     assert fig.layout.updatemenus == () and fig.layout.uirevision == "patch"
     view.w_colour.value = "zebra"
     assert view.patch_pane.object.data[0].cmin == -1.0  # zebra: sin of the stripe phase

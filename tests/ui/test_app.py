@@ -56,6 +56,14 @@ COUNT_UPDATES = """() => new Promise(resolve => {
 })"""
 
 
+def _plotly_drawn(page, selector: str) -> None:
+    """Wait until a Plotly view has rendered: its svg is there (PLOTLY_DEADLINE), then two
+    animation frames have passed (its WebGL frame is drawn in one; until then the page's main
+    thread is busy and every other query of the page would wait for it)."""
+    page.locator(f"{selector} .main-svg").first.wait_for(timeout=PLOTLY_MS)
+    page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+
+
 def _wait_for(predicate, timeout: float, poll: float = 0.1) -> bool:
     """Poll until ``predicate()`` is true; returns its last value."""
     deadline = time.perf_counter() + timeout
@@ -195,11 +203,12 @@ def test_patch_and_fit_and_compare_render(app_page):
     p.open()
     p.page.get_by_role("combobox").first.select_option(label="Patch: gauss")
     p.page.get_by_text("Knot vectors").first.wait_for(timeout=UPDATE_MS)
-    p.page.locator(".patch-view .main-svg").first.wait_for(timeout=PLOTLY_MS)  # shaded
+    _plotly_drawn(p.page, ".patch-view")  # shaded
     _click(p.page, "▶ Run")
     _wait_change(lambda: p.text(".iteration-value"), "0", timeout=UPDATE_DEADLINE)
     time.sleep(1.0)
     _stop(p.page)
+    _plotly_drawn(p.page, ".patch-view")  # redrawn once the run paused
     p.shot("fairing_patch")
     _tab(p.page, "Free-knot fit").click()
     _click(p.page, "▶ Run")

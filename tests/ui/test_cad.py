@@ -24,6 +24,7 @@ from .test_app import (
     UPDATE_MS,
     _click,
     _max_sliders,
+    _plotly_drawn,
     _slow_cooling,
     _stop_and_measure,
     _tab,
@@ -99,11 +100,13 @@ def test_upload_a_3dm_pick_fair_and_download_it(app_page, server, tmp_path):
     # -- the surface: shaded, rotatable, zebra; download --------------------------------
     pick.select_option(label=HOOD)
     page.get_by_text("Knot vectors").first.wait_for(timeout=UPDATE_MS)
-    page.locator(".patch-view .main-svg").first.wait_for(timeout=PLOTLY_MS)
+    _plotly_drawn(page, ".patch-view")
     _fair_until_better(p, server)
+    _plotly_drawn(page, ".patch-view")  # redrawn once the run paused
     page.get_by_role("button", name="zebra stripes").first.click(timeout=PLOTLY_MS)
     title = page.locator(".patch-view .cbtitle").first
     assert _wait_for(lambda: "zebra" in (title.text_content() or ""), timeout=PLOTLY_DEADLINE)
+    _plotly_drawn(page, ".patch-view")
     box = page.locator(".patch-view .gl-container, .patch-view canvas").first.bounding_box()
     page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
     page.mouse.down()  # rotate the first view a little
@@ -148,7 +151,7 @@ def test_the_surface_fit_mode_runs_and_stops(app_page, server):
     _tab(page, "Free-knot fit").click()
     page.get_by_role("button", name="Surface").first.click()
     page.get_by_text("625 data points").first.wait_for(timeout=UPDATE_MS)  # Franke, 25 x 25
-    page.locator(".surface-fit-view .main-svg").first.wait_for(timeout=PLOTLY_MS)
+    _plotly_drawn(page, ".surface-fit-view")
     page.get_by_role("combobox").first.select_option(label="Franke (scattered)")
     page.get_by_text(re.compile(r"^Scattered points")).first.wait_for(timeout=UPDATE_MS)
     _max_sliders(page, which=(0, 2, 3))  # 5000 points, 15 x 15 knots: a long NURBS fit
@@ -162,5 +165,6 @@ def test_the_surface_fit_mode_runs_and_stops(app_page, server):
     legend = page.locator(".surface-fit-view .legendtext")  # the run's result(), drawn
     assert _wait_for(lambda: sorted(legend.all_text_contents()) == ["data", "fit", "knot lines"],
                      timeout=PLOTLY_DEADLINE)
+    _plotly_drawn(page, ".surface-fit-view")
     p.shot("surface_fit_stopped")
     assert p.errors == []
