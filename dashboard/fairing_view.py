@@ -116,8 +116,9 @@ class FairingView(ModelView):
         self.patch_pane = pn.pane.Plotly(None, sizing_mode="stretch_width", height=560,
                                          config={"displaylogo": False, "responsive": True},
                                          css_classes=["patch-view"])
-        self.patch_box = pn.Column(self.w_colour, self.patch_pane, visible=False,
-                                   sizing_mode="stretch_width")
+        self.patch_box = pn.Column(
+            pn.Row(self.w_colour, hint("The shaded view is redrawn when a run pauses or ends.")),
+            self.patch_pane, visible=False, sizing_mode="stretch_width")
         # (shown and hidden through a Column: Panel's Bokeh pane fails on its own visible)
         self.curve_box = pn.Column(self.shape_pane, sizing_mode="stretch_width")
         self.readout = pn.pane.HTML("", sizing_mode="stretch_width", css_classes=["readout-pane"],
@@ -177,8 +178,7 @@ class FairingView(ModelView):
     def _patch_figure(self) -> Any:
         m = self.model
         return shaded.patch_view(m.shape, m.current_shape, self.w_colour.value,
-                                 title=f"{m.shape_name}: shaded, rotatable (drag); black lines "
-                                       "at the knots; redrawn when the run pauses or ends")
+                                 title=f"{m.shape_name}: drag to rotate; black: knot lines")
 
     def _new_shape_plot(self) -> None:
         """Show the selected problem: its shape, ranges and title; empty traces."""
