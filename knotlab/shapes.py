@@ -19,7 +19,7 @@ import numpy as np
 
 from .geometry.nurbs import NurbsCurve, NurbsSurface
 
-__all__ = ["CURVES", "SURFACES", "curve", "surface"]
+__all__ = ["CURVES", "SURFACES", "curve", "named", "surface"]
 
 CURVES: tuple[str, ...] = ("wave", "helix", "gauss", "circle")
 SURFACES: tuple[str, ...] = ("gauss", "rugby", "terrain", "cloth", "question-mark")
@@ -134,3 +134,32 @@ def surface(name: str, rng: Any = None) -> NurbsSurface:
         p[:, :, 1] = y[None, :]
         p[:, :, 2] = prof[:, 1:2]
     return NurbsSurface(p)
+
+
+def named(name: str, kind: str | None = None, rng: Any = None) -> tuple[str, Any]:
+    """A test shape by name, and its kind: the one lookup of the CLI and of sweeps.
+
+    Parameters
+    ----------
+    name : str
+        A name of :data:`CURVES` or :data:`SURFACES`.
+    kind : {"curve", "surface"} or None
+        ``None`` takes the curve when the name is both (``"gauss"``).
+    rng : numpy.random.Generator, int or None
+        Jitter of the control points, as in :func:`curve`.
+
+    Returns
+    -------
+    kind : str
+    shape : NurbsCurve or NurbsSurface
+    """
+    from ._checks import choice
+
+    if kind is not None:
+        choice("kind", kind, ("curve", "surface"))
+    elif name in CURVES or name in SURFACES:
+        kind = "curve" if name in CURVES else "surface"
+    else:
+        raise ValueError(f"unknown shape {name!r}; valid curves: {', '.join(CURVES)}; "
+                         f"valid surfaces: {', '.join(SURFACES)}")
+    return kind, (curve if kind == "curve" else surface)(name, rng=rng)

@@ -623,3 +623,12 @@ def test_public_namespace():
     for name in ("NurbsCurve", "NurbsSurface", "default_knots", "design_matrix", "validate_knots"):
         assert hasattr(kl.geometry.nurbs, name)
     assert kl.NurbsCurve is NurbsCurve and kl.NurbsSurface is NurbsSurface
+
+
+def test_surfaces_compare_by_value():
+    from knotlab import shapes
+
+    a, b = shapes.surface("rugby"), shapes.surface("rugby")
+    assert a == b and a is not b
+    assert a != shapes.surface("rugby", rng=1)
+    assert a != shapes.curve("wave") and (a == 3) is False

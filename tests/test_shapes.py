@@ -60,3 +60,18 @@ def test_unknown_names_list_the_valid_ones():
         shapes.curve("spiral")
     with pytest.raises(ValueError, match="valid surfaces: gauss, rugby, terrain, cloth"):
         shapes.surface("wave")
+
+
+def test_named_finds_the_kind_and_prefers_the_curve():
+    kind, shape = shapes.named("wave")
+    assert kind == "curve" and shape == shapes.curve("wave")
+    assert shapes.named("rugby", rng=3) == ("surface", shapes.surface("rugby", rng=3))
+    assert shapes.named("gauss")[0] == "curve"
+    assert shapes.named("gauss", "surface")[1] == shapes.surface("gauss")
+
+
+def test_named_refuses_unknown_names_and_kinds():
+    with pytest.raises(ValueError, match="unknown shape 'blob'; valid curves: wave"):
+        shapes.named("blob")
+    with pytest.raises(ValueError, match="unknown kind 'solid'"):
+        shapes.named("wave", "solid")

@@ -107,13 +107,8 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--out needs a MODEL file (knotlab fair MODEL.3dm --out OUT.3dm)")
     if args.table:
         return _table(args)
-    name, kind = args.shape or "wave", args.kind
-    if kind is None:
-        if name not in shapes.CURVES and name not in shapes.SURFACES:
-            raise ValueError(f"unknown shape {name!r}; valid curves: {', '.join(shapes.CURVES)};"
-                             f" valid surfaces: {', '.join(shapes.SURFACES)}")
-        kind = "curve" if name in shapes.CURVES else "surface"
-    shape = (shapes.curve if kind == "curve" else shapes.surface)(name, rng=args.shape_seed)
+    name = args.shape or "wave"
+    kind, shape = shapes.named(name, args.kind, rng=args.shape_seed)
     res = fair(shape, rng=args.seed, **_settings(args), **_point(args))
     if args.json:
         print_json({

@@ -77,14 +77,7 @@ _NUMERIC = {"energy", "initial_energy", "rss", "initial_rss", "iterations", "eva
 def _shape(name: str, kind: str | None, shape_seed: Any):
     from .. import shapes
 
-    if kind not in (None, "curve", "surface"):
-        raise ValueError(f"kind must be 'curve' or 'surface', got {kind!r}")
-    if kind is None and name not in shapes.CURVES and name not in shapes.SURFACES:
-        raise ValueError(f"unknown shape {name!r}; valid curves: {', '.join(shapes.CURVES)}; "
-                         f"valid surfaces: {', '.join(shapes.SURFACES)}")
-    if kind == "surface" or (kind is None and name not in shapes.CURVES):
-        return shapes.surface(name, rng=shape_seed)
-    return shapes.curve(name, rng=shape_seed)
+    return shapes.named(name, kind, rng=shape_seed)[1]
 
 
 def _fit_data(name: str, options: dict, data_seed: Any):

@@ -91,13 +91,8 @@ class TableRow:
         return {"kind": self.kind, "name": self.name, "seed": self.seed,
                 "initial_energy": float(r.initial_energy), "energy": float(r.energy),
                 "iterations": int(r.n_iterations), "evaluations": int(r.n_evaluations),
-                "knots": [float(v) for v in np.ravel(_free_knots(r))],
+                "knots": [float(v) for v in np.ravel(r.free_knots)],
                 "seconds": float(r.seconds)}
-
-
-def _free_knots(result: Any) -> np.ndarray:
-    knots = getattr(result, "free_knots", None)  # the shared vocabulary's name ...
-    return knots if knots is not None else result.knots  # ... before its rename lands
 
 
 def _names(kind: str, names: Sequence[str] | None) -> tuple[str, ...]:

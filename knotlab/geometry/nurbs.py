@@ -734,4 +734,16 @@ class NurbsSurface:
         return (f"NurbsSurface(shape=({nu}, {nv}), dim={self.dim}, "
                 f"degree=({self.degree_u}, {self.degree_v}))")
 
+    def __eq__(self, other: object) -> bool:
+        """The same surface: degrees, knots, weights and control points (``meta`` aside)."""
+        if not isinstance(other, NurbsSurface):
+            return NotImplemented
+        return (
+            (self.degree_u, self.degree_v) == (other.degree_u, other.degree_v)
+            and np.array_equal(self.knots_u, other.knots_u)
+            and np.array_equal(self.knots_v, other.knots_v)
+            and np.array_equal(self.weights, other.weights)
+            and np.array_equal(self.control_points, other.control_points)
+        )
+
     __hash__ = None  # type: ignore[assignment]

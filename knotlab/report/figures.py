@@ -67,32 +67,6 @@ def curve_before_after(before, after, title: str, n: int = 400):
     return fig
 
 
-def _iso_lines(surface, n_lines: int = 9, n: int = 60) -> list[np.ndarray]:
-    (u0, u1), (v0, v1) = surface.domain
-    us, vs = np.linspace(u0, u1, n_lines), np.linspace(v0, v1, n_lines)
-    fu, fv = np.linspace(u0, u1, n), np.linspace(v0, v1, n)
-    lines = [surface.evaluate(np.array([u]), fv)[0] for u in us]
-    lines += [surface.evaluate(fu, np.array([v]))[:, 0] for v in vs]
-    return [project(line) for line in lines]
-
-
-def surface_wireframe(before, after, title: str):
-    """Isoparametric lines (cabinet projection): original grey, improved black, net triangles."""
-    fig = _figure(title, match_aspect=True)
-    for shape, color, width, label in ((before, GREY, 2.5, "original"),
-                                       (after, BLACK, 1.0, "improved")):
-        for i, line in enumerate(_iso_lines(shape)):
-            kw = {"legend_label": label} if i == 0 else {}
-            fig.line(line[:, 0], line[:, 1], color=color, line_width=width, **kw)
-    net = project(before.control_points.reshape(-1, before.dim))
-    fig.scatter(net[:, 0], net[:, 1], marker="triangle", size=6, color=BLACK, fill_alpha=0.2,
-                legend_label="control points")
-    fig.legend.location = "top_left"
-    fig.legend.label_text_font_size = "8pt"
-    fig.legend.background_fill_alpha = 0.6
-    return fig
-
-
 def _span_grid(knots: np.ndarray, per_span: int) -> np.ndarray:
     edges = np.unique(np.asarray(knots, dtype=float))
     pieces = [np.linspace(a, b, per_span + 1)[:-1] for a, b in itertools.pairwise(edges)]
