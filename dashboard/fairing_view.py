@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import html
 from typing import Any
 
 import numpy as np
@@ -15,23 +14,23 @@ from .models import METRIC_LABELS, OWN_SHAPE, FairingModel
 from .views import (
     READOUT_CSS,
     ModelView,
-    buttons,
+    Throttle,
     cooling_slider,
     hint,
     labelled_select,
     log_slider,
-    message_pane,
     readout_html,
-    set_buttons,
     show_message,
-    status_badge,
+    speed_select,
+    text,
+    upload_widget,
 )
 
 __all__ = ["FairingView"]
 
 HISTORY = 8  # faded earlier states kept in the curve plot
-HISTORY_EVERY = 5  # ticks between two faded snapshots
-SPEEDS = {"slow": 0.03, "lecture": 0.01, "fast": 0.002, "full speed": 0.0}
+HISTORY_EVERY = 3  # figure updates between two faded snapshots
+PLOT_EVERY = 0.2  # seconds between two figure updates while running (at most)
 
 
 class FairingView(ModelView):
@@ -43,13 +42,15 @@ class FairingView(ModelView):
         super().__init__(**params)
         m = self.model
         self._ticks = 0
+        self._pending: list = []
+        self._throttle = Throttle(PLOT_EVERY)
         self._history: list[tuple[np.ndarray, np.ndarray]] = []
 
         # -- controls -------------------------------------------------------------------
         self.w_problem = pn.widgets.Select.from_param(
             m.param.problem, name="Curve or patch", sizing_mode="stretch_width")
-        self.w_upload = pn.widgets.FileInput(accept=".json,.csv", sizing_mode="stretch_width",
-                                             visible=False)
+        self.w_upload = upload_widget()
+        self.w_upload.visible = False
         self.w_metric = labelled_select(
             m, "metric", "Energy to minimise",
             {label: key for key, label in METRIC_LABELS.items()})
@@ -80,16 +81,11 @@ class FairingView(ModelView):
         m.param.watch(self._sampler_settings, "sampler")
         self._sampler_settings()
         self.w_seed = pn.widgets.IntInput.from_param(m.param.seed, name="Seed", width=120)
-        self.w_speed = pn.widgets.Select(
-            label="Animation speed", options=SPEEDS, value=m.delay, width=170)
-        self.w_speed.link(m, value="delay")
-        self.b_run, self.b_stop, self.b_reset = buttons(m.start, m.stop, m.reset)
-        self.message = message_pane()
+        self.w_speed = speed_select(m)
 
         self.w_upload.param.watch(self._upload, "value")
         m.param.watch(self._problem_changed, "problem")
         m.param.watch(self._t0_auto_changed, "t0_auto")
-        m.param.watch(self._status_changed, ["status", "message"])
         m.param.watch(self._reset_plots, "resets")
 
         # -- plots (Bokeh, updated in place: see dashboard.live) ---------------------------
@@ -99,7 +95,6 @@ class FairingView(ModelView):
                                         height=560)
         self.readout = pn.pane.HTML("", sizing_mode="stretch_width", css_classes=["readout-pane"],
                                     stylesheets=[READOUT_CSS], min_height=60)
-        self.status = pn.pane.HTML("", margin=(12, 10))
         tp = self.trace_plots
         self.traces = pn.Column(
             *(pn.pane.Bokeh(f, sizing_mode="stretch_width")
@@ -167,14 +162,22 @@ class FairingView(ModelView):
 
     # -- events ---------------------------------------------------------------------------
     def tick(self) -> bool:
-        """Drain new states into the streams (called by the periodic callback)."""
+        """Drain new states: the readout at every tick, the figures as often as
+        :class:`Throttle` allows (at most every PLOT_EVERY s; a loaded browser that redraws
+        five figures twelve times a second falls behind, and a Stop click waits in its queue)."""
         m = self.model
         new = m.drain()
-        if not new:
+        if new:
+            self._pending.extend(new)
+        if not self._pending:
             return False
+        if m.running and not self._throttle.due():
+            self._update_text()
+            return True
+        new, self._pending = self._pending, []
         self._ticks += 1
         chunk = {k: np.asarray([float(getattr(s, k)) for s in new]) for k in m.TRACE_KEYS}
-        with pn.io.hold():
+        with self._throttle, pn.io.hold():
             self.trace_plots.stream(chunk)
             snap = not m.is_patch and self._ticks % HISTORY_EVERY == 0
             if snap:
@@ -197,7 +200,7 @@ class FairingView(ModelView):
                   ("Best", r["best"], "best-value"),
                   ("Original", r["original"], "original-value")]
         line2 = (f"iteration <b class='iteration-value'>{r['iteration']}</b> · "
-                 f"T = {html.escape(r['temperature'])} · acceptance {html.escape(r['acceptance'])}"
+                 f"T = {text(r['temperature'])} · acceptance {text(r['acceptance'])}"
                  f" · {r['evaluations']} energy evaluations")
         self.readout.object = readout_html(fields, line2)
         if m.t0_auto:
@@ -205,20 +208,17 @@ class FairingView(ModelView):
                 t0 = m.t0_used if m.t0_used is not None else m.preview_t0
             except (ValueError, TypeError):
                 t0 = None
-            text = "" if t0 is None else f"auto picked T0 = <b class='t0-value'>{t0:.4g}</b>"
-            self.t0_note.object = f"<span style='color:#1f5fa8'>{text}</span>"
+            note = "" if t0 is None else f"auto picked T0 = <b class='t0-value'>{t0:.4g}</b>"
+            self.t0_note.object = f"<span style='color:#1f5fa8'>{note}</span>"
         else:
             self.t0_note.object = ""
 
     def _status_changed(self, *events: Any) -> None:
-        m = self.model
-        set_buttons(m.status, self.b_run, self.b_stop)
-        self.status.object = status_badge(m.status)
-        kind = "warning" if m.status != "error" else "danger"
-        show_message(self.message, m.message, kind)
+        super()._status_changed()
         self._update_text()
 
     def _reset_plots(self, *events: Any) -> None:
+        self._pending = []
         with pn.io.hold():
             self.trace_plots.clear()
             self._new_shape_plot()
@@ -240,12 +240,5 @@ class FairingView(ModelView):
         self.w_t0.visible = self.t0_hint.visible = not event.new
         self._update_text()
 
-    def _upload(self, event: Any) -> None:
-        if not event.new:
-            return
-        try:
-            self.model.load_own_shape(event.new, self.w_upload.filename or "upload")
-        except (ValueError, TypeError) as exc:
-            show_message(self.message, f"Could not use the file: {exc}")
-            return
-        show_message(self.message, "")
+    def _load(self, data: bytes, name: str) -> None:
+        self.model.load_own_shape(data, name)
