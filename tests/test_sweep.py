@@ -217,6 +217,20 @@ def test_unknown_names_fail_before_running(grid, task, match):
 
 
 @pytest.mark.parametrize(
+    ("grid", "task", "match"),
+    [({"shape": "wave", "coolng": [0.99, 0.999]}, "fair",
+      r"unknown fair setting\(s\) 'coolng'; valid: blocks, bound, closed, cooling, dt"),
+     ({"nknots": 5}, "fit", r"unknown fit setting\(s\) 'nknots'; valid: .*n_knots"),
+     ({"n_knots": 5, "rng": 3}, "fit", "'rng'")],
+)
+def test_misspelled_settings_fail_before_any_run(tmp_path, grid, task, match):
+    out = tmp_path / "r.csv"
+    with pytest.raises(ValueError, match=match):
+        sweep(grid, task=task, workers=0, out=out)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
     ("grid", "match"),
     [({"shape": "wave", "cooling": [0.99, 2.0]}, r"cooling must lie in \(0, 1\), got 2.0"),
      ({"shape": "wave", "bound": [0.5, 0.0]}, "bound must be > 0"),

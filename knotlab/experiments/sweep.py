@@ -235,6 +235,28 @@ def _given(check: Callable, cfg: Mapping[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in cfg.items() if k in names}
 
 
+# the settings a sweep adds to the task's own keywords (see _call), and those it takes from it
+_OWN = {"fair": ({"shape", "kind", "shape_seed"}, {"shape", "rng"}),
+        "fit": ({"data", "data_seed", "n", "noise"}, {"params", "points", "rng"})}
+
+
+def _check_names(task: str, names: set[str]) -> None:
+    """Refuse a setting that no run of ``task`` takes (a misspelling would fail every run)."""
+    added, taken = _OWN[task]
+    if task == "fair":
+        from ..fairing.energy import OPTION_NAMES
+        from ..fairing.fair import fair as function
+
+        added, taken = added | set(OPTION_NAMES), taken | {"options"}  # fair's **options
+    else:
+        from ..fitting.curve import fit as function
+    valid = sorted(added | (set(inspect.signature(function).parameters) - taken))
+    unknown = sorted(names - set(valid))
+    if unknown:
+        raise ValueError(f"grid: unknown {task} setting(s) {', '.join(map(repr, unknown))}; "
+                         f"valid: {', '.join(valid)}")
+
+
 def _check_configs(task: Any, configs: list[dict[str, Any]]) -> None:
     """Refuse, before anything runs, what no run could take, through the task's own checks.
 
@@ -244,6 +266,8 @@ def _check_configs(task: Any, configs: list[dict[str, Any]]) -> None:
     first; ``"fit"``: the data set's name and :func:`knotlab.fitting.curve.check_settings`.
     A callable task checks its own arguments. Each distinct case is checked once.
     """
+    if task in ("fair", "fit"):
+        _check_names(task, {name for cfg in configs for name in cfg})
     if task == "fair":
         from ..fairing.energy import check_metric
         from ..fairing.fair import check_settings

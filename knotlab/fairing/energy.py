@@ -102,6 +102,10 @@ _SURFACE_OPTIONS = {
     "approx_curvature": ("n_gauss",),
 }
 
+#: every metric option of any metric (a sweep refuses other names before it runs)
+OPTION_NAMES: tuple[str, ...] = tuple(sorted({name for table in (_CURVE_OPTIONS, _SURFACE_OPTIONS)
+                                              for names in table.values() for name in names}))
+
 
 def _check_shape(shape: Any) -> NurbsCurve | NurbsSurface:
     if not isinstance(shape, NurbsCurve | NurbsSurface):
