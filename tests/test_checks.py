@@ -91,3 +91,22 @@ def test_strictly_increasing_names_the_pair():
     with pytest.raises(ValueError, match=r"^v must increase strictly; v\[1\]=1.0 >= v\[2\]=1.0"):
         ck.strictly_increasing("v", a)
     np.testing.assert_array_equal(ck.strictly_increasing("v", a[:2]), [0.0, 1.0])
+
+
+def test_library_integer_arguments_share_the_checks():
+    """A wrong type is a TypeError, a bad value a ValueError, wherever an integer enters."""
+    import knotlab as kl
+    from knotlab.experiments.compare import compare_samplers
+    from knotlab.experiments.sweep import sweep
+
+    c = kl.shapes.curve("wave")
+    with pytest.raises(TypeError, match=r"order must be an integer, got 1\.5"):
+        c.derivatives([0.5], 1.5)
+    with pytest.raises(TypeError, match="times must be an integer, got True"):
+        c.insert_knot(2.5, True)
+    with pytest.raises(TypeError, match="workers must be an integer, got '2'"):
+        sweep({"shape": "wave"}, workers="2")
+    with pytest.raises(ValueError, match="workers must be >= 0, got -1"):
+        sweep({"shape": "wave"}, workers=-1)
+    with pytest.raises(TypeError, match=r"budget must be an integer, got 100\.0"):
+        compare_samplers(c, budget=100.0)

@@ -307,6 +307,7 @@ def test_knot_posterior(titanium_fit):
     assert post.n_evaluations == w * 251
     # the prior: strictly increasing knots inside the data's domain
     assert np.all(np.diff(post.samples, axis=1) > 0)
+    assert np.array_equal(post.free_knots, res.free_knots)  # the start: the fit's free knots
     assert post.samples.min() > x.min() and post.samples.max() < x.max()
     # the default noise level is the fit's: sigma^2 = rss / (N - p), p = 8 + 4 parameters
     assert post.sigma == pytest.approx(np.sqrt(res.rss / (len(x) - 12)), rel=1e-12)

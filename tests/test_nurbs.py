@@ -177,7 +177,7 @@ def test_insert_knot_keeps_curve(degree, rational):
         c.insert_knot(hi)
     with pytest.raises(ValueError, match=r"multiplicity"):
         c.insert_knot(new_u, degree + 1)
-    with pytest.raises(ValueError, match=r"times must be an integer >= 1, got 0"):
+    with pytest.raises(ValueError, match=r"times must be >= 1, got 0"):
         c.insert_knot(new_u, 0)
 
 
@@ -497,9 +497,9 @@ def test_bad_surface_input(args, kwargs, exc, match):
 
 def test_bad_function_arguments():
     t = default_knots(6, 3)
-    with pytest.raises(ValueError, match=r"derivative must be a non-negative integer, got -1"):
+    with pytest.raises(ValueError, match=r"derivative must be >= 0, got -1"):
         design_matrix(t, 3, [0.5], -1)
-    with pytest.raises(ValueError, match=r"derivative must be a non-negative integer, got 1\.0"):
+    with pytest.raises(TypeError, match=r"derivative must be an integer, got 1\.0"):
         design_matrix(t, 3, [0.5], 1.0)
     with pytest.raises(ValueError, match=r"need at least degree\+1=4 control points, got 3"):
         default_knots(3, 3)
@@ -510,9 +510,9 @@ def test_bad_function_arguments():
     with pytest.raises(ValueError, match=r"an interior knot repeats 4 times .*knots\[4:8\]=1\.0"):
         validate_knots([0, 0, 0, 0, 1, 1, 1, 1, 3, 3, 3, 3], 8, 3)
     c = NurbsCurve(P6)
-    with pytest.raises(ValueError, match=r"order must be an integer >= 1, got 0"):
+    with pytest.raises(ValueError, match=r"order must be >= 1, got 0"):
         c.derivative(0.5, 0)
-    with pytest.raises(ValueError, match=r"order must be a non-negative integer, got -1"):
+    with pytest.raises(ValueError, match=r"order must be >= 0, got -1"):
         c.derivatives(0.5, -1)
     with pytest.raises(ValueError, match=r"normals need a 3-D surface, this one has dim=2"):
         NurbsSurface(np.zeros((4, 4, 2))).normals([0.5], [0.5])

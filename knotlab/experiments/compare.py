@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import _checks
 from ..fairing.anneal import GeometricCooling, Metropolis, auto_temperature
 from ..fairing.ensemble import EnsembleSampler
 from ..fairing.problem import FairingProblem
@@ -219,8 +220,8 @@ def compare_samplers(
     """
     import pandas as pd
 
-    budget = _int_at_least(budget, "budget", 10)
-    n_points = _int_at_least(n_points, "n_points", 1)
+    budget = _checks.integer("budget", budget, low=10)
+    n_points = _checks.integer("n_points", n_points, low=1)
     if isinstance(seeds, int | np.integer) and not isinstance(seeds, bool):
         seeds = range(int(seeds))
     seeds = [int(s) for s in seeds]
@@ -402,7 +403,7 @@ def trace_quantiles(
     """
     import pandas as pd
 
-    n_grid = _int_at_least(n_grid, "n_grid", 2)
+    n_grid = _checks.integer("n_grid", n_grid, low=2)
     top = max(float(np.max(tr[x])) for runs in traces.values() for tr in runs)
     grid = np.linspace(0.0, top, n_grid)
     parts = []
@@ -431,11 +432,3 @@ def trace_quantiles(
             )
         )
     return pd.concat(parts, ignore_index=True)
-
-
-def _int_at_least(value: Any, name: str, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise TypeError(f"{name} must be an integer; got {value!r}")
-    if value < low:
-        raise ValueError(f"{name} must be >= {low}; got {value}")
-    return int(value)

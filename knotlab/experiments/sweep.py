@@ -46,6 +46,8 @@ from typing import Any
 
 import numpy as np
 
+from .. import _checks
+
 __all__ = ["RESULT_COLUMNS", "read_results", "run_one", "sweep", "sweep_iter", "sweep_pivot"]
 
 #: Columns of the result part of a row, per task (the parameters and ``seed`` come first).
@@ -93,10 +95,11 @@ def _fit_data(name: str, options: dict, data_seed: Any):
 
 
 def _interior(shape) -> np.ndarray:
-    k = shape.interior_knots
-    if isinstance(k, tuple):
-        return np.concatenate([np.asarray(a, dtype=float) for a in k])
-    return np.asarray(k, dtype=float)
+    """A shape's free knots: a curve's interior knots, a patch's u- then v-interior knots."""
+    interior = shape.interior_knots
+    if isinstance(interior, tuple):
+        return np.concatenate([np.asarray(a, dtype=float) for a in interior])
+    return np.asarray(interior, dtype=float)
 
 
 def _summary(result: Any) -> dict[str, Any]:
@@ -833,9 +836,8 @@ def _plan(grid, task, seeds, out, workers, scheduler, client, executor, retry_fa
                             ("executor", executor)) if v is not None]
     if len(given) > 1 or (given and workers is not None):
         raise ValueError(f"give at most one of workers/scheduler/client/executor, got {given}")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
-                                or workers < 0):
-        raise ValueError(f"workers must be an int >= 0, got {workers!r}")
+    if workers is not None:
+        workers = _checks.integer("workers", workers, low=0)
     if scheduler is not None and (not isinstance(scheduler, str) or not scheduler):
         raise ValueError(f"scheduler must be an address like 'tcp://host:8786', got {scheduler!r}")
 

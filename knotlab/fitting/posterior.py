@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .._checks import positive_integer
+from .._checks import integer, positive_integer
 from ..fairing.ensemble import EnsembleSampler, integrated_time
 from .curve import fixed_knot_fit
 
@@ -78,7 +78,7 @@ class KnotPosterior:
         Walker positions after burn-in, ``n_samples = n_walkers * (n_steps - burn)``.
     rss : ndarray, shape (n_samples,)
         Their residual sums of squares.
-    knots : ndarray, shape (n_knots,)
+    free_knots : ndarray, shape (n_knots,)
         The fitted knots (the start).
     sigma : float
         Noise level used.
@@ -97,7 +97,7 @@ class KnotPosterior:
 
     samples: np.ndarray
     rss: np.ndarray
-    knots: np.ndarray
+    free_knots: np.ndarray
     sigma: float
     mean: np.ndarray
     std: np.ndarray
@@ -169,8 +169,7 @@ def sample_knot_posterior(
     if t.shape != (len(p),):
         raise ValueError(f"params must have shape ({len(p)},) like points; got {t.shape}")
     n_steps = positive_integer("n_steps", n_steps)
-    if isinstance(burn, bool) or not isinstance(burn, int | np.integer) or not 0 <= burn < n_steps:
-        raise ValueError(f"burn must be an integer in [0, n_steps={n_steps}); got {burn!r}")
+    burn = integer("burn", burn, low=0, high=n_steps - 1)  # [0, n_steps)
     degree = curve.degree if degree is None else degree
     if rational is None:
         rational = bool(np.ptp(curve.weights) > 0)
@@ -207,7 +206,7 @@ def sample_knot_posterior(
     return KnotPosterior(
         samples=samples,
         rss=rss,
-        knots=knots.copy(),
+        free_knots=knots.copy(),
         sigma=sigma,
         mean=samples.mean(axis=0),
         std=samples.std(axis=0),

@@ -225,9 +225,7 @@ def design_matrix(knots: Any, degree: int, u: Any, derivative: int = 0) -> sp.cs
     t = np.asarray(knots, dtype=float)
     n_basis = t.shape[0] - degree - 1
     t = validate_knots(t, n_basis, degree)
-    if (isinstance(derivative, bool) or not isinstance(derivative, int | np.integer)
-            or derivative < 0):
-        raise ValueError(f"derivative must be a non-negative integer, got {derivative!r}")
+    derivative = _checks.integer("derivative", derivative, low=0)
     x = _params(u, (t[degree], t[n_basis]))
     spans, vals = K.basis_ders_batch(t, degree, x, int(derivative))
     return _csr(spans, vals[derivative], degree, n_basis)
@@ -426,8 +424,7 @@ class NurbsCurve:
 
     def derivatives(self, u: Any, order: int = 2) -> np.ndarray:
         """Point and derivatives up to ``order`` at ``u``: shape ``(order + 1, m, dim)``."""
-        if isinstance(order, bool) or not isinstance(order, int | np.integer) or order < 0:
-            raise ValueError(f"order must be a non-negative integer, got {order!r}")
+        order = _checks.integer("order", order, low=0)
         x = _params(u, self.domain)
         out = np.empty((int(order) + 1, x.shape[0], self.dim))
         K.curve_ders(self.knots, self.degree, self._cpw, x, int(order), out)
@@ -435,8 +432,7 @@ class NurbsCurve:
 
     def derivative(self, u: Any, order: int = 1) -> np.ndarray:
         """The ``order``-th derivative (rational quotient rule) at ``u``: shape ``(m, dim)``."""
-        if isinstance(order, bool) or not isinstance(order, int | np.integer) or order < 1:
-            raise ValueError(f"order must be an integer >= 1, got {order!r}")
+        order = _checks.positive_integer("order", order)
         return self.derivatives(u, order)[order]
 
     def design_matrix(self, u: Any, derivative: int = 0) -> sp.csr_array:
@@ -468,8 +464,7 @@ class NurbsCurve:
         u = float(u)
         if not lo < u < hi:
             raise ValueError(f"u must lie strictly inside the domain ({lo}, {hi}), got {u}")
-        if isinstance(times, bool) or not isinstance(times, int | np.integer) or times < 1:
-            raise ValueError(f"times must be an integer >= 1, got {times!r}")
+        times = _checks.positive_integer("times", times)
         mult = int(np.sum(self.knots == u))
         if mult + times > self.degree:
             raise ValueError(

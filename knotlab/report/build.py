@@ -43,6 +43,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import _checks
 from .html import Doc, atomic_writer, esc, fmt, render, table
 
 __all__ = ["ReportError", "ReportSettings", "build_report"]
@@ -540,8 +541,7 @@ def build_report(path: str | os.PathLike, *, quick: bool = False, sweep: Any = N
     bad = [x for x in chosen if x not in all_sections]
     if bad:
         raise ValueError(f"sections must be among {all_sections}, got {bad}")
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    seed = _checks.integer("seed", seed, low=0)
     if state is not None and not isinstance(state, Mapping):
         raise TypeError(f"state must be a mapping of dashboard values, got "
                         f"{type(state).__name__}")
