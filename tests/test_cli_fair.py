@@ -61,6 +61,11 @@ def test_readable_output_and_options(capsys):
         (["--metric", "distance"], "needs point"),
         (["--metric", "distance", "--point", "a,b"], "--point must be numbers"),
         (["--cooling", "fast"], "invalid float value"),
+        (["--cooling", "0.9999999999999999"], "from t0 to its default t_min = t0 * 1e-4 at "
+         "cooling 0.9999999999999999 has 8.3e+16 iterations, more than max_iterations=10000000"),
+        (["--cooling", "0.9999", "--max-iterations", "1000"], "9.21e+04 iterations, more than "
+         "max_iterations=1000"),
+        (["--max-iterations", "0"], "max_iterations must be >= 1, got 0"),
     ],
 )
 def test_bad_input_exits_2_with_one_line(capsys, argv, needle):
@@ -70,6 +75,17 @@ def test_bad_input_exits_2_with_one_line(capsys, argv, needle):
     out, err = capsys.readouterr()
     assert exc.value.code == 2 and out == ""
     assert len(err.strip().splitlines()) == 1 and needle in err
+
+
+def test_max_iterations_is_passed_on(capsys):
+    code, out, _ = run(capsys, "--shape", "gauss", "--cooling", "0.99", "--max-iterations",
+                       "917", "--json")
+    assert code == 0 and json.loads(out)["iterations"] == 917  # exactly the limit: allowed
+    with pytest.raises(SystemExit) as exc:
+        raise SystemExit(cli.main(["fair", "--shape", "gauss", "--cooling", "0.99",
+                                   "--max-iterations", "916"]))
+    assert exc.value.code == 2 and "917 iterations, more than max_iterations=916" in \
+        capsys.readouterr().err
 
 
 def test_the_real_command_exits_2_without_traceback():

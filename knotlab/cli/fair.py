@@ -44,6 +44,8 @@ def add(sub: Any) -> None:
     p.add_argument("--move", default="single", help="single or all (Metropolis)")
     p.add_argument("--sweeps", type=int, default=1, help="Metropolis steps per temperature")
     p.add_argument("--every", type=int, default=100, help="iterations per trace entry")
+    p.add_argument("--max-iterations", type=int, default=None,
+                   help="refuse a longer schedule (default: kl.fair's, ten million)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--table", action="store_true",
                    help="fair every shape of the paper (each row kl.fair(shape, rng=--seed, "
@@ -59,8 +61,9 @@ def _settings(args: argparse.Namespace) -> dict[str, Any]:
             t0 = float(t0)
         except ValueError:
             raise UsageError(f"--t0 must be 'auto' or a number, got {args.t0!r}") from None
-    return {"metric": args.metric, "sampler": args.sampler, "cooling": args.cooling, "t0": t0,
-            "k": args.k, "t_min": args.t_min, "bound": args.bound, "every": args.every,
+    given = {} if args.max_iterations is None else {"max_iterations": args.max_iterations}
+    return {**given, "metric": args.metric, "sampler": args.sampler, "cooling": args.cooling,
+            "t0": t0, "k": args.k, "t_min": args.t_min, "bound": args.bound, "every": args.every,
             "move": args.move, "sweeps": args.sweeps}
 
 

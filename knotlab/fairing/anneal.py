@@ -128,8 +128,10 @@ class GeometricCooling:
         t0 = _checks.positive("t0", t0)
         factor = _checks.unit_interval("cooling factor", factor)
         max_iterations = _checks.positive_integer("max_iterations", max_iterations)
+        span = f"from t0={t0:g} to t_min={t_min:g}" if t_min is not None else ""
         if t_min is None:
             t_min = t0 * 1e-4
+            span = "from t0 to its default t_min = t0 * 1e-4"
             if t_min == 0.0:
                 raise ValueError(f"t0={t0!r} is too small: the default t_min = t0 * 1e-4 "
                                  "underflows to 0; pass a larger t0")
@@ -138,9 +140,9 @@ class GeometricCooling:
         if not 0.0 < t_min < t0:
             raise ValueError(f"t_min must satisfy 0 < t_min < t0={t0!r}, got t_min={t_min!r}")
         planned = (math.log(t_min) - math.log(t0)) / math.log(factor) + 1.0
-        if planned > max_iterations:
+        if math.floor(planned) > max_iterations:  # the length is at most floor(planned)
             raise ValueError(
-                f"the schedule from t0={t0:g} to t_min={t_min:g} at cooling {factor!r} has "
+                f"the schedule {span} at cooling {factor!r} has "
                 f"{planned:.3g} iterations, more than max_iterations={max_iterations} (the "
                 f"default is {MAX_ITERATIONS}); cool faster, raise t_min or max_iterations"
             )
