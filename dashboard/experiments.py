@@ -133,6 +133,8 @@ class SweepModel(Runner):
     fills in. Stop pauses between two rows. Or a results CSV of ``knotlab sweep --out``.
     """
 
+    keep_states = True  # the rows
+
     problem = param.Selector(default="Curve: wave", objects=["Curve: wave"])
     x = param.Selector(default="cooling", objects=list(AXES))
     y = param.Selector(default="bound", objects=list(AXES))

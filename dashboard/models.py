@@ -11,7 +11,6 @@ from __future__ import annotations
 import os
 import tempfile
 from collections.abc import Iterator
-from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -339,9 +338,13 @@ class FitModel(Runner):
                           rational=bool(self.rational), alpha=float(self.alpha),
                           eps=float(self.eps), rng=int(self.seed), strategy=self.strategy)
 
+    def _observe(self, run: Any, state: Any) -> Any:
+        return run.chosen()  # the state the run's result is built from so far
+
+    def _observed(self, state: Any, chosen: Any) -> None:
+        self.best = chosen
+
     def _record(self, state: Any) -> dict[str, float]:
-        if self.best is None or state.rss <= self.best.rss:
-            self.best = state
         self.chosen_n_knots = len(state.free_knots) if self.auto_knots else None
         return {k: float(getattr(state, k)) for k in self.TRACE_KEYS}
 
@@ -363,17 +366,6 @@ class FitModel(Runner):
         return {p: getattr(self, p) for p in (
             "dataset", "noise", "n_points", "auto_knots", "n_knots", "degree", "rational",
             "alpha", "eps", "strategy", "seed")}
-
-    def result(self) -> Any:
-        """The best iterate so far: ``curve``, ``rss``, ``n_evaluations`` (None if empty).
-
-        (Not a full :class:`knotlab.fitting.curve.FitResult`: the stream has no final polish and no
-        information criteria; the report reads only these three fields.)
-        """
-        if self.best is None:
-            return None
-        return SimpleNamespace(curve=self.best.curve, rss=float(self.best.rss),
-                               n_evaluations=int(self.latest.n_evaluations))
 
 
 def report_state(fairing: FairingModel, fit: FitModel, compare: CompareModel) -> dict[str, Any]:

@@ -169,6 +169,10 @@ class Runner(param.Parameterized):
     TRACE_KEYS: tuple[str, ...] = ()
     #: False for a task that cannot pause between states: Stop ends it ("stopped").
     resumable: bool = True
+    #: Keep every state in :attr:`states` (a sweep's rows). Otherwise only the first and the
+    #: latest are kept: a fairing state of a 20 000-point curve holds two 160 kB knot arrays,
+    #: and a long run makes thousands.
+    keep_states: bool = False
 
     status = param.Selector(
         default="idle",
@@ -209,6 +213,15 @@ class Runner(param.Parameterized):
 
     def _record(self, state: Any) -> dict[str, float]:
         return {}
+
+    def _observe(self, run: Any, state: Any) -> Any:
+        """Hook, called in the worker thread right after ``state`` (the only place where the
+        run may be read without its lock); the value reaches :meth:`_observed` with the state
+        on the event loop."""
+        return None
+
+    def _observed(self, state: Any, value: Any) -> None:
+        """Hook: the value :meth:`_observe` took when ``state`` was made."""
 
     def _on_reset(self) -> None:
         """Hook: drop derived caches when the problem changed."""
@@ -355,13 +368,14 @@ class Runner(param.Parameterized):
         got = []
         while limit is None or len(got) < limit:
             try:
-                run_id, kind, item = self._queue.get_nowait()
+                run_id, kind, item, observed = self._queue.get_nowait()
             except queue.Empty:
                 break
             if run_id != self._run_id:
                 continue
             if kind == _STATE:
                 self._accept(item)
+                self._observed(item, observed)
                 got.append(item)
             elif kind == _DONE:
                 self._exhausted = True
@@ -405,8 +419,12 @@ class Runner(param.Parameterized):
             return False
         self._stale = False
         self._exhausted = False
-        run_id, put = self._run_id, self._queue.put
-        self._worker = _Worker(iterator, lambda kind, item: put((run_id, kind, item)),
+        run_id, put, run, observe = self._run_id, self._queue.put, self._run, self._observe
+
+        def sink(kind: str, item: Any) -> None:  # in the worker thread
+            put((run_id, kind, item, observe(run, item) if kind == _STATE else None))
+
+        self._worker = _Worker(iterator, sink,
                                lambda: float(self.delay),
                                name=f"knotlab-{type(self).__name__}-{run_id}")
         return True
@@ -429,7 +447,8 @@ class Runner(param.Parameterized):
     def _accept(self, state: Any) -> None:
         for key, value in self._record(state).items():
             self.trace[key].append(value)
-        self.states.append(state)
+        if self.keep_states:
+            self.states.append(state)
         if self.first is None:
             self.first = state
         self.latest = state

@@ -237,6 +237,30 @@ def test_fit_model_streams_and_improves():
     assert isinstance(m.latest.curve, kl.NurbsCurve)
 
 
+def test_fit_model_result_is_kl_fit_and_best_is_its_curve():
+    """Issue 10.1: the tab's result is the run's own result, and the curve it draws as the
+    fit is that result's, while running too (titanium, auto knots, seed 3: the lowest-rss
+    state streamed has 11 knots, the fit 7)."""
+    m = FitModel(dataset="titanium", auto_knots=True, rational=False, seed=3)
+    m.start()
+    assert _run_until(m, lambda: m.n_states >= 5)
+    m.stop()
+    assert m.wait()
+    m.drain()  # every state the run made is in; its partial result is what the tab draws
+    assert m.result().curve == m.best.curve
+    m.start()
+    assert _run_until(m, lambda: m.status == "finished", timeout=120)
+    t, y = m.data
+    res = kl.fit(t, y, n_knots="auto", degree=int(m.degree), rational=False, alpha=m.alpha,
+                 eps=m.eps, rng=3, strategy=m.strategy)
+    got = m.result()
+    assert isinstance(got, kl.FitResult)
+    assert got.rss == res.rss and got.curve == res.curve and got.n_knots == res.n_knots
+    assert m.best.curve == res.curve and m.latest.curve == res.curve
+    assert min(m.trace["rss"]) < res.rss  # the lowest streamed rss is not the fit's
+    assert m.states == []
+
+
 def test_fit_csv_upload_validation(tmp_path):
     m = FitModel()
     with pytest.raises(ValueError, match="5 MB"):
@@ -390,8 +414,8 @@ def test_step_right_after_stop_continues_the_same_run():
     res = kl.fair(m.shape, cooling=0.999, t0="auto", t_min=m.t0_used * 1e-4, rng=4, every=10)
     # start, stop, step, resume: exactly the result of one uninterrupted run
     _same_result(m.result(), res)
-    regular = [s for s in m.states if not s.progress]
-    assert [s.iteration for s in regular][-1] == res.n_iterations
+    assert m.latest.iteration == res.n_iterations
+    assert m.states == []  # a fairing model keeps the first and latest state only
 
 
 class _Gated(_Ints):

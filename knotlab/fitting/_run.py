@@ -213,6 +213,12 @@ class KnotRun(Iterator[Any]):
         return state
 
     # -- the result -----------------------------------------------------------------------
+    def chosen(self) -> Any:
+        """The state :meth:`result` is built from so far (``None`` before the first): the
+        best admissible state of the count the criterion picks (what a live view draws as
+        the fit)."""
+        return self._chosen()
+
     def _chosen(self) -> Any:
         """The best state of the count the criterion picks (among the complete counts)."""
         done = [c for c in self._counts if c.complete and c.best is not None]
