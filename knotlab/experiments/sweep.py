@@ -46,6 +46,8 @@ from typing import Any
 
 import numpy as np
 
+from .. import _checks
+
 __all__ = ["RESULT_COLUMNS", "read_results", "run_one", "sweep", "sweep_iter", "sweep_pivot"]
 
 #: Columns of the result part of a row, per task (the parameters and ``seed`` come first).
@@ -77,14 +79,7 @@ _NUMERIC = {"energy", "initial_energy", "rss", "initial_rss", "iterations", "eva
 def _shape(name: str, kind: str | None, shape_seed: Any):
     from .. import shapes
 
-    if kind not in (None, "curve", "surface"):
-        raise ValueError(f"kind must be 'curve' or 'surface', got {kind!r}")
-    if kind is None and name not in shapes.CURVES and name not in shapes.SURFACES:
-        raise ValueError(f"unknown shape {name!r}; valid curves: {', '.join(shapes.CURVES)}; "
-                         f"valid surfaces: {', '.join(shapes.SURFACES)}")
-    if kind == "surface" or (kind is None and name not in shapes.CURVES):
-        return shapes.surface(name, rng=shape_seed)
-    return shapes.curve(name, rng=shape_seed)
+    return shapes.named(name, kind, rng=shape_seed)[1]
 
 
 def _fit_data(name: str, options: dict, data_seed: Any):
@@ -100,10 +95,11 @@ def _fit_data(name: str, options: dict, data_seed: Any):
 
 
 def _interior(shape) -> np.ndarray:
-    k = shape.interior_knots
-    if isinstance(k, tuple):
-        return np.concatenate([np.asarray(a, dtype=float) for a in k])
-    return np.asarray(k, dtype=float)
+    """A shape's free knots: a curve's interior knots, a patch's u- then v-interior knots."""
+    interior = shape.interior_knots
+    if isinstance(interior, tuple):
+        return np.concatenate([np.asarray(a, dtype=float) for a in interior])
+    return np.asarray(interior, dtype=float)
 
 
 def _summary(result: Any) -> dict[str, Any]:
@@ -242,6 +238,28 @@ def _given(check: Callable, cfg: Mapping[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in cfg.items() if k in names}
 
 
+# the settings a sweep adds to the task's own keywords (see _call), and those it takes from it
+_OWN = {"fair": ({"shape", "kind", "shape_seed"}, {"shape", "rng"}),
+        "fit": ({"data", "data_seed", "n", "noise"}, {"params", "points", "rng"})}
+
+
+def _check_names(task: str, names: set[str]) -> None:
+    """Refuse a setting that no run of ``task`` takes (a misspelling would fail every run)."""
+    added, taken = _OWN[task]
+    if task == "fair":
+        from ..fairing.energy import OPTION_NAMES
+        from ..fairing.fair import fair as function
+
+        added, taken = added | set(OPTION_NAMES), taken | {"options"}  # fair's **options
+    else:
+        from ..fitting.curve import fit as function
+    valid = sorted(added | (set(inspect.signature(function).parameters) - taken))
+    unknown = sorted(names - set(valid))
+    if unknown:
+        raise ValueError(f"grid: unknown {task} setting(s) {', '.join(map(repr, unknown))}; "
+                         f"valid: {', '.join(valid)}")
+
+
 def _check_configs(task: Any, configs: list[dict[str, Any]]) -> None:
     """Refuse, before anything runs, what no run could take, through the task's own checks.
 
@@ -251,6 +269,8 @@ def _check_configs(task: Any, configs: list[dict[str, Any]]) -> None:
     first; ``"fit"``: the data set's name and :func:`knotlab.fitting.curve.check_settings`.
     A callable task checks its own arguments. Each distinct case is checked once.
     """
+    if task in ("fair", "fit"):
+        _check_names(task, {name for cfg in configs for name in cfg})
     if task == "fair":
         from ..fairing.energy import check_metric
         from ..fairing.fair import check_settings
@@ -816,9 +836,8 @@ def _plan(grid, task, seeds, out, workers, scheduler, client, executor, retry_fa
                             ("executor", executor)) if v is not None]
     if len(given) > 1 or (given and workers is not None):
         raise ValueError(f"give at most one of workers/scheduler/client/executor, got {given}")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
-                                or workers < 0):
-        raise ValueError(f"workers must be an int >= 0, got {workers!r}")
+    if workers is not None:
+        workers = _checks.integer("workers", workers, low=0)
     if scheduler is not None and (not isinstance(scheduler, str) or not scheduler):
         raise ValueError(f"scheduler must be an address like 'tcp://host:8786', got {scheduler!r}")
 
