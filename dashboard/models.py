@@ -553,15 +553,26 @@ class SurfaceFitModel(Runner):
     def _record(self, state: Any) -> dict[str, float]:
         return {k: float(getattr(state, k)) for k in self.TRACE_KEYS}
 
+    def _observe(self, run: Any, state: Any) -> Any:
+        return run.chosen()  # the state the run's result is built from so far
+
+    def _observed(self, state: Any, chosen: Any) -> None:
+        self.chosen = chosen
+
+    def _clear(self) -> None:
+        super()._clear()
+        self.chosen = None
+
     def shown(self) -> tuple[Any, float | None]:
-        """``(surface, rss)`` the tab draws: the latest state's while the run streams; once
-        it is paused or over (no state in flight), the run's own ``run.result()`` (its best
-        fit so far).
-        ``(None, None)`` before the first state."""
+        """``(surface, rss)`` the tab draws: while the run streams, the state its result is
+        built from so far (``run.chosen()``, else the latest); once it is paused or over (no
+        state in flight), the run's own ``run.result()``. ``(None, None)`` before the first
+        state."""
         if self.latest is None:
             return None, None
         if self.running or not self.wait(0):  # never wait here for the state in flight
-            return self.latest.surface, float(self.latest.rss)
+            state = self.chosen if self.chosen is not None else self.latest
+            return state.surface, float(state.rss)
         key = (self._run_id, self.n_states)
         if self._shown is None or self._shown[0] != key:
             res = self.result()

@@ -170,7 +170,7 @@ def test_the_fairing_view_streams_the_comb_and_shades_a_patch(designer):
     assert len(comb.data["x0"]) > 0 and view.curve_box.visible and not view.patch_box.visible
     first = np.array(comb.data["x1"])
     view.model.step(10)
-    view.model._queue.put((view.model._run_id, "state", view.model.latest))  # as the worker
+    view.model._queue.put((view.model._run_id, "state", view.model.latest, None))  # as the worker
     assert view.tick()
     assert not np.array_equal(np.array(comb.data["x1"]), first), "the comb did not follow"
     assert view._upload(_event("designer.3dm", designer))
@@ -273,7 +273,7 @@ def test_the_surface_view_draws_points_surface_and_knot_lines():
     fig = view.view.object
     assert [t.name for t in fig.data] == ["data"] and len(fig.data[0].x) == 144
     view.model.step(5)
-    view.model._queue.put((view.model._run_id, "state", view.model.latest))
+    view.model._queue.put((view.model._run_id, "state", view.model.latest, None))
     assert view.tick()  # the readout and the trace; the paused run's result() next tick
     assert [t.name for t in view.view.object.data] == ["data"]
     assert view.tick()
