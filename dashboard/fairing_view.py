@@ -177,8 +177,10 @@ class FairingView(ModelView):
 
     def _patch_figure(self) -> Any:
         m = self.model
+        it = 0 if m.latest is None else m.latest.iteration  # the state drawn, as the readout
         return shaded.patch_view(m.shape, m.current_shape, self.w_colour.value,
-                                 title=f"{m.shape_name}: drag to rotate; black: knot lines")
+                                 title=f"{m.shape_name}, iteration {it}: drag to rotate; "
+                                       "black: knot lines")
 
     def _new_shape_plot(self) -> None:
         """Show the selected problem: its shape, ranges and title; empty traces."""

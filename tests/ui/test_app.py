@@ -64,6 +64,21 @@ def _plotly_drawn(page, selector: str) -> None:
     page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
 
 
+def _patch_drawn(page) -> None:
+    """Wait until the shaded patch shows the state the readout shows (its title names the
+    iteration), and has rendered (:func:`_plotly_drawn`)."""
+    readout = page.locator(".iteration-value").first
+    title = page.locator(".patch-view .gtitle").first
+
+    def same() -> bool:  # both read afresh: a state still in flight reaches both
+        return f"iteration {readout.inner_text()}:" in (title.text_content() or "")
+
+    assert _wait_for(same, timeout=PLOTLY_DEADLINE), (
+        f"the patch view shows {title.text_content()!r}, the readout iteration "
+        f"{readout.inner_text()}")
+    _plotly_drawn(page, ".patch-view")
+
+
 def _wait_for(predicate, timeout: float, poll: float = 0.1) -> bool:
     """Poll until ``predicate()`` is true; returns its last value."""
     deadline = time.perf_counter() + timeout
@@ -203,16 +218,18 @@ def test_patch_and_fit_and_compare_render(app_page):
     p.open()
     p.page.get_by_role("combobox").first.select_option(label="Patch: gauss")
     p.page.get_by_text("Knot vectors").first.wait_for(timeout=UPDATE_MS)
-    _plotly_drawn(p.page, ".patch-view")  # shaded
+    _patch_drawn(p.page)  # shaded
     _click(p.page, "▶ Run")
     _wait_change(lambda: p.text(".iteration-value"), "0", timeout=UPDATE_DEADLINE)
     time.sleep(1.0)
     _stop(p.page)
-    _plotly_drawn(p.page, ".patch-view")  # redrawn once the run paused
+    _patch_drawn(p.page)  # redrawn once the run paused
     p.shot("fairing_patch")
     _tab(p.page, "Free-knot fit").click()
-    _click(p.page, "▶ Run")
+    # the fit's controls first: a finished fairing's "▶ Run" is in the sidebar until then
+    p.page.get_by_text(re.compile(r"^Interior knots:")).first.wait_for(timeout=UPDATE_MS)
     p.page.locator(".rss-value").first.wait_for(timeout=UPDATE_MS)
+    _click(p.page, "▶ Run")
     _wait_change(lambda: p.text(".rss-value"), "–", timeout=UPDATE_DEADLINE)
     time.sleep(2.0)
     _stop(p.page)

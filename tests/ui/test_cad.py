@@ -24,6 +24,7 @@ from .test_app import (
     UPDATE_MS,
     _click,
     _max_sliders,
+    _patch_drawn,
     _plotly_drawn,
     _slow_cooling,
     _stop_and_measure,
@@ -100,9 +101,9 @@ def test_upload_a_3dm_pick_fair_and_download_it(app_page, server, tmp_path):
     # -- the surface: shaded, rotatable, zebra; download --------------------------------
     pick.select_option(label=HOOD)
     page.get_by_text("Knot vectors").first.wait_for(timeout=UPDATE_MS)
-    _plotly_drawn(page, ".patch-view")
-    _fair_until_better(p, server)
-    _plotly_drawn(page, ".patch-view")  # redrawn once the run paused
+    _patch_drawn(page)
+    _fair_until_better(p, server)  # it returns once the page shows the run's last state
+    _patch_drawn(page)  # redrawn once the run paused: that state
     page.get_by_role("button", name="zebra stripes").first.click(timeout=PLOTLY_MS)
     title = page.locator(".patch-view .cbtitle").first
     assert _wait_for(lambda: "zebra" in (title.text_content() or ""), timeout=PLOTLY_DEADLINE)
