@@ -356,6 +356,31 @@ class FairingModel(Runner):
 # ------------------------------------------------------------------------------------------
 # free-knot fit
 # ------------------------------------------------------------------------------------------
+class FitSettings(Runner):
+    """What the curve and the surface fit models share: the model and the search settings,
+    and the name of an uploaded data file."""
+
+    _display_params = (*Runner._display_params, "upload_name")
+
+    degree = param.Integer(default=3, bounds=(1, 5), doc="Polynomial degree (in u and v).")
+    rational = param.Boolean(default=True, doc="NURBS (True) or B-spline (False).")
+    alpha = param.Number(default=1e9, bounds=(1e-4, 1e12), doc="Order penalty α.")
+    eps = param.Number(default=1e-3, bounds=(1e-6, 0.1),
+                       doc="Minimum knot gap ε (fraction of the domain, in each direction).")
+    seed = param.Integer(default=0, bounds=(0, None), doc="Random seed (data and starts).")
+    upload_name = param.String(default="", doc="Name of the uploaded CSV file.")
+
+    def _search_text(self) -> dict[str, str]:
+        """The readout's fields of the search: best rss, start, iteration, evaluations."""
+        s = self.latest
+        return {
+            "best": "–" if s is None else f"{s.best_rss:.6g}",
+            "start": "–" if s is None else f"{s.start + 1:d}",
+            "iteration": "0" if s is None else f"{s.iteration:d}",
+            "evaluations": "0" if s is None else f"{s.n_evaluations:d}",
+        }
+
+
 def _select_upload(model: Runner, filename: str) -> None:
     """A fit model's new upload: named, and selected (its data set is ``"upload"``; a new
     problem either way)."""
@@ -366,11 +391,10 @@ def _select_upload(model: Runner, filename: str) -> None:
         model.dataset = "upload"
 
 
-class FitModel(Runner):
+class FitModel(FitSettings):
     """Free-knot NURBS approximation (the second paper), streamed iteration by iteration."""
 
     TRACE_KEYS = ("iteration", "rss", "best_rss", "start", "n_evaluations")
-    _display_params = (*Runner._display_params, "upload_name")
 
     dataset = param.Selector(default="titanium",
                              objects=["titanium", "W-form", "synthetic", "upload"],
@@ -379,15 +403,8 @@ class FitModel(Runner):
     n_points = param.Integer(default=75, bounds=(10, 2000), doc="Samples of the synthetic data.")
     auto_knots = param.Boolean(default=False, doc="Choose the number of knots by BIC.")
     n_knots = param.Integer(default=5, bounds=(1, 30), doc="Number of interior (free) knots.")
-    degree = param.Integer(default=3, bounds=(1, 5), doc="Polynomial degree.")
-    rational = param.Boolean(default=True, doc="NURBS (True) or B-spline (False).")
-    alpha = param.Number(default=1e9, bounds=(1e-4, 1e12), doc="Order penalty α.")
-    eps = param.Number(default=1e-3, bounds=(1e-6, 0.1),
-                       doc="Minimum knot gap ε (fraction of the domain).")
     strategy = param.Selector(default="multistart", objects=["multistart", "equidistant"],
                               doc="Multi-start search, or the paper's single equidistant start.")
-    seed = param.Integer(default=0, bounds=(0, None), doc="Random seed.")
-    upload_name = param.String(default="", doc="Name of the uploaded CSV file.")
 
     def __init__(self, **params: Any) -> None:
         super().__init__(**params)
@@ -448,14 +465,8 @@ class FitModel(Runner):
 
     def readout(self) -> dict[str, str]:
         s = self.latest
-        return {
-            "rss": "–" if s is None else f"{s.rss:.6g}",
-            "best": "–" if s is None else f"{s.best_rss:.6g}",
-            "start": "–" if s is None else f"{s.start + 1:d}",
-            "iteration": "0" if s is None else f"{s.iteration:d}",
-            "evaluations": "0" if s is None else f"{s.n_evaluations:d}",
-            "knots": "–" if s is None else vector_text(s.free_knots, "{:.3g}"),
-        }
+        return {**self._search_text(), "rss": "–" if s is None else f"{s.rss:.6g}",
+                "knots": "–" if s is None else vector_text(s.free_knots, "{:.3g}")}
 
     def state_label(self) -> str:
         return "" if self.latest is None else f"rss {self.readout()['rss']}"
@@ -472,12 +483,11 @@ class FitModel(Runner):
 SURFACE_DATASETS = ("Franke (grid)", "Franke (scattered)", "upload")
 
 
-class SurfaceFitModel(Runner):
+class SurfaceFitModel(FitSettings):
     """The free-knot surface fit (:func:`knotlab.fit_surface_states`), streamed state by
     state: Franke's function on a grid or scattered, or an uploaded ``u, v, z`` CSV."""
 
     TRACE_KEYS = ("iteration", "rss", "best_rss", "start", "n_evaluations")
-    _display_params = (*Runner._display_params, "upload_name")
 
     dataset = param.Selector(default=SURFACE_DATASETS[0], objects=list(SURFACE_DATASETS),
                              doc="The data to approximate.")
@@ -487,13 +497,6 @@ class SurfaceFitModel(Runner):
     noise = param.Number(default=0.01, bounds=(0.0, 0.2), doc="Noise of Franke's samples.")
     n_knots_u = param.Integer(default=4, bounds=(1, 15), doc="Interior (free) knots in u.")
     n_knots_v = param.Integer(default=4, bounds=(1, 15), doc="Interior (free) knots in v.")
-    degree = param.Integer(default=3, bounds=(1, 5), doc="Degree in u and v.")
-    rational = param.Boolean(default=True, doc="NURBS (True) or B-spline (False).")
-    alpha = param.Number(default=1e9, bounds=(1e-4, 1e12), doc="Order penalty α.")
-    eps = param.Number(default=1e-3, bounds=(1e-6, 0.1),
-                       doc="Minimum knot gap ε (fraction of each direction's domain).")
-    seed = param.Integer(default=0, bounds=(0, None), doc="Random seed (data and starts).")
-    upload_name = param.String(default="", doc="Name of the uploaded CSV file.")
     delay = param.Number(default=0.01, bounds=(0.0, 1.0),
                          doc="Seconds between two streamed states (animation pace).")
 
@@ -581,7 +584,6 @@ class SurfaceFitModel(Runner):
         return self._shown[1]
 
     def readout(self) -> dict[str, str]:
-        s = self.latest
         surface, rss = self.shown()
 
         def knots(a: Any) -> str:
@@ -593,14 +595,8 @@ class SurfaceFitModel(Runner):
             nu, nv = surface.shape
             ku = knots(surface.knots_u[surface.degree_u + 1:nu])
             kv = knots(surface.knots_v[surface.degree_v + 1:nv])
-        return {
-            "rss": "–" if rss is None else f"{rss:.6g}",
-            "best": "–" if s is None else f"{s.best_rss:.6g}",
-            "start": "–" if s is None else f"{s.start + 1:d}",
-            "iteration": "0" if s is None else f"{s.iteration:d}",
-            "evaluations": "0" if s is None else f"{s.n_evaluations:d}",
-            "knots_u": ku, "knots_v": kv,
-        }
+        return {**self._search_text(), "rss": "–" if rss is None else f"{rss:.6g}",
+                "knots_u": ku, "knots_v": kv}
 
     def state_label(self) -> str:
         s = self.latest
