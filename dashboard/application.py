@@ -67,6 +67,23 @@ def preload() -> None:
     fit(t, y, n_knots=2, rng=0, n_starts=1)
 
 
+def _wait_for_preload_child() -> None:
+    """Wait for the child that ``python -m dashboard.serve`` started to fill an empty numba
+    cache (``$KNOTLAB_PRELOAD_PID``; the server process is its parent): compiling the same
+    kernels here too would take twice the CPU, and hold the event loop's GIL."""
+    from .serve import PRELOAD_PID
+
+    pid = os.environ.get(PRELOAD_PID)
+    if pid:
+        t = time.perf_counter()
+        try:
+            os.waitpid(int(pid), 0)
+        except (ChildProcessError, ValueError):  # not ours, or gone already
+            return
+        LOG.info("knotlab: the kernels were compiled in %.1f s (first start)",
+                 time.perf_counter() - t)
+
+
 def warm_up() -> None:
     """:func:`preload` once per server process, in the background (if --setup did not)."""
     if pn.state.cache.setdefault("knotlab-warm-up", threading.Event()).is_set():
@@ -75,6 +92,7 @@ def warm_up() -> None:
 
     def run() -> None:
         try:
+            _wait_for_preload_child()
             preload()
         except Exception:  # warm-up is best effort; real errors show in the page
             LOG.exception("knotlab warm-up failed")

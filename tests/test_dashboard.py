@@ -604,3 +604,37 @@ def test_a_long_knot_vector_is_shown_by_its_ends():
     text = vector_text(np.arange(20_004), "{:.0f}")
     assert text.startswith("[0, 1, 2,") and text.endswith("20002, 20003]")
     assert "(19980 more)" in text and len(text) < 300
+
+
+# -- the server's command ----------------------------------------------------------------------
+def test_a_fresh_install_is_served_at_once_and_compiles_in_a_child(tmp_path):
+    """An empty numba cache: no --setup (the page does not wait a minute or two for the
+    kernels); a filled cache: --setup loads them before the server listens."""
+    from dashboard import serve
+
+    empty, filled = tmp_path / "empty", tmp_path / "filled"
+    empty.mkdir()
+    (filled / "knotlab" / "fairing").mkdir(parents=True)
+    assert not serve.cache_is_warm({"NUMBA_CACHE_DIR": str(empty)})
+    assert not serve.cache_is_warm({"NUMBA_CACHE_DIR": str(tmp_path / "none")})
+    assert not serve.cache_is_warm({"NUMBA_CACHE_DIR": str(filled)})
+    (filled / "knotlab" / "fairing" / "_kernels.full_energy-1.py311.nbi").write_bytes(b"")
+    assert serve.cache_is_warm({"NUMBA_CACHE_DIR": str(filled)})
+    assert "--setup" in serve.command(5006) and "--setup" not in serve.command(5006, setup=False)
+    assert serve.command(5006, setup=False) == [a for a in serve.command(5006)
+                                                 if a not in ("--setup", str(serve.SETUP))]
+
+
+def test_the_warm_up_waits_for_the_preload_child(monkeypatch):
+    import subprocess
+    import sys
+
+    from dashboard import application, serve
+
+    child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(0.5)"])
+    monkeypatch.setenv(serve.PRELOAD_PID, str(child.pid))
+    t = time.perf_counter()
+    application._wait_for_preload_child()
+    assert time.perf_counter() - t >= 0.3 and child.poll() is not None
+    monkeypatch.setenv(serve.PRELOAD_PID, str(child.pid))  # reaped already: no wait, no error
+    application._wait_for_preload_child()
