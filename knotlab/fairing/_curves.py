@@ -1,11 +1,12 @@
 """Compiled curve energies, full and incremental (numba), private.
 
-Three record classes (see :mod:`knotlab.fairing._metric` for the interface), built by
+Four record classes (see :mod:`knotlab.fairing._metric` for the interface), built by
 :func:`knotlab.fairing.energy.build_record`:
 
 * :class:`CurveTurning` -- the curvature integral ``Phi``: the total turning of the polyline
   through the curve at the fixed tessellation grid. Cached: the points and, per chord, its angle
-  to the previous non-zero chord.
+  to the previous non-zero chord. :class:`ClosedCurveTurning` adds the angle at the joint of a
+  closed curve (its own class, so that open curves, the common case, compile none of it).
 * :class:`CurveIntegral` -- the Gauss integrals (length, ``int |C'|^2``, ``int |C''|^2``,
   elastic energy). Cached: the integral over every knot span.
 * :class:`CurveDistance` -- the distance to a point: a minimum, not a sum, so every evaluation
@@ -28,11 +29,10 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from ..geometry._kernels import basis_ders_work, basis_funs, find_span
 from . import _metric
-from ._metric import DEG, chord_angle, value_accept, value_resum, window
+from ._metric import DEG, chord_angle, helper, value_accept, value_resum, window
 
 LENGTH = 0
 APPROX_LENGTH = 1
@@ -49,9 +49,9 @@ class CurveTurning(NamedTuple):
     ``grid`` ``(m,)`` are the tessellation parameters; ``points`` ``(m, 3)`` the curve there;
     ``turns`` ``(m - 1,)`` per chord ``c`` (points ``c`` to ``c + 1``) the angle in radians to
     the previous non-zero chord (0 for a zero chord or the first non-zero one);
-    ``closing`` ``(2,)`` the closing angle of a closed curve now and pending. ``new_points``,
-    ``new_turns`` and ``pending`` (``i0, i1, c0, c1``: the changed points and chords) hold a
-    proposal; ``nb``, ``work`` are basis scratch.
+    ``closing`` ``(2,)`` the closing angle now and pending (:class:`ClosedCurveTurning` only;
+    unused here). ``new_points``, ``new_turns`` and ``pending`` (``i0, i1, c0, c1``: the changed
+    points and chords) hold a proposal; ``nb``, ``work`` are basis scratch.
     """
 
     knots: np.ndarray
@@ -59,7 +59,6 @@ class CurveTurning(NamedTuple):
     cpw: np.ndarray
     dim: int
     grid: np.ndarray
-    closed: bool
     points: np.ndarray
     turns: np.ndarray
     closing: np.ndarray
@@ -68,6 +67,13 @@ class CurveTurning(NamedTuple):
     pending: np.ndarray
     nb: np.ndarray
     work: np.ndarray
+
+
+class ClosedCurveTurning(CurveTurning):
+    """:class:`CurveTurning` of a closed curve: the energy also counts the angle at the joint of
+    the last and the first non-zero chord (``closing``)."""
+
+    __slots__ = ()
 
 
 class CurveIntegral(NamedTuple):
@@ -122,19 +128,19 @@ class CurveDistance(NamedTuple):
 # --------------------------------------------------------------------------------------------
 # shared by the three
 # --------------------------------------------------------------------------------------------
-@njit(cache=True, nogil=True)
+@helper
 def _set_free(M, x):
     p = M.degree
     for i in range(x.shape[0]):
         M.knots[p + 1 + i] = x[i]
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _reject(M, j, v_old):
     M.knots[M.degree + 1 + j] = v_old
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _points(knots, p, cpw, dim, grid, nb, work, i0, i1, out):
     """The curve at ``grid[i0..i1]`` (inclusive) into ``out[i0..i1]``, padded to 3 coordinates.
 
@@ -169,7 +175,7 @@ def _points(knots, p, cpw, dim, grid, nb, work, i0, i1, out):
 # --------------------------------------------------------------------------------------------
 # the curvature integral
 # --------------------------------------------------------------------------------------------
-@njit(cache=True, nogil=True)
+@helper
 def _turns(pts, newp, turns, planar, i0, i1, c0, out):
     """Angles of the chords from ``c0`` on, points ``i0..i1`` read from ``new_points``.
 
@@ -220,7 +226,7 @@ def _turns(pts, newp, turns, planar, i0, i1, c0, out):
     return min(c, last), old, new
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _closing(pts, newp, planar, i0, i1):
     """The angle at the joint of the last and the first non-zero chord (points ``i0..i1`` from
     ``newp``); 0 when every chord is zero."""
@@ -249,17 +255,20 @@ def _closing(pts, newp, planar, i0, i1):
     return 0.0
 
 
-@njit(cache=True, nogil=True)
-def _turning_resum(M):
+@helper
+def _turn_sum(turns):
     total = 0.0
-    for c in range(M.turns.shape[0]):
-        total += M.turns[c]
-    if M.closed:
-        total += M.closing[0]
-    return total * DEG
+    for c in range(turns.shape[0]):
+        total += turns[c]
+    return total
 
 
-@njit(cache=True, nogil=True)
+@helper
+def _turning_resum(M):
+    return _turn_sum(M.turns) * DEG
+
+
+@helper
 def _turning_full(M):
     m = M.grid.shape[0]
     z = np.int64(0)
@@ -268,13 +277,14 @@ def _turning_full(M):
     for i in range(m):
         for c in range(3):
             M.points[i, c] = M.new_points[i, c]
-    if M.closed:
-        M.closing[0] = _closing(M.points, M.new_points, M.dim < 3, z, z - 1)
-    return _turning_resum(M)
+    return _turn_sum(M.turns) * DEG  # not _turning_resum(M): that is compiled for resum too
 
 
-@njit(cache=True, nogil=True)
-def _turning_delta(M, j, v):
+@helper
+def _turning_change(M, j, v):
+    """Move free knot ``j`` to ``v``: the new points and chord angles into the pending buffers;
+    returns ``(new - old, i0, i1)``, the change of the chords' turning in radians and the
+    points ``i0..i1`` that moved (none if ``i0 > i1``)."""
     p = M.degree
     k = p + 1 + j
     M.knots[k] = v
@@ -285,8 +295,7 @@ def _turning_delta(M, j, v):
         pend[1] = 0
         pend[2] = 1
         pend[3] = 0
-        M.closing[1] = M.closing[0]
-        return 0.0
+        return 0.0, i0, i1
     _points(M.knots, M.degree, M.cpw, M.dim, M.grid, M.nb, M.work, i0, i1, M.new_points)
     c0 = max(i0 - 1, 0)
     c1, old, new = _turns(M.points, M.new_points, M.turns, M.dim < 3, i0, i1, c0, M.new_turns)
@@ -294,14 +303,15 @@ def _turning_delta(M, j, v):
     pend[1] = i1
     pend[2] = c0
     pend[3] = c1
-    d = new - old
-    if M.closed:
-        M.closing[1] = _closing(M.points, M.new_points, M.dim < 3, i0, i1)
-        d += M.closing[1] - M.closing[0]
-    return d * DEG
+    return new - old, i0, i1
 
 
-@njit(cache=True, nogil=True)
+@helper
+def _turning_delta(M, j, v):
+    return _turning_change(M, j, v)[0] * DEG
+
+
+@helper
 def _turning_accept(M):
     pend = M.pending
     for i in range(pend[0], pend[1] + 1):
@@ -309,17 +319,50 @@ def _turning_accept(M):
             M.points[i, c] = M.new_points[i, c]
     for c in range(pend[2], pend[3] + 1):
         M.turns[c] = M.new_turns[c]
-    M.closing[0] = M.closing[1]
 
 
 _metric.register(CurveTurning, full=_turning_full, resum=_turning_resum, delta=_turning_delta,
                  accept=_turning_accept, reject=_reject, set_free=_set_free)
 
 
+@helper
+def _closed_resum(M):
+    return (_turn_sum(M.turns) + M.closing[0]) * DEG
+
+
+@helper
+def _closed_full(M):
+    _turning_full(M)
+    z = np.int64(0)
+    M.closing[0] = _closing(M.points, M.new_points, M.dim < 3, z, z - 1)
+    return (_turn_sum(M.turns) + M.closing[0]) * DEG
+
+
+@helper
+def _closed_delta(M, j, v):
+    d, i0, i1 = _turning_change(M, j, v)
+    if i0 > i1:
+        M.closing[1] = M.closing[0]
+        return 0.0
+    M.closing[1] = _closing(M.points, M.new_points, M.dim < 3, i0, i1)
+    return (d + (M.closing[1] - M.closing[0])) * DEG
+
+
+@helper
+def _closed_accept(M):
+    _turning_accept(M)
+    M.closing[0] = M.closing[1]
+
+
+_metric.register(ClosedCurveTurning, full=_closed_full, resum=_closed_resum,
+                 delta=_closed_delta, accept=_closed_accept, reject=_reject,
+                 set_free=_set_free)
+
+
 # --------------------------------------------------------------------------------------------
 # Gauss integrals
 # --------------------------------------------------------------------------------------------
-@njit(cache=True, nogil=True)
+@helper
 def _span_integral(M, s):
     """The integrand of ``M.code`` over span ``s`` (Gauss-Legendre), unscaled; 0 if empty."""
     knots = M.knots
@@ -381,7 +424,7 @@ def _span_integral(M, s):
     return total
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _integral_resum(M):
     total = 0.0
     for s in range(M.spans.shape[0]):
@@ -389,7 +432,7 @@ def _integral_resum(M):
     return M.scale * total
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _integral_full(M):
     p = M.degree
     for s in range(p, M.spans.shape[0]):
@@ -397,7 +440,7 @@ def _integral_full(M):
     return _integral_resum(M)
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _integral_delta(M, j, v):
     p = M.degree
     k = p + 1 + j
@@ -414,7 +457,7 @@ def _integral_delta(M, j, v):
     return M.scale * d
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _integral_accept(M):
     for s in range(M.pending[0], M.pending[1] + 1):
         M.spans[s] = M.new_spans[s]
@@ -428,7 +471,7 @@ _metric.register(CurveIntegral, full=_integral_full, resum=_integral_resum,
 # --------------------------------------------------------------------------------------------
 # distance to a point
 # --------------------------------------------------------------------------------------------
-@njit(cache=True, nogil=True)
+@helper
 def _point_at(M, u, out):
     """The curve at one parameter ``u`` into ``out`` ``(3,)``."""
     knots = M.knots
@@ -450,7 +493,7 @@ def _point_at(M, u, out):
         out[c] = acc[c] * inv if c < dim else 0.0
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _distance_now(M):
     """Minimum distance from ``point`` over the tessellation, refined by a halving search."""
     grid = M.grid
@@ -488,13 +531,13 @@ def _distance_now(M):
     return math.sqrt(bd)
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _distance_full(M):
     M.value[0] = _distance_now(M)
     return M.value[0]
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _distance_delta(M, j, v):
     """A full evaluation: the minimum has no per-span contributions."""
     M.knots[M.degree + 1 + j] = v

@@ -23,7 +23,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from ._metric import accept, delta, full, reject, resum, set_free
+from ._metric import accept, delta, full, helper, reject, resum, set_free
 
 
 class Chunk(NamedTuple):
@@ -37,7 +37,7 @@ class Chunk(NamedTuple):
     status: int  # 0 fine, 1 the energy was NaN (the state is the one before the proposal)
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _copy(dst, src):
     """``dst[:] = src`` for 1-D arrays as a loop (an array slice assignment compiles numba's
     shape-error formatting: seconds of compile time)."""
@@ -45,7 +45,7 @@ def _copy(dst, src):
         dst[i] = src[i]
 
 
-@njit(cache=True, nogil=True)
+@helper
 def feasible(x, lower, upper, n_free_u, ends):
     """Inside the box and strictly increasing within each direction (ends included)."""
     n = x.shape[0]
@@ -64,7 +64,7 @@ def feasible(x, lower, upper, n_free_u, ends):
     return (ends[1] if n_free_u >= n else ends[3]) > prev
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _fits(x, j, v, lower, upper, n_free_u, ends):
     """Whether knot ``j`` of the feasible ``x`` may move to ``v`` (box and neighbours)."""
     if not (lower[j] <= v <= upper[j]):
@@ -96,7 +96,7 @@ def energy_rows(M, X, lower, upper, n_free_u, ends):
     return out
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _best_from_log(best_x, x, log_j, log_v, n_log):
     """``best_x`` = ``x`` with the logged moves since the best undone (newest first)."""
     _copy(best_x, x)
@@ -121,7 +121,7 @@ def anneal_single(M, x, e, best_x, best_e, lower, upper, n_free_u, ends, temps, 
     n_blocks = offsets.shape[0] - 1
     log_j = np.empty(n, dtype=np.int64)
     log_v = np.empty(n)
-    n_log = 0
+    n_log = np.int64(0)  # not 0: a literal argument is a second compilation
     tracking = False  # True: the best is x with the logged moves undone
     n_acc = 0
     n_prop = 0
@@ -162,7 +162,7 @@ def anneal_single(M, x, e, best_x, best_e, lower, upper, n_free_u, ends, temps, 
                     if e < best_e:
                         best_e = e
                         tracking = True
-                        n_log = 0
+                        n_log = np.int64(0)
                 else:
                     reject(M, j, x[j])
             if ((it0 + it) * sweeps + sw + 1) % resync == 0:

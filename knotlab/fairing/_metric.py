@@ -37,10 +37,17 @@ import numpy as np
 from numba import njit
 from numba.extending import overload
 
-__all__ = ["accept", "angle_deg", "chord_angle", "delta", "full", "register", "reject",
-           "resum", "set_free", "value_accept", "value_resum", "window"]
+__all__ = ["accept", "angle_deg", "chord_angle", "delta", "full", "helper", "register",
+           "reject", "resum", "set_free", "value_accept", "value_resum", "window"]
 
 DEG = 180.0 / math.pi
+
+#: The decorator of every compiled function that only compiled code calls (all but the entry
+#: points of :mod:`knotlab.fairing._kernels`): cached like the others, but without the wrappers
+#: that make a function callable from Python and C (``no_cpython_wrapper``,
+#: ``no_cfunc_wrapper``). A wrapper nobody calls still costs its compile time, most for a
+#: function taking a record, whose every field it would unbox (about 0.1 s each).
+helper = njit(cache=True, nogil=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
 
 _IMPLEMENTATIONS: dict[type, dict[str, object]] = {}
 _NAMES = ("full", "resum", "delta", "accept", "reject", "set_free")
@@ -123,7 +130,7 @@ def _ov_set_free(M, x):
 # argument (``f(x, 0)`` and ``f(x, i)`` are two compilations), so calls between compiled
 # functions pass ``np.int64(0)`` rather than ``0`` where other calls pass variables.
 # --------------------------------------------------------------------------------------------
-@njit(cache=True, nogil=True)
+@helper
 def window(grid, lo, hi):
     """Indices ``i0, i1`` of the points of the sorted ``grid`` strictly inside ``(lo, hi)``
     (``i0 > i1`` if there are none), by bisection.
@@ -151,14 +158,14 @@ def window(grid, lo, hi):
     return i0, a - 1
 
 
-@njit(cache=True, nogil=True)
+@helper
 def value_resum(M):
     """``resum`` of a metric without per-span contributions (a minimum): ``M.value[0]`` is the
     energy now, ``M.value[1]`` the pending one."""
     return M.value[0]
 
 
-@njit(cache=True, nogil=True)
+@helper
 def value_accept(M):
     """``accept`` of a metric without per-span contributions: the pending energy becomes
     current."""
@@ -168,7 +175,7 @@ def value_accept(M):
 # --------------------------------------------------------------------------------------------
 # angles
 # --------------------------------------------------------------------------------------------
-@njit(cache=True, nogil=True)
+@helper
 def atan2p(y, x):
     """``atan2(y, x)`` for ``y >= 0``; small angles (``y < x / 8``, under 7.2 degrees) by the
     odd Taylor series of ``atan`` to ``r**17`` (truncation error below ``r**19 / 19 < 1e-18``),
@@ -189,7 +196,7 @@ def atan2p(y, x):
     return math.atan2(y, x)
 
 
-@njit(cache=True, nogil=True)
+@helper
 def chord_angle(px, py, pz, dx, dy, dz, planar):
     """Angle between two vectors in radians (planar: without the 3-D cross product); 0 if either
     is zero (``atan2(0, 0) = 0``)."""
@@ -201,7 +208,7 @@ def chord_angle(px, py, pz, dx, dy, dz, planar):
     return atan2p(math.sqrt(cx * cx + cy * cy + cz * cz), px * dx + py * dy + pz * dz)
 
 
-@njit(cache=True, nogil=True)
+@helper
 def angle_deg(ax, ay, az, bx, by, bz):
     """Angle between two 3-D vectors in degrees (0 if either is zero)."""
     return chord_angle(ax, ay, az, bx, by, bz, False) * DEG

@@ -29,11 +29,10 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from ..geometry._kernels import basis_ders_work, find_span
 from . import _metric
-from ._metric import angle_deg, value_accept, value_resum, window
+from ._metric import angle_deg, helper, value_accept, value_resum, window
 
 LENGTH = 0
 APPROX_LENGTH = 1
@@ -166,7 +165,7 @@ class SurfaceDistance(NamedTuple):
 # --------------------------------------------------------------------------------------------
 # shared by the three
 # --------------------------------------------------------------------------------------------
-@njit(cache=True, nogil=True)
+@helper
 def _set_free(M, x):
     nfu = M.n_free_u
     for i in range(nfu):
@@ -175,7 +174,7 @@ def _set_free(M, x):
         M.knots_v[M.degree_v + 1 + i - nfu] = x[i]
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _reject(M, j, v_old):
     if j < M.n_free_u:
         M.knots_u[M.degree_u + 1 + j] = v_old
@@ -183,7 +182,7 @@ def _reject(M, j, v_old):
         M.knots_v[M.degree_v + 1 + j - M.n_free_u] = v_old
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _move(knots_u, pu, knots_v, pv, n_free_u, j, v):
     """Write free knot ``j`` and return ``(direction, knot index)``."""
     if j < n_free_u:
@@ -195,7 +194,7 @@ def _move(knots_u, pu, knots_v, pv, n_free_u, j, v):
     return 1, k
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _basis_at(knots, p, grid, i0, i1, spans, basis, buf, ndu, sa, left, right):
     """Spans and basis values at ``grid[i0..i1]`` (as :func:`basis_ders_batch` gives them)."""
     z = np.int64(0)
@@ -207,7 +206,7 @@ def _basis_at(knots, p, grid, i0, i1, spans, basis, buf, ndu, sa, left, right):
             basis[a, i] = buf[0, i]
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _contract(cpw, pv, span_v, basis_v, b0, b1, q):
     """``q[r, c, b] = sum_j N_j(v_b) cpw[r, span - p + j, c]`` for the columns ``b0..b1``."""
     for r in range(cpw.shape[0]):
@@ -220,7 +219,7 @@ def _contract(cpw, pv, span_v, basis_v, b0, b1, q):
                 q[r, c, b] = acc
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _grid_points(dim, pu, span_u, basis_u, q, a0, a1, b0, b1, out):
     """Points at the grid rows ``a0..a1`` and columns ``b0..b1`` into ``out``."""
     for a in range(a0, a1 + 1):
@@ -240,7 +239,7 @@ def _grid_points(dim, pu, span_u, basis_u, q, a0, a1, b0, b1, out):
                     out[a, b, c] = 0.0
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _all_points(knots_u, pu, grid_u, span_u, basis_u, knots_v, pv, grid_v, span_v, basis_v,
                 cpw, dim, q, points, buf, ndu, sa, left, right):
     """Basis, contraction and points of the whole grid (into the given caches)."""
@@ -256,18 +255,18 @@ def _all_points(knots_u, pu, grid_u, span_u, basis_u, knots_v, pv, grid_v, span_
 # --------------------------------------------------------------------------------------------
 # the curvature integral
 # --------------------------------------------------------------------------------------------
-@njit(cache=True, nogil=True)
+@helper
 def _g3(X, d, a, b, c):
     """``X[a, b, c]`` along u (``d == 0``), ``X[b, a, c]`` along v."""
     return X[a, b, c] if d == 0 else X[b, a, c]
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _g2(X, d, a, b):
     return X[a, b] if d == 0 else X[b, a]
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _s2(X, d, a, b, v):
     if d == 0:
         X[a, b] = v
@@ -275,7 +274,7 @@ def _s2(X, d, a, b, v):
         X[b, a] = v
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _strip(P, N, TA, TB, newP, newN, newTA, newTB, p0, p1, d):
     """Normals and angles after the grid lines ``p0..p1`` along direction ``d`` changed.
 
@@ -332,7 +331,7 @@ def _strip(P, N, TA, TB, newP, newN, newTA, newTB, p0, p1, d):
     return f0, f1, t0, t1, old, new
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _turning_resum(M):
     fu = M.normals.shape[0]
     fv = M.normals.shape[1]
@@ -346,7 +345,7 @@ def _turning_resum(M):
     return 0.5 * total
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _turning_full(M):
     _all_points(M.knots_u, M.degree_u, M.grid_u, M.span_u, M.basis_u, M.knots_v, M.degree_v,
                 M.grid_v, M.span_v, M.basis_v, M.cpw, M.dim, M.q, M.points, M.buf, M.ndu, M.sa,
@@ -357,7 +356,7 @@ def _turning_full(M):
     return _turning_resum(M)
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _turning_delta(M, j, v):
     d, k = _move(M.knots_u, M.degree_u, M.knots_v, M.degree_v, M.n_free_u, j, v)
     pend = M.pending
@@ -398,7 +397,7 @@ def _turning_delta(M, j, v):
     return 0.5 * (new - old)
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _copy3(dst, src, a0, a1, b0, b1):
     """``dst[a0:a1+1, b0:b1+1] = src[...]`` for 3-D arrays as a loop (an array slice assignment
     compiles numba's shape-error formatting: seconds of compile time)."""
@@ -408,14 +407,14 @@ def _copy3(dst, src, a0, a1, b0, b1):
                 dst[a, b, c] = src[a, b, c]
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _copy2(dst, src, a0, a1, b0, b1):
     for a in range(a0, a1 + 1):
         for b in range(b0, b1 + 1):
             dst[a, b] = src[a, b]
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _turning_accept(M):
     pend = M.pending
     d, p0, p1, f0, f1, t0, t1 = pend[0], pend[1], pend[2], pend[3], pend[4], pend[5], pend[6]
@@ -452,7 +451,7 @@ _metric.register(SurfaceTurning, full=_turning_full, resum=_turning_resum,
 # --------------------------------------------------------------------------------------------
 # Gauss integrals
 # --------------------------------------------------------------------------------------------
-@njit(cache=True, nogil=True)
+@helper
 def _nodes(M, knots, p, s, ders, wts):
     """Gauss weights and basis derivatives at the nodes of span ``s`` into ``ders[s]``,
     ``wts[s]`` (weights 0 on an empty span)."""
@@ -471,7 +470,7 @@ def _nodes(M, knots, p, s, ders, wts):
                 ders[s, g, k, i] = M.buf[k, i]
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _cell(M, s, r, ders_u, wts_u, ders_v, wts_v):
     """The integral over cell ``(s, r)`` (spans of u and v)."""
     pu = M.degree_u
@@ -533,7 +532,7 @@ def _cell(M, s, r, ders_u, wts_u, ders_v, wts_v):
     return total
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _integral_resum(M):
     total = 0.0
     for s in range(M.cells.shape[0]):
@@ -542,7 +541,7 @@ def _integral_resum(M):
     return total
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _integral_full(M):
     nu, nv = M.cells.shape
     pu = M.degree_u
@@ -557,7 +556,7 @@ def _integral_full(M):
     return _integral_resum(M)
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _integral_delta(M, j, v):
     d, k = _move(M.knots_u, M.degree_u, M.knots_v, M.degree_v, M.n_free_u, j, v)
     nu, nv = M.cells.shape
@@ -590,7 +589,7 @@ def _integral_delta(M, j, v):
     return total
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _integral_accept(M):
     d, s0, s1 = M.pending[0], M.pending[1], M.pending[2]
     nu, nv = M.cells.shape
@@ -616,7 +615,7 @@ _metric.register(SurfaceIntegral, full=_integral_full, resum=_integral_resum,
 # --------------------------------------------------------------------------------------------
 # distance to a point
 # --------------------------------------------------------------------------------------------
-@njit(cache=True, nogil=True)
+@helper
 def _point_at(M, u, v, out, bu):
     """The patch at one parameter pair into ``out`` ``(3,)`` (``bu`` scratch ``(p_u + 1,)``)."""
     pu = M.degree_u
@@ -640,7 +639,7 @@ def _point_at(M, u, v, out, bu):
         out[c] = acc[c] / acc[dim] if c < dim else 0.0
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _distance_now(M):
     _all_points(M.knots_u, M.degree_u, M.grid_u, M.span_u, M.basis_u, M.knots_v, M.degree_v,
                 M.grid_v, M.span_v, M.basis_v, M.cpw, M.dim, M.q, M.points, M.buf, M.ndu, M.sa,
@@ -693,13 +692,13 @@ def _distance_now(M):
     return math.sqrt(bd)
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _distance_full(M):
     M.value[0] = _distance_now(M)
     return M.value[0]
 
 
-@njit(cache=True, nogil=True)
+@helper
 def _distance_delta(M, j, v):
     """A full evaluation: the minimum has no per-cell contributions."""
     _move(M.knots_u, M.degree_u, M.knots_v, M.degree_v, M.n_free_u, j, v)

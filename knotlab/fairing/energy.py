@@ -224,9 +224,10 @@ def _curve_record(c: NurbsCurve, metric: str, options: dict) -> tuple:
         nb, work = np.empty(p + 1), np.empty((2, p + 1))
         if metric == "curvature":
             closed = _checks.boolean("closed", options.get("closed", False))
-            return C.CurveTurning(knots, p, cpw, dim, grid, closed, np.zeros((m, 3)),
-                                  np.zeros(m - 1), np.zeros(2), np.zeros((m, 3)),
-                                  np.zeros(m - 1), np.zeros(4, dtype=np.int64), nb, work)
+            turning = C.ClosedCurveTurning if closed else C.CurveTurning
+            return turning(knots, p, cpw, dim, grid, np.zeros((m, 3)), np.zeros(m - 1),
+                           np.zeros(2), np.zeros((m, 3)), np.zeros(m - 1),
+                           np.zeros(4, dtype=np.int64), nb, work)
         return C.CurveDistance(knots, p, cpw, dim, grid, _point(options, dim), _refine(options),
                                np.zeros(2), np.zeros((m, 3)), nb, work, np.zeros(4))
     gx, gw = _gauss(options)
