@@ -32,7 +32,7 @@ import numpy as np
 
 from ..geometry._kernels import basis_ders_work, basis_funs, find_span
 from . import _metric
-from ._metric import DEG, chord_angle, helper, value_accept, value_resum, window
+from ._metric import DEG, chord_angle, helper, inlined, value_accept, value_resum, window
 
 LENGTH = 0
 APPROX_LENGTH = 1
@@ -223,7 +223,7 @@ def _turns(pts, newp, turns, planar, i0, i1, c0, out):
         if c > i1 and nonzero:
             break
         c += 1
-    return min(c, last), old, new
+    return (c if c < last else last), old, new  # no min(): one compilation less
 
 
 @helper
@@ -255,7 +255,7 @@ def _closing(pts, newp, planar, i0, i1):
     return 0.0
 
 
-@helper
+@inlined
 def _turn_sum(turns):
     total = 0.0
     for c in range(turns.shape[0]):
@@ -280,7 +280,7 @@ def _turning_full(M):
     return _turn_sum(M.turns) * DEG  # not _turning_resum(M): that is compiled for resum too
 
 
-@helper
+@inlined
 def _turning_change(M, j, v):
     """Move free knot ``j`` to ``v``: the new points and chord angles into the pending buffers;
     returns ``(new - old, i0, i1)``, the change of the chords' turning in radians and the
@@ -297,7 +297,7 @@ def _turning_change(M, j, v):
         pend[3] = 0
         return 0.0, i0, i1
     _points(M.knots, M.degree, M.cpw, M.dim, M.grid, M.nb, M.work, i0, i1, M.new_points)
-    c0 = max(i0 - 1, 0)
+    c0 = i0 - 1 if i0 > 0 else i0  # i0 >= 0; no max(): one compilation less
     c1, old, new = _turns(M.points, M.new_points, M.turns, M.dim < 3, i0, i1, c0, M.new_turns)
     pend[0] = i0
     pend[1] = i1

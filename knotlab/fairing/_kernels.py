@@ -23,7 +23,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from ._metric import accept, delta, full, helper, reject, resum, set_free
+from ._metric import accept, delta, full, helper, inlined, reject, resum, set_free
 
 
 class Chunk(NamedTuple):
@@ -37,7 +37,7 @@ class Chunk(NamedTuple):
     status: int  # 0 fine, 1 the energy was NaN (the state is the one before the proposal)
 
 
-@helper
+@inlined
 def _copy(dst, src):
     """``dst[:] = src`` for 1-D arrays as a loop (an array slice assignment compiles numba's
     shape-error formatting: seconds of compile time)."""
@@ -64,7 +64,7 @@ def feasible(x, lower, upper, n_free_u, ends):
     return (ends[1] if n_free_u >= n else ends[3]) > prev
 
 
-@helper
+@inlined
 def _fits(x, j, v, lower, upper, n_free_u, ends):
     """Whether knot ``j`` of the feasible ``x`` may move to ``v`` (box and neighbours)."""
     if not (lower[j] <= v <= upper[j]):
@@ -96,7 +96,7 @@ def energy_rows(M, X, lower, upper, n_free_u, ends):
     return out
 
 
-@helper
+@inlined
 def _best_from_log(best_x, x, log_j, log_v, n_log):
     """``best_x`` = ``x`` with the logged moves since the best undone (newest first)."""
     _copy(best_x, x)
@@ -106,7 +106,7 @@ def _best_from_log(best_x, x, log_j, log_v, n_log):
 
 @njit(cache=True, nogil=True)
 def anneal_single(M, x, e, best_x, best_e, lower, upper, n_free_u, ends, temps, kb, draws,
-                  sweeps, steps, members, offsets, it0, block_iterations, resync):
+                  sweeps, steps, members, offsets, it0, block_iterations, resync, log_j, log_v):
     """``len(temps)`` iterations of ``sweeps`` single-knot Metropolis steps each, in place.
 
     ``draws`` ``(len(temps) * sweeps, 3)``: which knot, the displacement (uniform in
@@ -115,12 +115,12 @@ def anneal_single(M, x, e, best_x, best_e, lower, upper, n_free_u, ends, temps, 
 
     The best knots are tracked lazily (a new best costs O(1), not a copy of all ``n`` knots):
     after a new best the accepted moves are logged, and ``best_x`` is rebuilt from ``x`` and
-    the log when the log is full or the chunk ends.
+    the log when the log is full or the chunk ends; ``log_j`` (int64) and ``log_v`` (float64),
+    ``(n,)`` each, are its scratch (passed in: an allocation here would compile ``np.empty``
+    twice more).
     """
     n = x.shape[0]
     n_blocks = offsets.shape[0] - 1
-    log_j = np.empty(n, dtype=np.int64)
-    log_v = np.empty(n)
     n_log = np.int64(0)  # not 0: a literal argument is a second compilation
     tracking = False  # True: the best is x with the logged moves undone
     n_acc = 0
@@ -136,7 +136,8 @@ def anneal_single(M, x, e, best_x, best_e, lower, upper, n_free_u, ends, temps, 
             d = draws[row]
             row += 1
             n_prop += 1
-            j = members[lo + min(int(d[0] * size), size - 1)]
+            q = int(d[0] * size)
+            j = members[lo + (q if q < size else size - 1)]  # no min(): one compilation less
             v = x[j] + steps[j] * (2.0 * d[1] - 1.0)
             if _fits(x, j, v, lower, upper, n_free_u, ends):
                 de = delta(M, j, v)

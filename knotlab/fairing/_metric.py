@@ -48,6 +48,7 @@ DEG = 180.0 / math.pi
 #: ``no_cfunc_wrapper``). A wrapper nobody calls still costs its compile time, most for a
 #: function taking a record, whose every field it would unbox (about 0.1 s each).
 helper = njit(cache=True, nogil=True, no_cpython_wrapper=True, no_cfunc_wrapper=True)
+inlined = njit(cache=True, nogil=True, inline="always")
 
 _IMPLEMENTATIONS: dict[type, dict[str, object]] = {}
 _NAMES = ("full", "resum", "delta", "accept", "reject", "set_free")
@@ -130,7 +131,7 @@ def _ov_set_free(M, x):
 # argument (``f(x, 0)`` and ``f(x, i)`` are two compilations), so calls between compiled
 # functions pass ``np.int64(0)`` rather than ``0`` where other calls pass variables.
 # --------------------------------------------------------------------------------------------
-@helper
+@inlined
 def window(grid, lo, hi):
     """Indices ``i0, i1`` of the points of the sorted ``grid`` strictly inside ``(lo, hi)``
     (``i0 > i1`` if there are none), by bisection.
@@ -175,7 +176,7 @@ def value_accept(M):
 # --------------------------------------------------------------------------------------------
 # angles
 # --------------------------------------------------------------------------------------------
-@helper
+@inlined
 def atan2p(y, x):
     """``atan2(y, x)`` for ``y >= 0``; small angles (``y < x / 8``, under 7.2 degrees) by the
     odd Taylor series of ``atan`` to ``r**17`` (truncation error below ``r**19 / 19 < 1e-18``),
@@ -196,7 +197,7 @@ def atan2p(y, x):
     return math.atan2(y, x)
 
 
-@helper
+@inlined
 def chord_angle(px, py, pz, dx, dy, dz, planar):
     """Angle between two vectors in radians (planar: without the 3-D cross product); 0 if either
     is zero (``atan2(0, 0) = 0``)."""

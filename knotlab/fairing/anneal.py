@@ -415,6 +415,7 @@ class Metropolis:
         done = 0
         n_acc = n_prop = 0
         resumed = time.perf_counter()
+        log_j, log_v = np.empty(problem.ndim, dtype=np.int64), np.empty(problem.ndim)
         while done < total:
             stop = min(total, (done // every + 1) * every)
             n = min(chunk, stop - done)
@@ -427,7 +428,8 @@ class Metropolis:
                                steps, members, offsets, done, self.block_iterations)
             elif compiled:
                 r = anneal_single(M, x, e, best_x, best_e, *args, temps, k, draws, sweeps,
-                                  steps, members, offsets, done, self.block_iterations, RESYNC)
+                                  steps, members, offsets, done, self.block_iterations, RESYNC,
+                                  log_j, log_v)
             else:
                 r = _python_chunk(problem, x, e, best_x, best_e, temps, k, draws, sweeps,
                                   move_all, steps, members, offsets, done,
