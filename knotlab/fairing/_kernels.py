@@ -25,6 +25,10 @@ from numba import njit
 
 from ._metric import accept, delta, full, helper, inlined, reject, resum, set_free
 
+#: The entry points, called from Python: no C wrapper (``no_cfunc_wrapper``), which only a
+#: ``cfunc`` caller would use.
+entry = njit(cache=True, nogil=True, no_cfunc_wrapper=True)
+
 
 class Chunk(NamedTuple):
     """What a compiled chunk of iterations returns."""
@@ -76,13 +80,13 @@ def _fits(x, j, v, lower, upper, n_free_u, ends):
     return left < v < right
 
 
-@njit(cache=True, nogil=True)
+@entry
 def full_energy(M):
     """The energy of the record's working knots as they are; fills its caches."""
     return full(M)
 
 
-@njit(cache=True, nogil=True)
+@entry
 def energy_rows(M, X, lower, upper, n_free_u, ends):
     """Full energies of the rows of ``X`` ``(m, n)``; ``inf`` for infeasible rows."""
     out = np.empty(X.shape[0])
@@ -104,7 +108,7 @@ def _best_from_log(best_x, x, log_j, log_v, n_log):
         best_x[log_j[q]] = log_v[q]
 
 
-@njit(cache=True, nogil=True)
+@entry
 def anneal_single(M, x, e, best_x, best_e, lower, upper, n_free_u, ends, temps, kb, draws,
                   sweeps, steps, members, offsets, it0, block_iterations, resync, log_j, log_v):
     """``len(temps)`` iterations of ``sweeps`` single-knot Metropolis steps each, in place.
@@ -173,7 +177,7 @@ def anneal_single(M, x, e, best_x, best_e, lower, upper, n_free_u, ends, temps, 
     return Chunk(e, best_e, n_acc, n_prop, n_eval, 0)
 
 
-@njit(cache=True, nogil=True)
+@entry
 def anneal_all(M, x, e, best_x, best_e, lower, upper, n_free_u, ends, temps, kb, draws,
                sweeps, steps, members, offsets, it0, block_iterations):
     """As :func:`anneal_single` with moves of every knot of the active block at once
