@@ -8,8 +8,9 @@
    of 7x7, 15x15 and 30x30, the incremental single-knot loop against the full-recomputation loop
    timed in the same run (goals: 400 points <= 3x the 7-point curve, 30x30 <= 8x the 7x7 patch);
 6. the schedule on 100-point curves: the default call against a 10x longer schedule;
-7. cold start: first calls in a fresh NUMBA_CACHE_DIR each (goal: ``knotlab fair --shape wave``
-   <= 6 s).
+7. cold start: first calls in a fresh NUMBA_CACHE_DIR each, the minimum of ``--repeat`` (3)
+   runs, next to the same call with the cache filled (goal: ``knotlab fair --shape wave``
+   <= 6 s), and the functions the fair call compiles (numba's compile events).
 
 Times are the minimum of several repeats; CPU time (``time.process_time``) is printed next to
 wall time because the machine is shared.
@@ -184,20 +185,63 @@ def schedule(quick: bool) -> None:
                   + " ".join(f"{g:.2f}%" for g in gaps) + f"  ({within}/{len(gaps)} within 1 %)")
 
 
-def _fresh_run(code: list[str]) -> tuple[float, float]:
-    """Wall and CPU seconds of a subprocess with an empty numba cache."""
-    with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-        before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        start = time.perf_counter()
-        subprocess.run(code, env=env, check=True, stdout=subprocess.DEVNULL)
-        wall = time.perf_counter() - start
-        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+def _timed_run(code: list[str], cache: str) -> tuple[float, float]:
+    """Wall and CPU (user + system) seconds of a subprocess using the numba cache ``cache``."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    subprocess.run(code, env=env, check=True, stdout=subprocess.DEVNULL)
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
-def cold_start() -> None:
-    print("\n== 7. Cold start: each command in a fresh NUMBA_CACHE_DIR (wall / CPU seconds)")
+def _fresh_run(code: list[str]) -> tuple[float, float]:
+    """Wall and CPU seconds of a subprocess with an empty numba cache."""
+    with tempfile.TemporaryDirectory() as cache:
+        return _timed_run(code, cache)
+
+
+def _warm_run(code: list[str]) -> tuple[float, float]:
+    """Wall and CPU seconds of a subprocess whose numba cache a first run filled."""
+    with tempfile.TemporaryDirectory() as cache:
+        _timed_run(code, cache)
+        return _timed_run(code, cache)
+
+
+#: Run in a fresh cache: ``knotlab fair --shape wave`` with numba's compile events recorded;
+#: prints one line per compiled function (CPU seconds of its own compilation, callees
+#: excluded; its name).
+_COMPILES = """
+import contextlib, os, sys, time
+from numba.core import event
+
+class Rec(event.Listener):
+    def __init__(self):
+        self.stack, self.rows = [], []
+    def on_start(self, ev):
+        self.stack.append([time.process_time(), 0.0])
+    def on_end(self, ev):
+        start, inner = self.stack.pop()
+        took = time.process_time() - start
+        if self.stack:
+            self.stack[-1][1] += took
+        d = ev.data["dispatcher"]
+        self.rows.append((took - inner, getattr(d, "py_func", d).__qualname__))
+
+rec = Rec()
+event.register("numba:compile", rec)
+from knotlab.cli import main
+with contextlib.redirect_stdout(open(os.devnull, "w")):
+    main(["fair", "--shape", "wave"])
+for took, name in sorted(rec.rows, reverse=True):
+    print(f"{took:.3f} {name}")
+"""
+
+
+def cold_start(repeat: int) -> None:
+    print(f"\n== 7. Cold start: each command in a fresh NUMBA_CACHE_DIR, min of {repeat} runs "
+          "(wall / CPU seconds); warm: the same command with the cache filled")
     knotlab = [sys.executable, "-m", "knotlab"]
     cases = [
         ("python -c 'import knotlab'", [sys.executable, "-c", "import knotlab"]),
@@ -210,15 +254,27 @@ def cold_start() -> None:
          [*knotlab, "fair", "--shape", "wave", "--sampler", "emcee", "--cooling", "0.99"]),
     ]
     for label, code in cases:
-        wall, cpu = _fresh_run(code)
-        print(f"   {label:44s} {wall:6.2f} s wall {cpu:6.2f} s CPU   "
+        runs = [_fresh_run(code) for _ in range(repeat)]
+        warm_wall, warm_cpu = _warm_run(code)
+        wall, cpu = min(w for w, _ in runs), min(c for _, c in runs)
+        print(f"   {label:44s} {wall:6.2f} s wall {cpu:6.2f} s CPU; warm {warm_wall:5.2f} / "
+              f"{warm_cpu:5.2f} s   "
               f"(load {os.getloadavg()[0]:.1f})")
+    with tempfile.TemporaryDirectory() as cache:
+        out = subprocess.run([sys.executable, "-c", _COMPILES], check=True, text=True,
+                             capture_output=True,
+                             env=dict(os.environ, NUMBA_CACHE_DIR=cache)).stdout.split("\n")
+    rows = [line.split(" ", 1) for line in out if line]
+    print(f"   knotlab fair --shape wave compiles {len(rows)} functions, "
+          f"{sum(float(t) for t, _ in rows):.2f} s CPU in all; the largest (own seconds): "
+          + ", ".join(f"{name} {float(t):.2f}" for t, name in rows[:6]))
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="fewer seeds")
     ap.add_argument("--only", default="1,2,3,4,5,6,7", help="sections to run, e.g. 5,7")
+    ap.add_argument("--repeat", type=int, default=3, help="fresh-cache runs per cold start")
     args = ap.parse_args()
     only = {int(x) for x in args.only.split(",")}
     seeds = range(3 if args.quick else 8)
@@ -235,7 +291,7 @@ def main() -> None:
     if 6 in only:
         schedule(args.quick)
     if 7 in only:
-        cold_start()
+        cold_start(args.repeat)
 
 
 def papers_shapes() -> None:

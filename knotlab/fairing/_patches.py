@@ -32,7 +32,7 @@ import numpy as np
 
 from ..geometry._kernels import basis_ders_work, find_span
 from . import _metric
-from ._metric import angle_deg, helper, value_accept, value_resum, window
+from ._metric import angle_deg, helper, inlined, value_accept, value_resum, window
 
 LENGTH = 0
 APPROX_LENGTH = 1
@@ -182,7 +182,7 @@ def _reject(M, j, v_old):
         M.knots_v[M.degree_v + 1 + j - M.n_free_u] = v_old
 
 
-@helper
+@inlined
 def _move(knots_u, pu, knots_v, pv, n_free_u, j, v):
     """Write free knot ``j`` and return ``(direction, knot index)``."""
     if j < n_free_u:
@@ -288,20 +288,25 @@ def _strip(P, N, TA, TB, newP, newN, newTA, newTB, p0, p1, d):
     """
     fa = N.shape[d]
     fb = N.shape[1 - d]
-    f0 = max(p0 - 1, 0)
-    f1 = min(p1, fa - 1)
-    t0 = max(p0 - 2, 0)
-    t1 = min(p1, fa - 2)
+    # no min()/max() (each is one more compilation), no literal component indices for _g3
+    # (each literal is one more specialisation): c0, c1, c2 are variables
+    f0 = p0 - 1 if p0 > 1 else 0
+    f1 = p1 if p1 < fa - 1 else fa - 1
+    t0 = p0 - 2 if p0 > 2 else 0
+    t1 = p1 if p1 < fa - 2 else fa - 2
+    c0 = np.int64(0)
+    c1 = np.int64(1)
+    c2 = np.int64(2)
     for a in range(f0, f1 + 1):
         g0 = newP if p0 <= a <= p1 else P
         g1 = newP if p0 <= a + 1 <= p1 else P
         for b in range(fb):
-            dx = _g3(g1, d, a + 1, b + 1, 0) - _g3(g0, d, a, b, 0)
-            dy = _g3(g1, d, a + 1, b + 1, 1) - _g3(g0, d, a, b, 1)
-            dz = _g3(g1, d, a + 1, b + 1, 2) - _g3(g0, d, a, b, 2)
-            ex = _g3(g0, d, a, b + 1, 0) - _g3(g1, d, a + 1, b, 0)
-            ey = _g3(g0, d, a, b + 1, 1) - _g3(g1, d, a + 1, b, 1)
-            ez = _g3(g0, d, a, b + 1, 2) - _g3(g1, d, a + 1, b, 2)
+            dx = _g3(g1, d, a + 1, b + 1, c0) - _g3(g0, d, a, b, c0)
+            dy = _g3(g1, d, a + 1, b + 1, c1) - _g3(g0, d, a, b, c1)
+            dz = _g3(g1, d, a + 1, b + 1, c2) - _g3(g0, d, a, b, c2)
+            ex = _g3(g0, d, a, b + 1, c0) - _g3(g1, d, a + 1, b, c0)
+            ey = _g3(g0, d, a, b + 1, c1) - _g3(g1, d, a + 1, b, c1)
+            ez = _g3(g0, d, a, b + 1, c2) - _g3(g1, d, a + 1, b, c2)
             if d == 1:
                 dx, dy, dz, ex, ey, ez = ex, ey, ez, dx, dy, dz
             i, j = (a, b) if d == 0 else (b, a)
@@ -314,35 +319,39 @@ def _strip(P, N, TA, TB, newP, newN, newTA, newTB, p0, p1, d):
         n0 = newN if f0 <= a <= f1 else N
         n1 = newN if f0 <= a + 1 <= f1 else N
         for b in range(fb):
-            t = angle_deg(_g3(n0, d, a, b, 0), _g3(n0, d, a, b, 1), _g3(n0, d, a, b, 2),
-                          _g3(n1, d, a + 1, b, 0), _g3(n1, d, a + 1, b, 1),
-                          _g3(n1, d, a + 1, b, 2))
+            t = angle_deg(_g3(n0, d, a, b, c0), _g3(n0, d, a, b, c1), _g3(n0, d, a, b, c2),
+                          _g3(n1, d, a + 1, b, c0), _g3(n1, d, a + 1, b, c1),
+                          _g3(n1, d, a + 1, b, c2))
             old += _g2(TA, d, a, b)
             new += t
             _s2(newTA, d, a, b, t)
     for a in range(f0, f1 + 1):
         for b in range(fb - 1):
-            t = angle_deg(_g3(newN, d, a, b, 0), _g3(newN, d, a, b, 1), _g3(newN, d, a, b, 2),
-                          _g3(newN, d, a, b + 1, 0), _g3(newN, d, a, b + 1, 1),
-                          _g3(newN, d, a, b + 1, 2))
+            t = angle_deg(_g3(newN, d, a, b, c0), _g3(newN, d, a, b, c1), _g3(newN, d, a, b, c2),
+                          _g3(newN, d, a, b + 1, c0), _g3(newN, d, a, b + 1, c1),
+                          _g3(newN, d, a, b + 1, c2))
             old += _g2(TB, d, a, b)
             new += t
             _s2(newTB, d, a, b, t)
     return f0, f1, t0, t1, old, new
 
 
-@helper
-def _turning_resum(M):
-    fu = M.normals.shape[0]
-    fv = M.normals.shape[1]
+@inlined
+def _turn_total(turn_u, turn_v, fu, fv):
+    """``Psi`` from the stored angles of ``fu x fv`` facets."""
     total = 0.0
     for a in range(fu):
         for b in range(fv):
             if a + 1 < fu:
-                total += M.turn_u[a, b]
+                total += turn_u[a, b]
             if b + 1 < fv:
-                total += M.turn_v[a, b]
+                total += turn_v[a, b]
     return 0.5 * total
+
+
+@helper
+def _turning_resum(M):
+    return _turn_total(M.turn_u, M.turn_v, M.normals.shape[0], M.normals.shape[1])
 
 
 @helper
@@ -353,7 +362,8 @@ def _turning_full(M):
     z = np.int64(0)
     _strip(M.points, M.normals, M.turn_u, M.turn_v, M.points, M.normals, M.turn_u, M.turn_v,
            z, M.points.shape[0] - 1, z)
-    return _turning_resum(M)
+    # not _turning_resum(M): that is compiled for resum too
+    return _turn_total(M.turn_u, M.turn_v, M.normals.shape[0], M.normals.shape[1])
 
 
 @helper
