@@ -130,6 +130,7 @@ def anneal_single(M, x, e, best_x, best_e, lower, upper, n_free_u, ends, temps, 
     n_acc = 0
     n_prop = 0
     n_eval = 0
+    status = 0
     row = 0
     for it in range(temps.shape[0]):
         kt = kb * temps[it]
@@ -146,11 +147,8 @@ def anneal_single(M, x, e, best_x, best_e, lower, upper, n_free_u, ends, temps, 
             if _fits(x, j, v, lower, upper, n_free_u, ends):
                 de = delta(M, j, v)
                 n_eval += 1
-                if math.isnan(de):
-                    reject(M, j, x[j])
-                    if tracking:
-                        _best_from_log(best_x, x, log_j, log_v, n_log)
-                    return Chunk(e, best_e, n_acc, n_prop, n_eval, 1)
+                # a NaN fails both tests: it is rejected, and the chunk ends (one exit: less
+                # code to compile)
                 if de <= 0.0 or d[2] < math.exp(-de / kt):
                     accept(M)
                     if tracking:
@@ -170,11 +168,16 @@ def anneal_single(M, x, e, best_x, best_e, lower, upper, n_free_u, ends, temps, 
                         n_log = np.int64(0)
                 else:
                     reject(M, j, x[j])
+                    if math.isnan(de):
+                        status = 1
+                        break
             if ((it0 + it) * sweeps + sw + 1) % resync == 0:
                 e = resum(M)
+        if status:
+            break
     if tracking:
         _best_from_log(best_x, x, log_j, log_v, n_log)
-    return Chunk(e, best_e, n_acc, n_prop, n_eval, 0)
+    return Chunk(e, best_e, n_acc, n_prop, n_eval, status)
 
 
 @entry
