@@ -129,7 +129,9 @@ def _ov_set_free(M, x):
 #
 # Note on literals: numba compiles a separate specialisation of a function for every literal
 # argument (``f(x, 0)`` and ``f(x, i)`` are two compilations), so calls between compiled
-# functions pass ``np.int64(0)`` rather than ``0`` where other calls pass variables.
+# functions pass ``np.int64(0)`` rather than ``0`` where other calls pass variables. Builtins
+# such as ``min`` and ``max`` are compiled once per calling context (a helper's and an entry
+# point's compile flags differ), so the kernels write ``a if a < b else b`` instead.
 # --------------------------------------------------------------------------------------------
 @inlined
 def window(grid, lo, hi):
