@@ -457,3 +457,36 @@ def test_fit_states_auto_and_knots0():
     np.testing.assert_allclose(s0.free_knots, [0.3, 0.6], atol=1e-12)
     with pytest.raises(AttributeError):
         s0.rss = 0.0  # frozen
+
+
+def test_fixed_knot_bspline_matches_scipy_on_badly_conditioned_knots():
+    # mcycle (133 points, 94 distinct abscissae): knot vectors whose Gram matrix has a
+    # condition number of 1e14-1e16. A ridge or the normal equations bias the fit (knotlab gave
+    # 61047.05 where SciPy's QR gives 60972.08); the Givens QR solve must agree with SciPy's
+    # make_lsq_spline to rounding error, on well-posed and badly conditioned knots alike.
+    from scipy.interpolate import make_lsq_spline
+
+    from bench import fit_cases as fc
+
+    t, y = fc.case("mcycle_d3_k12").load()
+    bad = [[4.18635937, 15.68125962, 18.91026763, 27.09228634, 34.01040786, 37.33164908,
+            42.24605577, 44.58194842, 45.36571686, 54.41352354, 55.3900042, 55.78818739],
+           [3.92707243, 9.68118997, 23.91692766, 28.14394054, 31.08035418, 31.24035633,
+            38.59013869, 47.51279183, 51.75203592, 54.81191593, 55.27683344, 56.85836295],
+           [12.49155057, 22.74296987, 30.28864206, 34.79644318, 38.25499668, 48.4726285,
+            50.02762802, 50.44297757, 51.51095188, 54.6897629, 54.69863125, 55.18753238]]
+    rng = np.random.default_rng(3)
+    knots = [np.array(k) for k in bad] + [np.sort(rng.uniform(3, 57, 12)) for _ in range(40)]
+    checked = 0
+    for kn in knots:
+        full = np.r_[[t[0]] * 4, kn, [t[-1]] * 4]
+        try:
+            spl = make_lsq_spline(t, y, full, 3)
+        except (ValueError, np.linalg.LinAlgError):  # Schoenberg-Whitney fails: not compared
+            continue
+        ref = float(np.sum((spl(t) - y) ** 2))
+        curve = kl.fixed_knot_fit(t, y, kn, degree=3, rational=False)
+        rss = float(np.sum((curve.evaluate(t)[:, 0] - y) ** 2))
+        assert rss == pytest.approx(ref, rel=1e-10), kn
+        checked += 1
+    assert checked >= 20

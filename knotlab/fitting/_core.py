@@ -458,6 +458,10 @@ def solve_fixed(data: Data, kn: np.ndarray, degree: int, rational: bool, lam0: f
                 ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
     """Coefficients, rss (normalised) and the basis at the unit-interval knot vector ``kn``.
 
+    A B-spline is solved by Givens QR of the design matrix (:func:`._kernels.lsq_qr`, as
+    FITPACK and SciPy's ``make_lsq_spline``), exact however badly conditioned the basis; the
+    knot search's band Cholesky of the Gram matrix is its fallback for a singular basis.
+
     Raises ``ValueError`` if the system is singular even with a ridge (Elsässer: no
     ``lambda`` gives positive weights).
     """
@@ -473,6 +477,11 @@ def solve_fixed(data: Data, kn: np.ndarray, degree: int, rational: bool, lam0: f
     # the array form, as the knot search calls it (no second compiled entry point)
     lam = FK._solve_knots(kn, degree, data.u, data.y, data.z(rational), lam0 or 0.0, WTOL,
                           spans, vals, y, res, *sc[:-1])
+    if not rational:  # Givens QR on the basis just computed: no normal equations' bias
+        yq, rq = np.empty_like(y), np.empty_like(res)
+        if FK.lsq_qr(spans, vals, degree, data.y, yq, rq, np.empty((n, degree + 1)),
+                     np.empty((n, data.dim)), np.empty(degree + 1), np.empty(data.dim)):
+            y, res, lam = yq, rq, 0.0
     rss = float(np.sum(res**2)) if lam >= 0 else np.inf
     if not np.isfinite(rss):
         raise ValueError("the least-squares system is singular for these knots and parameters")

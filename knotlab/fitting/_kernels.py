@@ -44,6 +44,8 @@ from ..geometry._kernels import basis_funs, find_span
 from . import _lm as L
 
 _RIDGE = 1e-13
+#: smallest pivot (times the largest diagonal entry) of band_chol's ridge-free attempt
+_PIVOT = 1e-15
 _OPTS = {"cache": True, "nogil": True, "error_model": "numpy"}
 _INLINE = {**_OPTS, "inline": "always"}
 
@@ -110,8 +112,11 @@ def _first_above(u, v):
 def band_chol(band, low):
     """Lower banded Cholesky factor of an SPD band matrix into ``low``; ``False`` if it fails.
 
-    A singular matrix (e.g. a basis function with no data in its support) gets a ridge of
-    ``1e-13``, then ``1e-9``, then ``1e-5`` times the largest diagonal entry.
+    First without a ridge, accepting every pivot above ``_PIVOT`` times the largest diagonal
+    entry, so a well-posed system is solved as it is (no bias, however badly conditioned up
+    to about ``1 / _PIVOT``). Only if that fails (a singular matrix, e.g. a basis function
+    with no data in its support) a ridge of ``1e-13``, then ``1e-9``, then ``1e-5`` times the
+    largest diagonal entry is added.
     """
     n, w = band.shape
     bw = w - 1
@@ -120,8 +125,9 @@ def band_chol(band, low):
         big = max(big, abs(band[i, 0]))
     if not (big > 0.0 and big < np.inf):
         return False
-    for attempt in range(3):
-        ridge = _RIDGE * big * (1e4 ** attempt)
+    for attempt in range(4):
+        ridge = 0.0 if attempt == 0 else _RIDGE * big * (1e4 ** (attempt - 1))
+        floor = _PIVOT * big if attempt == 0 else ridge * 1e-3
         ok = True
         for i in range(n):
             k0 = min(bw, i)
@@ -134,7 +140,7 @@ def band_chol(band, low):
             s = band[i, 0] + ridge
             for ll in range(i - k0, i):
                 s -= low[i, i - ll] ** 2
-            if not s > ridge * 1e-3:  # also catches NaN
+            if not s > floor:  # also catches NaN
                 ok = False
                 break
             low[i, 0] = np.sqrt(s)
@@ -320,6 +326,68 @@ def _solve_knots(knots, degree, u, y_data, z_data, lam0, wtol, spans, vals, y, r
             for c in range(dim):
                 res[i, c] = buf[c] - y_data[i, c]
     return lam
+
+
+@njit(**_OPTS)
+def lsq_qr(spans, vals, degree, y_data, y, res, rb, cb, h, yi):
+    """B-spline least squares by Givens rotations of the design matrix's rows (FITPACK's way,
+    no normal equations: accurate for a badly conditioned basis), coefficients ``y``
+    ``(n * dim,)`` and residuals ``res`` ``(m, dim)``; ``False`` if the basis is singular.
+
+    Scratch: the upper band ``rb`` ``(n, p + 1)``, the rotated right-hand side ``cb``
+    ``(n, dim)``, a row ``h`` ``(p + 1,)`` and its data ``yi`` ``(dim,)``.
+    """
+    p = degree
+    n, dim = cb.shape
+    _fill(rb, 0.0)
+    _fill(cb, 0.0)
+    big = 0.0
+    for i in range(spans.shape[0]):
+        s0 = spans[i] - p
+        for a in range(p + 1):
+            h[a] = vals[i, a]
+        for c in range(dim):
+            yi[c] = y_data[i, c]
+        for a in range(p + 1):
+            j = s0 + a
+            if h[a] == 0.0:
+                continue
+            piv = rb[j, 0]
+            if piv == 0.0:  # an empty row of R takes the rest of this row
+                for k in range(p + 1 - a):
+                    rb[j, k] = h[a + k]
+                for c in range(dim):
+                    cb[j, c] = yi[c]
+                break
+            rr = np.hypot(piv, h[a])
+            cs, sn = piv / rr, h[a] / rr
+            rb[j, 0] = rr
+            for k in range(1, p + 1 - a):
+                tmp = rb[j, k]
+                rb[j, k] = cs * tmp + sn * h[a + k]
+                h[a + k] = cs * h[a + k] - sn * tmp
+            for c in range(dim):
+                tmp = cb[j, c]
+                cb[j, c] = cs * tmp + sn * yi[c]
+                yi[c] = cs * yi[c] - sn * tmp
+    for j in range(n):
+        big = max(big, abs(rb[j, 0]))
+    for j in range(n - 1, -1, -1):
+        if not abs(rb[j, 0]) > 1e-13 * big:  # also catches NaN
+            return False
+        for c in range(dim):
+            acc = cb[j, c]
+            for k in range(1, min(p + 1, n - j)):
+                acc -= rb[j, k] * y[(j + k) * dim + c]
+            y[j * dim + c] = acc / rb[j, 0]
+    for i in range(spans.shape[0]):
+        s0 = spans[i] - p
+        for c in range(dim):
+            acc = -y_data[i, c]
+            for a in range(p + 1):
+                acc += vals[i, a] * y[(s0 + a) * dim + c]
+            res[i, c] = acc
+    return True
 
 
 @njit(**_INLINE)
