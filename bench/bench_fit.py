@@ -1,12 +1,17 @@
 """Free-knot fit benchmarks: quality and speed against SciPy peers measured in the same run.
 
-Run: ``.venv/bin/python bench/bench_fit.py`` (add ``--quick`` to skip the 1e6-point case, and
-``--cold`` for the cold-start figures only). Prints README-ready Markdown tables, the scaling
+Run: ``.venv/bin/python bench/bench_fit.py`` (add ``--quick`` to skip the 1e6-point case,
+``--cold`` for the cold-start figures only, ``--cases`` for the benchmark-set table only:
+``bench/fit_cases``, issue 13). Prints README-ready Markdown tables, the scaling
 figures, the seconds between two states of a large fit (how soon a Stop takes effect) and the
 cold-start times of ``knotlab fit`` in fresh, empty ``NUMBA_CACHE_DIR``s; asserts nothing.
 
 Peers
 -----
+* The benchmark set (``--cases``): per case the default call's median and spread over
+  ``rng=0..4`` against the best known rss, FITPACK at the same count and the SciPy multistart
+  peer of ``find_best_known.py`` (``least_squares`` over softmax-gap knots, iterated local
+  search) given ``--peer-seconds`` per case, as imported from there.
 * SciPy FITPACK knots: ``scipy.interpolate.generate_knots`` (the first knot vector with the
   requested interior count) + ``make_lsq_spline``.
 * Gauss-Newton from equidistant knots (the BSFK-style local method): SciPy's
@@ -159,6 +164,57 @@ def stop_latency(m=100_000, repeat=2):
               f"{len(g)} states; load {os.getloadavg()[0]:.1f})")
 
 
+def cases_table(peer_seconds=5.0, repeats=3):
+    """The benchmark set: knotlab's default call against the best known, FITPACK, the peer."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import find_best_known as fbk
+    import fit_cases as fc
+
+    x, y = kl.data.titanium()
+    kl.fit(x, y, n_knots=5, rational=False, rng=0)  # load the compiled kernels first
+    kl.fit(x, y, n_knots=5, rng=0)
+    print(f"\n## The benchmark set (bench/fit_cases): default call, median over rng=0..4 "
+          f"(1-minute load average {os.getloadavg()[0]:.1f} at the start, 2 cores)\n")
+    print("| case | degree, knots, m | best known rss | knotlab median / best | spread / best "
+          "| s per fit (CPU) | FITPACK / best | SciPy peer / best (s) |")
+    print("|---|---|---:|---:|---|---:|---:|---:|")
+    ratios, worst = [], 0.0
+    for c in fc.CASES:
+        t, yy = c.load()
+        best = c.best_known().rss
+        rss, secs = [], []
+        for s in range(5):
+            cpu = []
+            for _ in range(repeats):
+                t0 = time.process_time()
+                r = kl.fit(t, yy, n_knots=c.n_knots, degree=c.degree, rational=c.rational,
+                           rng=s)
+                cpu.append(time.process_time() - t0)
+            rss.append(r.rss)
+            secs.append(min(cpu))
+        fp = fbk.fitpack(t, yy, c)
+        fp_rss = fp.get("rss_nurbs_on_fitpack_knots", fp.get("rss", np.nan))
+        fp_note = "" if fp.get("n_knots", c.n_knots) == c.n_knots else f" ({fp['n_knots']} knots)"
+        peer = fbk.Peer(t, yy, c.degree, c.n_knots, c.rational)
+        t0 = time.perf_counter()
+        found, runs = fbk.peer_search(peer, peer_seconds, np.random.default_rng(0),
+                                      [np.linspace(peer.a, peer.b, c.n_knots + 2)[1:-1]])
+        peer_s = time.perf_counter() - t0
+        peer_rss = min(fbk.rss_fixed(t, yy, kn, c.degree, c.rational)
+                       for _, kn in fbk._distinct_top(found, 3))
+        med = float(np.median(rss))
+        ratios.append(med / best)
+        worst = max(worst, float(np.median(secs)))
+        print(f"| {c.name} | {c.degree}, {c.n_knots}, {t.size}"
+              f"{', NURBS' if c.rational else ''} | {best:.6g} | {med / best:.3f} | "
+              f"{min(rss) / best:.3f}-{max(rss) / best:.3f} | {np.median(secs):.3f} | "
+              f"{fp_rss / best:.3f}{fp_note} | {peer_rss / best:.3f} ({peer_s:.1f} s, "
+              f"{runs} runs) |", flush=True)
+    print(f"\n{sum(r <= 1.05 for r in ratios)} of {len(ratios)} cases within 5 % of the best "
+          f"known; slowest median fit {worst:.3f} s CPU; load average at the end "
+          f"{os.getloadavg()[0]:.1f}")
+
+
 def main(quick=False):
     rng = np.random.default_rng(0)
     x, y = kl.data.titanium()
@@ -237,7 +293,11 @@ def main(quick=False):
 
 
 if __name__ == "__main__":
+    if "--cases" in sys.argv:
+        cases_table()
+        sys.exit(0)
     if "--cold" not in sys.argv:
         main(quick="--quick" in sys.argv)
+        cases_table()
         stop_latency()
     cold_start()

@@ -258,7 +258,7 @@ def run_case(case, args, command) -> dict:
         t0 = time.perf_counter()
         r = kl.fit(t, y, n_knots=n, degree=d, rational=rat, rng=1000 + s, n_starts=args.starts)
         name = f"kl.fit(n_starts={args.starts}, rng={1000 + s})"
-        fixed = add(r.knots, name)
+        fixed = add(r.free_knots, name)
         methods[name] = {"rss_fit": float(r.rss), "rss_fixed_knot_fit": fixed,
                          "seconds": time.perf_counter() - t0}
         log(f"  {name}: {r.rss:.7g} (fixed_knot_fit {fixed:.7g}) "
@@ -293,11 +293,11 @@ def run_case(case, args, command) -> dict:
         r = kl.fit(t, y, n_knots=n, degree=d, rational=rat, rng=0, n_starts=1,
                    knots0=top[1])
         name = f"{top[2]}, then kl.fit(n_starts=1, knots0=its knots)"
-        fixed = rss_fixed(t, y, r.knots, d, rat)
+        fixed = rss_fixed(t, y, r.free_knots, d, rat)
         methods["kl.fit(n_starts=1, knots0=best)"] = {
             "rss_fit": float(r.rss), "rss_fixed_knot_fit": fixed, "from": top[2]}
         if fixed < top[0]:  # credited to the refinement only if it helped
-            cands.append((fixed, np.asarray(r.knots, float), name))
+            cands.append((fixed, np.asarray(r.free_knots, float), name))
     except ValueError as exc:
         log(f"  knots0 refinement refused: {exc}")
 

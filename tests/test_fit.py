@@ -203,7 +203,11 @@ def test_result_trace_and_information_criteria():
     assert len(lengths) == 1 and lengths.pop() > 3
     assert np.all(np.diff(tr["n_evaluations"]) >= 0) and tr["n_evaluations"][-1] == \
         r.n_evaluations
-    assert np.all(np.diff(tr["best_rss"]) <= 0)
+    # the counts 0 .. 3 in turn (coarse to fine), the best so far falling within each
+    assert list(np.unique(tr["n_knots"])) == [0, 1, 2, 3]
+    assert np.all(np.diff(tr["n_knots"]) >= 0)
+    for n in range(4):
+        assert np.all(np.diff(tr["best_rss"][tr["n_knots"] == n]) <= 0)
     assert r.rss == pytest.approx(np.sum((r.curve.evaluate(t) - p) ** 2), rel=1e-12)
     n_obs, n_basis = t.size * 2, 3 + 4
     k = n_basis * 2 + n_basis - 1 + 3
@@ -464,8 +468,6 @@ def test_fixed_knot_bspline_matches_scipy_on_badly_conditioned_knots():
     # condition number of 1e14-1e16. A ridge or the normal equations bias the fit (knotlab gave
     # 61047.05 where SciPy's QR gives 60972.08); the Givens QR solve must agree with SciPy's
     # make_lsq_spline to rounding error, on well-posed and badly conditioned knots alike.
-    from scipy.interpolate import make_lsq_spline
-
     from bench import fit_cases as fc
 
     t, y = fc.case("mcycle_d3_k12").load()

@@ -8,8 +8,10 @@ this run with their own states and results. What they share lives here once:
   (:func:`._search.search` with the subclass's kind), every record turned into a state, the
   best admissible state on all points and the best on a thinned copy kept, then the count's
   criterion value (:func:`._core.information`);
-* the choice: the best state of the complete count with the least criterion (or, stopped
-  early, the latest count's best); the stream's last state is that choice;
+* the choice: for a fixed count its best state (stopped on the counts below it, the best
+  state so far); for ``n_knots="auto"`` the best state of the first complete count whose
+  criterion is within :data:`AUTO_TOL` of the least (:func:`pick`; stopped early, the
+  latest count's best); the stream's last state is that choice;
 * the trace: one entry per state of ``iteration``, ``rss``, ``n_evaluations``, ``start``,
   ``best_rss``, ``n_knots``, ``n_points``, ``work`` and the list of ``free_knots``.
 """
@@ -51,8 +53,8 @@ class KnotState:
     n_evaluations : int
         Linear solves so far (each Jacobian column is one).
     start : int
-        Which start of the multi-start search this iterate belongs to; ``n_starts`` for the
-        final choice of the fit.
+        Which start of the multi-start search this iterate belongs to (0: the start knots,
+        then the seeds, then the random starts and hops).
     best_rss : float
         Best rss so far of this count of knots (on the same points).
     n_knots : int or tuple of int
@@ -99,6 +101,24 @@ def built(state: Any) -> Any:
         shape = state._build()
         object.__setattr__(state, "_shape", shape)
     return shape
+
+
+#: ``n_knots="auto"`` takes the smallest count whose criterion is within this of the least:
+#: for AIC and BIC ``N log(1 + AUTO_TOL)`` (what an rss ``AUTO_TOL`` larger adds), for GCV a
+#: factor ``1 + AUTO_TOL``
+AUTO_TOL = 0.02
+
+
+def pick(counts: list, criterion: str, n_obs: int) -> Any:
+    """The count ``n_knots="auto"`` takes among complete ``counts`` (each with ``.value``):
+    the first (fewest knots) whose criterion is within :data:`AUTO_TOL` of the least (so a
+    flat criterion past some count does not let a seed's noise pick a far larger one)."""
+    low = min(c.value for c in counts)
+    if criterion == "gcv":
+        limit = low * (1 + AUTO_TOL) if low > 0 else low
+    else:
+        limit = low + n_obs * np.log1p(AUTO_TOL)
+    return next(c for c in counts if c.value <= limit)
 
 
 class Count:
@@ -164,18 +184,16 @@ class KnotRun(Iterator[Any]):
         """``(AIC, BIC, GCV)`` of a fit with ``n_knots`` and this ``rss`` (all points)."""
         return C.information(self._data.m * self._data.dim, self._n_par(n_knots), rss)
 
-    def _fit_count(self, n_knots: Any, theta0: np.ndarray | None, seeds: tuple
-                   ) -> Iterator[Any]:
-        """The states of the search for one count of knots; then its criterion value."""
+    def _fit_count(self, n_knots: Any, theta0: np.ndarray | None, seeds: tuple,
+                   target: bool = True) -> Iterator[Any]:
+        """The states of the search for one count of knots; then its criterion value.
+
+        ``n_starts`` and ``max_evaluations`` apply to a ``target`` count; a count on the way
+        to a larger one (``target=False``) gets the default search."""
         s, data = self._s, self._data
         self._check_count(n_knots)
-        if s.n_starts is None:
-            ns = self._default_starts(n_knots)
-            if s.n_knots == "auto":  # each count gets a third of the default starts
-                ns = max(1, ns // 3)
-        else:
-            ns = s.n_starts
-        budget = s.max_evaluations if s.max_evaluations is not None else 10**9
+        ns = s.n_starts if target and s.n_starts is not None else self._default_starts(n_knots)
+        budget = s.max_evaluations if target and s.max_evaluations is not None else 10**9
         count = Count(n_knots)
         self._counts.append(count)
         # linear solves and work continue from the previous counts (the run's totals)
@@ -216,8 +234,16 @@ class KnotRun(Iterator[Any]):
     def _chosen(self) -> Any:
         """The best state of the count the criterion picks (among the complete counts)."""
         done = [c for c in self._counts if c.complete and c.best is not None]
+        if self._s.n_knots != "auto":
+            # a fixed count: its best; stopped before it (on the counts below it), the best
+            # state so far
+            mine = [c for c in self._counts if c.n_knots == self._s.n_knots]
+            if mine and (mine[0].best is not None or mine[0].best_coarse is not None):
+                return mine[0].best if mine[0].best is not None else mine[0].best_coarse
+            bests = [c.best for c in self._counts if c.best is not None]
+            return min(bests, key=lambda b: b.rss) if bests else None
         if done:
-            return min(done, key=lambda c: c.value).best
+            return pick(done, self._s.criterion, self._data.m * self._data.dim).best
         for c in reversed(self._counts):
             if c.best is not None or c.best_coarse is not None:
                 return c.best if c.best is not None else c.best_coarse

@@ -2,23 +2,29 @@
 
 Private; :mod:`knotlab.fitting.curve` turns the records into :class:`~.curve.FitState`.
 
-* ``strategy="multistart"``: LM in Jupp's log-gap variables from the start knots (``knots0``
-  or equidistant) and from random starts (Dirichlet gaps), each with a loose tolerance, then
-  the best :data:`N_REFINE` to convergence. Above :data:`SUBSAMPLE` points the search runs on
-  an evenly thinned copy (records with ``n_points < m``) and :data:`MAX_ITER_FINE` LM steps on
-  all points finish it (cost linear in the points).
+* ``strategy="multistart"``: first the fixed-knot fits (true residual) of the start knots
+  (``knots0`` or equidistant) and of the seeds, so the fit is never worse than those whatever
+  the budget. Then Levenberg-Marquardt in Jupp's log-gap variables on the B-spline's residual
+  (variable projection) from the start knots, the seeds, and ``n_starts - 1`` more starts:
+  random knots (Dirichlet gaps) for the first :data:`FIRST_RANDOM` and every other one,
+  *hops* in between (one of the :data:`N_HOP_TOP` best optima so far, its log gaps jittered
+  by ``N(0, HOP_SIGMA^2)`` or, a curve, one or two knots moved anywhere: basin hopping). A
+  scout runs with a loose tolerance and goes on to convergence if it ends within
+  :data:`REFINE_WITHIN` of the best cost so far. A NURBS scouts every other start on
+  Elsässer's linearised residual (exact on NURBS data), and every end is fitted on its knots
+  on the *true* residual (the better of Elsässer's solution and the B-spline, polished), then
+  refined on knots, control points and weights together (:data:`JOINT_ITER` steps): its
+  optima are ranked on the true residual. Every decision depends only on what came before
+  it and the budget (``max_evaluations``) only cuts the stream, so the records of a smaller
+  ``n_starts`` or budget are a prefix of a larger one's: more effort is never worse. Above
+  :data:`SUBSAMPLE` points the search runs on an evenly thinned copy (records with
+  ``n_points < m``) and :data:`MAX_ITER_FINE` LM steps on all points finish it (cost linear
+  in the points), then the true-residual finish of a NURBS.
 * ``strategy="equidistant"``: the paper's method, LM on the knots themselves from equidistant
-  knots, the order kept by the penalty alone.
-* The final choice: for a B-spline the search's rss is the true one, so only knots the search
-  did not visit on all points (seeds, the start knots after a thinned search) are fitted. A
-  NURBS is searched on Elsässer's solution, whose ranking of knot vectors can differ from the
-  true residual's; so the best :data:`N_CANDIDATES` ends, the start knots and the seeds are each
-  fitted with their knots fixed (Elsässer, then the polish), the best :data:`N_JOINT` get
-  :data:`JOINT_SCOUT` steps of LM on knots, control points and weights together, and the better
-  continues to convergence (above :data:`SUBSAMPLE` points only the best is refined).
+  knots, the order kept by the penalty alone (a NURBS on Elsässer's residual, then the
+  true-residual finish).
 
-The fit is the best record (:mod:`.curve`), so it is never worse than the fixed-knot fit on the
-start knots, which every search fits on all the data.
+The fit is the best record (:mod:`.curve`).
 
 The search is the same for curves and surfaces: a *kind* (:class:`CurveKind`, the default, or
 :class:`~._surface_core.SurfaceKind`) supplies the start knots, the knot problem, the
@@ -36,11 +42,11 @@ import numpy as np
 from . import _core as C
 
 FTOL_SCOUT = 1e-4  # relative cost decrease that ends a scouting start
-N_REFINE = 3  # best scouting starts refined to convergence
-MAX_ITER_SCOUT = 60
-N_CANDIDATES = 4  # best ends of the search compared on the true residual (NURBS)
-N_JOINT = 2  # best candidates refined jointly (knots, control points, weights) ...
-JOINT_SCOUT, JOINT_ITER = 8, 50  # ... for a few steps each, then the best to convergence
+MAX_ITER_SCOUT = 30
+REFINE_WITHIN = 0.05  # a scout within this fraction of the best optimum's cost is refined
+FIRST_RANDOM = 4  # the first starts after the start knots and seeds are random ...
+N_HOP_TOP, HOP_SIGMA = 3, 0.3  # ... then random and hops (from the best optima) alternate
+JOINT_ITER = 50  # LM steps on knots, control points and weights of a NURBS
 FTOL = 1e-6  # relative cost decrease that ends a converging run
 MAX_ITER = 100
 SUBSAMPLE = 10000  # above this many points the multi-start search runs on a thinned copy
@@ -54,7 +60,7 @@ class Record(NamedTuple):
     Attributes
     ----------
     start : int
-        The start it belongs to; ``n_starts`` for the final choice.
+        The start it belongs to (0: the start knots, then the seeds, random starts, hops).
     theta : ndarray, shape (n_knots,) or None
         Unit-interval interior knots (``None`` for a progress record).
     coef : ndarray or None
@@ -100,6 +106,10 @@ def random_start(rng: np.random.Generator, n_knots: int, eps: float) -> np.ndarr
 class CurveKind:
     """What the search needs of a curve fit: start knots, the knot problem, the fits."""
 
+    #: every end of a NURBS search is refined jointly (cheap for a curve); a kind without
+    #: this refines only an end whose fixed-knot fit beats every true fit so far
+    joint_every_end = True
+
     @staticmethod
     def equidistant(n_knots: int) -> np.ndarray:
         return np.arange(1, n_knots + 1) / (n_knots + 1)
@@ -107,6 +117,18 @@ class CurveKind:
     @staticmethod
     def random_start(rng: np.random.Generator, n_knots: int, eps: float) -> np.ndarray:
         return random_start(rng, n_knots, eps)
+
+    @staticmethod
+    def relocate(rng: np.random.Generator, theta: np.ndarray, eps: float) -> np.ndarray:
+        """A hop's move: one or two of the knots ``theta`` moved anywhere (gaps > ``2 eps``)."""
+        for _ in range(100):
+            th = theta.copy()
+            k = min(th.shape[0], int(rng.integers(1, 3)))
+            th[rng.choice(th.shape[0], size=k, replace=False)] = rng.uniform(0, 1, k)
+            th.sort()
+            if np.diff(np.concatenate([[0.0], th, [1.0]])).min() > 2 * eps:
+                return th
+        return theta
 
     @staticmethod
     def problem(data: C.Data, n_knots: int, degree: int, rational: bool, alpha: float,
@@ -127,16 +149,6 @@ class CurveKind:
 
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
     return a.shape == b.shape and bool(np.all(np.abs(a - b) <= 1e-6))
-
-
-def _distinct(thetas: list[np.ndarray], limit: int) -> list[np.ndarray]:
-    out: list[np.ndarray] = []
-    for th in thetas:
-        if len(out) >= limit:
-            break
-        if not any(_same(th, o) for o in out):
-            out.append(th)
-    return out
 
 
 class _Search:
@@ -170,9 +182,11 @@ class _Search:
         return Record(start, theta, coef, float(rss), int(self.cnt[0]), int(self.cnt[1]),
                       self.data.m)
 
-    def steps(self, steps: Iterator[C.Step | None], start: int, skip_first: bool = False
-              ) -> Generator[Record, None, C.Step | None]:
-        """Records of a run's steps; returns its last step (``None`` if it had none)."""
+    def steps(self, steps: Iterator[C.Step | None], start: int, skip_first: bool = False,
+              bspline: bool = False) -> Generator[Record, None, C.Step | None]:
+        """Records of a run's steps; returns its last step (``None`` if it had none).
+        ``bspline``: the run is a B-spline's in a NURBS search (its coefficients recorded as
+        homogeneous ones, unit weights)."""
         last = None
         for s in steps:
             if s is None:
@@ -183,7 +197,8 @@ class _Search:
                 continue
             last = s
             C.mark(self.cnt)
-            yield Record(start, s.theta, s.coef, s.rss, s.n_solves, s.work, self.data.m)
+            coef = C.homogeneous(s.coef, self.data.dim) if bspline else s.coef
+            yield Record(start, s.theta, coef, s.rss, s.n_solves, s.work, self.data.m)
         return last
 
     def chunks(self, gen: Generator[Any, None, Any], start: int) -> Generator[Record, None, Any]:
@@ -204,8 +219,12 @@ def search(data: C.Data, n_knots: int, degree: int, rational: bool, alpha: float
 
     ``n_starts`` starts (1 for ``"equidistant"``); at most ``max_evaluations`` linear solves
     in the knot search. ``seeds``: ``(theta, coef)`` pairs, knots with homogeneous NURBS
-    coefficients on them, candidates of the final choice. ``kind``: :class:`CurveKind` or
-    a surface's (module docstring).
+    coefficients on them (``coef`` ``None`` for a B-spline), fitted first and searched from
+    first. ``kind``: :class:`CurveKind` or a surface's (module docstring).
+
+    Every decision depends only on what came before it, and the budget only cuts the stream:
+    the records of a smaller ``n_starts`` or ``max_evaluations`` are a prefix of a larger
+    one's, so the best record can only improve with more effort.
     """
     cnt = C.counter() if cnt is None else cnt
     s = _Search(data, n_knots, degree, rational, alpha, eps, rng, strategy, n_starts,
@@ -215,99 +234,142 @@ def search(data: C.Data, n_knots: int, degree: int, rational: bool, alpha: float
         y, rss = yield from s.chunks(s.fixed(equi), 0)
         yield s.record(0, equi, y, rss)
         return
-    first = start_knots = equi if knots0 is None else knots0
-    mode = "raw" if strategy == "equidistant" else "jupp"
-    starts = 1 if strategy == "equidistant" else n_starts
-    coarse = strategy == "multistart" and data.m > SUBSAMPLE
-    if coarse:
-        # coarse to fine: the global search on an evenly thinned copy of the data, then LM on
-        # all the data from its best knots (cost linear in m with a small constant)
-        best_sub, best_rss = first, np.inf
-        for rec in search(data.subsample(SUBSAMPLE), n_knots, degree, rational, alpha, eps,
-                          rng, strategy, n_starts, max_evaluations, knots0, (), cnt, kind):
-            yield rec
-            if not rec.progress and rec.rss < best_rss:
-                best_sub, best_rss = rec.theta, rec.rss
-        first, starts = best_sub, 1
-    prob = kind.problem(data, n_knots, degree, rational, alpha, eps, mode, cnt)
-    ends: list[tuple[float, int, np.ndarray, np.ndarray]] = []
-    # phase 1: every start with a loose tolerance; phase 2: the best few to convergence
-    for i in range(starts):
+    start_knots = equi if knots0 is None else knots0
+    best = _Best()
+    if strategy == "multistart" and data.m > SUBSAMPLE:
+        yield from _coarse(s, start_knots, best)
+        return
+    if strategy == "equidistant":  # the paper: LM on the knots from the start knots
+        yield from _true_fit(s, 0, start_knots, None, best, joint=False)
+        prob = kind.problem(data, n_knots, degree, rational, alpha, eps, "raw", cnt)
+        end = yield from _local(s, prob, 0, prob.variables_of(start_knots), FTOL, MAX_ITER)
+        if end is not None and rational:
+            yield from _true_fit(s, 0, end[2], None, best)
+        return
+    # the knots are searched on the B-spline's residual (cheap, and the same ranking as a
+    # NURBS's true one far more often than Elsasser's linearised residual); a NURBS is then
+    # fitted on each end's knots on its true residual and refined jointly (knots, control
+    # points, weights): the optima are ranked on that true residual
+    probs = [kind.problem(data, n_knots, degree, False, alpha, eps, "jupp", cnt)]
+    if rational:  # Elsasser's linearised residual: exact on NURBS data, so searched too
+        probs.append(kind.problem(data, n_knots, degree, True, alpha, eps, "jupp", cnt))
+    firsts = [start_knots, *(th for th, _ in seeds)]
+    hints = [None, *(h for _, h in seeds)]
+    for i in range(len(firsts) + n_starts - 1):
+        k = i % len(probs)
+        prob = probs[k]
         if prob.n_solves >= max_evaluations:
             return
-        theta0 = first if i == 0 else kind.random_start(rng, n_knots, eps)
-        if coarse:  # the fine stage of coarse to fine: a few steps on all the data
-            ftol, iters = FTOL_FINE, MAX_ITER_FINE
-        elif starts == 1:
-            ftol, iters = FTOL, MAX_ITER
+        if i < len(firsts):  # the start knots and the seeds: fitted, then searched from
+            yield from _true_fit(s, i, firsts[i], hints[i], best, joint=False)
+            x0, ftol, iters = prob.variables_of(firsts[i]), FTOL, MAX_ITER
+            if i == 0 and knots0 is None:  # equidistant knots: a scout like a random start
+                ftol, iters = FTOL_SCOUT, MAX_ITER_SCOUT
         else:
+            x0 = _next_start(s, prob, best, i - len(firsts) + 1)
             ftol, iters = FTOL_SCOUT, MAX_ITER_SCOUT
-        run = prob.run(prob.variables_of(theta0), ftol=ftol, max_iter=iters,
-                       max_solves=max_evaluations)
-        last = yield from s.steps(run.steps(), i)
-        if last is not None:
-            ends.append((run.cost, i, run.state.x.copy(), last.theta))
-    if starts > 1:
-        ends.sort(key=lambda e: e[0])
-        for _, i, x0, _ in ends[:N_REFINE]:
+        end = yield from _local(s, prob, i, x0, ftol, iters)
+        if end is None or prob.n_solves >= max_evaluations:
+            return  # cut by the budget: nothing after it (a larger budget continues it)
+        if ftol == FTOL_SCOUT and end[0] <= (1 + REFINE_WITHIN) * best.cost[k]:
+            # a promising scout, to convergence (decided on what came before only)
+            refined = yield from _local(s, prob, i, end[1], FTOL, MAX_ITER, skip_first=True)
+            end = end if refined is None else refined
             if prob.n_solves >= max_evaluations:
-                break
-            run = prob.run(x0, ftol=FTOL, max_iter=MAX_ITER, max_solves=max_evaluations)
-            last = yield from s.steps(run.steps(), i, skip_first=True)
-            if last is not None:
-                ends.append((run.cost, i, run.state.x.copy(), last.theta))
-    # the final choice, on the true residual of the full data: the best few ends of the
-    # search, the start knots (``knots0`` or equidistant) and the caller's seeds
-    cands = _distinct([e[3] for e in sorted(ends, key=lambda e: e[0])], N_CANDIDATES)
-    extra = [*seeds, (start_knots, None)]
-    if not rational:
-        yield from _final_bspline(s, starts, cands, extra, [] if coarse else [start_knots])
-    else:
-        yield from _final_nurbs(s, starts, cands, extra, 1 if coarse else N_JOINT)
+                return
+        best.cost[k] = min(best.cost[k], end[0])
+        if not rational:
+            best.optimum(end[0], end[1], end[2])
+            continue
+        got = yield from _true_fit(s, i, end[2], None, best)
+        if got is not None:
+            best.optimum(got[0], prob.variables_of(got[1]), got[1])
 
 
-def _final_bspline(s: _Search, start: int, cands: list, extra: list, visited: list
-                   ) -> Iterator[Record]:
-    """Fit the knots the search did not visit on all the points (its rss is the true one)."""
-    done = list(visited)
-    for th, _ in extra:
-        if any(_same(th, c) for c in [*cands, *done]):
-            continue
-        done.append(th)
-        try:
-            y, rss = C.finish(s.fixed(th))
-        except ValueError:  # singular on these knots
-            continue
-        yield s.record(start, th, y, rss)
+class _Best:
+    """The search's running best: the optima hops start from ``(score, x, theta)`` (score:
+    the knot problem's cost for a B-spline, the true rss for a NURBS), the least cost of the
+    ends of each knot problem, and the least true rss of the fits (normalised units)."""
+
+    def __init__(self) -> None:
+        self.optima: list[tuple[float, np.ndarray, np.ndarray]] = []
+        self.cost = [np.inf, np.inf]  # per knot problem (B-spline, Elsasser's)
+        self.true = np.inf
+
+    def optimum(self, score: float, x: np.ndarray, theta: np.ndarray) -> None:
+        if not any(_same(theta, o[2]) for o in self.optima):
+            self.optima.append((score, x, theta))
+            self.optima.sort(key=lambda e: e[0])
+            del self.optima[N_HOP_TOP:]
 
 
-def _final_nurbs(s: _Search, start: int, cands: list, extra: list, n_joint: int
-                 ) -> Iterator[Record]:
-    """A NURBS: every candidate fitted with fixed knots, the best refined jointly."""
-    pool = []
-    for th, hint in [*((c, None) for c in cands), *extra]:
-        if hint is None and any(_same(th, q[0]) for q in pool):
-            continue
-        try:
-            y, rss = yield from s.chunks(s.fixed(th, hint), start)
-        except ValueError:  # singular on these knots
-            continue
-        pool.append((th, y, rss))
-    pool.sort(key=lambda e: e[2])
-    # the search used Elsässer's solution; finish on the true residual, knots, control points
-    # and weights together: a few steps from each of the best candidates, then the best of
-    # those to convergence
-    n_joint = min(n_joint, len(pool))
-    scouts = []
-    for i, (th, y, rss) in enumerate(pool):
-        if i >= n_joint:
-            yield s.record(start, th, y, rss)
-            continue
-        steps = s.joint_refine(th, y, JOINT_SCOUT if n_joint > 1 else JOINT_ITER)
-        last = yield from s.steps(steps, start)
-        if last is not None:
-            scouts.append(last)
-    if n_joint > 1 and scouts:
-        best = min(scouts, key=lambda r: r.rss)
-        steps = s.joint_refine(best.theta, best.coef, JOINT_ITER - JOINT_SCOUT)
-        yield from s.steps(steps, start, skip_first=True)
+def _local(s: _Search, prob: Any, start: int, x0: np.ndarray, ftol: float, iters: int,
+           skip_first: bool = False) -> Generator[Record, None, tuple | None]:
+    """One LM run of the knot problem from ``x0``: its records; returns ``(cost, x, theta)``
+    of its end (``None`` if it made no step)."""
+    run = prob.run(x0, ftol=ftol, max_iter=iters, max_solves=s.max_evaluations)
+    last = yield from s.steps(run.steps(), start, skip_first, s.rational and not prob.rational)
+    if last is None:
+        return None
+    return run.cost, run.state.x.copy(), last.theta
+
+
+def _next_start(s: _Search, prob: Any, best: _Best, j: int) -> np.ndarray:
+    """Variables of the ``j``-th start after the first ones: random knots (Dirichlet gaps) for
+    the first :data:`FIRST_RANDOM` and every odd one, otherwise a hop from one of the best
+    :data:`N_HOP_TOP` optima so far: Jupp's log gaps jittered by ``N(0, HOP_SIGMA^2)``, or
+    (a curve) one or two knots moved anywhere."""
+    rng = s.rng
+    if j <= FIRST_RANDOM or j % 2 or not best.optima:
+        return prob.variables_of(s.kind.random_start(rng, s.n_knots, s.eps))
+    _, x, theta = best.optima[int(rng.integers(len(best.optima)))]
+    relocate = getattr(s.kind, "relocate", None)
+    if relocate is None or rng.random() < 0.5:
+        return x + rng.normal(0.0, HOP_SIGMA, x.shape[0])
+    return prob.variables_of(relocate(rng, theta, s.eps))
+
+
+def _true_fit(s: _Search, start: int, theta: np.ndarray, hint: np.ndarray | None, best: _Best,
+              joint: bool = True) -> Generator[Record, None, tuple | None]:
+    """The fixed-knot fit on ``theta`` on the true residual (a NURBS: Elsässer's solve, then
+    the polish; ``hint`` polished too) and, a NURBS with ``joint``, LM on knots, control points
+    and weights together from it (for a kind without ``joint_every_end`` only if the fit beats
+    every true fit so far). Returns ``(rss, theta)`` of the end (``None`` if singular)."""
+    try:
+        if s.rational and best.true == np.inf:
+            # the search's first record comes at once: the B-spline on these knots (a NURBS
+            # with unit weights), before the polish (long on many points)
+            yb, rb = C.finish(s.kind.fixed(s.data, s.n_knots, theta, s.degree, False, s.cnt))
+            best.true = rb
+            yield s.record(start, theta, C.homogeneous(yb, s.data.dim), rb)
+        y, rss = yield from s.chunks(s.fixed(theta, hint), start)
+    except ValueError:  # singular on these knots
+        return None
+    yield s.record(start, theta, y, rss)
+    if joint and s.rational and (getattr(s.kind, "joint_every_end", False) or rss < best.true):
+        last = yield from s.steps(s.joint_refine(theta, y, JOINT_ITER), start,
+                                  skip_first=True)
+        if last is not None and last.rss < rss:
+            rss, theta = last.rss, last.theta
+    best.true = min(best.true, rss)
+    return rss, theta
+
+
+def _coarse(s: _Search, start_knots: np.ndarray, best: _Best) -> Iterator[Record]:
+    """Coarse to fine, above :data:`SUBSAMPLE` points: the global search on an evenly thinned
+    copy of the data, then :data:`MAX_ITER_FINE` LM steps on all the data from its best knots
+    (cost linear in ``m`` with a small constant) and, a NURBS, the true-residual finish."""
+    data, first, best_rss = s.data, start_knots, np.inf
+    for rec in search(data.subsample(SUBSAMPLE), s.n_knots, s.degree, s.rational, s.alpha,
+                      s.eps, s.rng, s.strategy, s.n_starts, s.max_evaluations, start_knots, (),
+                      s.cnt, s.kind):
+        yield rec
+        if not rec.progress and rec.rss < best_rss:
+            first, best_rss = rec.theta, rec.rss
+    yield from _true_fit(s, 0, start_knots, None, best, joint=False)
+    if s.cnt[0] >= s.max_evaluations:
+        return
+    prob = s.kind.problem(data, s.n_knots, s.degree, False, s.alpha, s.eps, "jupp", s.cnt)
+    end = yield from _local(s, prob, 0, prob.variables_of(first), FTOL_FINE, MAX_ITER_FINE)
+    if end is not None and s.rational and s.cnt[0] < s.max_evaluations:
+        yield from _true_fit(s, 0, end[2], None, best)

@@ -22,10 +22,18 @@ knots*), completed:
   the search (on all the data, knots strictly increasing), so it is never worse than
   :func:`fixed_knot_fit` on its start knots (tested), and data sampled from a NURBS with as
   many knots are reproduced to rounding error.
-* ``n_knots="auto"`` scans the number of interior knots and keeps the count with the least
-  BIC (or AIC, GCV). From the second count on, the first start is the previous count's fit with
-  one knot inserted (mid-span where the residual is largest; for a NURBS its coefficients, the
-  same curve, are a candidate too), so the rss never increases with the count.
+* **Coarse to fine over the count** (``strategy="multistart"``, up to 10 000 points): a fit
+  with ``n`` knots fits every count ``0, 1, ..., n`` in turn; from the second count on, the
+  first starts are the previous count's fit with one knot inserted (mid-span where the residual
+  is largest; for a NURBS its coefficients, the same curve, are polished too). Every count
+  below ``n`` gets the default search, so it is exactly the default fit with that many knots,
+  and the rss of the default call never increases with the count (by construction: the
+  inserted knot leaves the curve unchanged).
+* ``n_knots="auto"`` is the same scan, every count with the default search (or ``n_starts``),
+  and keeps the smallest count whose criterion (BIC, AIC or GCV) is within
+  :data:`._run.AUTO_TOL` of the least (for AIC/BIC ``N log(1.02)``, what a 2 % larger rss
+  adds; for GCV a factor 1.02), so a criterion that is flat past some count does not let a
+  seed's noise pick a far larger one.
 
 :func:`fit_states` returns the run as a :class:`FitRun`: an iterator of :class:`FitState` whose
 ``result()`` builds the :class:`FitResult` from the states consumed so far; :func:`fit` is that
@@ -363,20 +371,30 @@ class FitRun(R.KnotRun):
     # -- the stream -----------------------------------------------------------------------
     def _stream_counts(self) -> Iterator[FitState]:
         s, data = self._s, self._data
-        if s.n_knots != "auto":
+        chain = s.strategy == "multistart" and data.m <= S.SUBSAMPLE
+        if s.n_knots != "auto" and not chain:
             yield from self._fit_count(s.n_knots, self._knots0, ())
             return
-        top = np.unique(data.u).shape[0] - s.degree - 1
-        if top < 0:
-            _check_count(data, 0, s.degree)
-        kmax = min(30, max(top - 1, 0)) if s.max_knots is None else min(s.max_knots, top)
+        if s.n_knots != "auto":
+            # coarse to fine: every count 0 .. n_knots, each seeded with the previous one's
+            # fit plus one inserted knot (the default search at every count below n_knots,
+            # so that part is exactly the default fit with fewer knots: rss(n + 1) <= rss(n))
+            kmax = s.n_knots
+        else:
+            top = np.unique(data.u).shape[0] - s.degree - 1
+            if top < 0:
+                _check_count(data, 0, s.degree)
+            kmax = min(30, max(top - 1, 0)) if s.max_knots is None else min(s.max_knots, top)
         since, best_value = 0, None
         for n in range(kmax + 1):
             seed = None
             if self._counts and self._counts[-1].best is not None:
                 seed = _insert_seed(data, self._counts[-1].best, s.eps, s.rational)
-            yield from self._fit_count(n, None if seed is None else seed[0],
-                                       () if seed is None or seed[1] is None else (seed,))
+            target = s.n_knots == "auto" or n == s.n_knots
+            theta0 = self._knots0 if n == s.n_knots else None
+            yield from self._fit_count(n, theta0, () if seed is None else (seed,), target)
+            if s.n_knots != "auto":
+                continue
             value = self._counts[-1].value
             if best_value is not None and value < best_value:
                 best_value, since = value, 0
@@ -426,9 +444,10 @@ def fit_states(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
     """The free-knot fit as a run of :class:`FitState` (:func:`fit` is this run exhausted).
 
     Same arguments as :func:`fit`, checked here, before the first state. The states: every
-    accepted Levenberg-Marquardt iterate of every start (for ``n_knots="auto"`` of every count
-    scanned, ``FitState.n_knots`` telling which), the fixed-knot fits and joint refinement of
-    the final choice (``start == n_starts``), and a progress state (the last iterate again,
+    accepted Levenberg-Marquardt iterate of every start and every fixed-knot fit and joint
+    refinement of its end (of every count fitted on the way, ``FitState.n_knots`` telling
+    which: the counts ``0 .. n_knots`` of the coarse-to-fine scan, or those ``"auto"``
+    scanned), and a progress state (the last iterate again,
     with the evaluations so far) after any chunk of about :data:`~._core.CHUNK_WORK` work
     units without a new iterate, so a state comes about every 0.05 s of CPU at the latest.
     Above 10 000 points the search first runs on a thinned copy of the data
@@ -466,9 +485,8 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
         The data ``M_i``; their squared distances to their mean must add up to at most
         ``1e300`` (so every residual sum of squares is a finite float).
     n_knots : int or "auto"
-        Number of free interior knots; ``"auto"`` tries ``0 .. max_knots`` (each with a third
-        of the default starts unless ``n_starts`` is given) and keeps the count with the least
-        ``criterion``.
+        Number of free interior knots; ``"auto"`` tries ``0 .. max_knots`` and keeps the
+        smallest count whose ``criterion`` is within :data:`._run.AUTO_TOL` of the least.
     degree : int, optional
         Polynomial degree (default 3, cubic).
     rational : bool, optional
@@ -479,19 +497,37 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
         Minimum gap between neighbouring knots (and to the ends) as a fraction of the domain
         (eq. 18), in ``[0, 0.5)``, default ``1e-3``.
     rng : numpy.random.Generator, int or None
-        Random starts of the multi-start search.
+        Random starts and hops of the multi-start search.
     strategy : {"multistart", "equidistant"}
-        ``"multistart"``: LM in Jupp's log-gap variables from the equidistant knots, then from
-        random knots (Dirichlet gaps), keeping the best. ``"equidistant"``: the paper's method,
-        LM on the knots from equidistant knots.
+        ``"multistart"`` (default): per count of knots (0 up to ``n_knots``, see the module
+        docstring), Levenberg-Marquardt in Jupp's log-gap variables on the B-spline's
+        residual (variable projection) from, in this order, the equidistant knots (or
+        ``knots0``), the previous count's fit plus one knot, random knots (Dirichlet gaps;
+        the first 4, then every other start) and hops (one of the 3 best optima so far with
+        its log gaps jittered, or one or two knots moved anywhere); each scout runs with a
+        loose tolerance and goes on to convergence if it comes within 5 % of the best cost
+        so far. A NURBS also scouts every other start on Elsässer's linearised residual,
+        and every end is fitted on its knots on the *true* residual (Elsässer's solve or the
+        B-spline, polished), then refined on knots, control points and weights together
+        (50 LM steps); the optima are ranked, and the fit chosen, on that true residual.
+        Every decision depends only on what came before it, so a larger ``n_starts`` or
+        ``max_evaluations`` only appends to the search: the fit never gets worse with more
+        effort (same ``rng``). ``"equidistant"``: the paper's method, LM on the knots from
+        equidistant knots (one count, no scan).
     n_starts : int, optional
-        Starts of the multi-start search; default ``8000 / (m n_knots q^2)`` clipped to
-        ``[1, 30]``, ``q`` = unknowns per control point (``dim``, or ``dim + 1`` for a NURBS),
-        ``m`` at most 10 000 (the thinned copy): 30 for titanium, 2 for the W-form NURBS, 1 for
-        large data sets.
+        Starts of the search at the count ``n_knots``: the start knots and ``n_starts - 1``
+        random starts and hops (the previous count's seed comes on top; the counts below
+        ``n_knots`` always get the default). Default ``WORK / (m n_knots q^2 25)`` clipped
+        to ``[1, 30]``, ``WORK = 2e5``, ``q`` =
+        unknowns per control point (``dim``, or ``dim + 1`` for a NURBS), ``m`` at most
+        10 000: about the same work at every count, so the default call costs about
+        ``n_knots + 1`` times one count's search. On this project's 2-core machine that is
+        0.02-0.7 s of CPU per fit on the benchmark set of ``bench/fit_cases`` (49-256 points,
+        up to 20 knots; ``bench/bench_fit.py --cases``).
     max_evaluations : int, optional
-        Budget of linear solves of the knot search (each Jacobian column is one; per count
-        for ``n_knots="auto"``); default unlimited.
+        Budget of linear solves of the search at the count ``n_knots`` (each Jacobian column
+        is one; per count for ``n_knots="auto"``); default unlimited. The search stops where
+        the budget ends (what it found so far is kept).
     knots0 : array_like, shape (n_knots,), optional
         First start instead of the equidistant knots. The fit is never worse than
         :func:`fixed_knot_fit` on the first start.

@@ -450,8 +450,8 @@ def fit_surface_states(u: Any, v: Any, z: Any, *, n_knots: Any, degree: Any = 3,
 
     Same arguments as :func:`fit_surface`, all checked here, before the first state. The
     states: every accepted Levenberg-Marquardt iterate of every start (of every pair tried, for
-    ``n_knots="auto"``), the fixed-knot fits and joint refinement of the final choice
-    (``start == n_starts``), and a progress state (the last iterate again, with the work so
+    ``n_knots="auto"``), the fixed-knot fits and joint refinements of the search's ends
+    (:mod:`._search`), and a progress state (the last iterate again, with the work so
     far) after a chunk of about :data:`~._core.CHUNK_WORK` work units without a new iterate.
     The last state is the fit.
 

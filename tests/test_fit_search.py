@@ -1,0 +1,95 @@
+"""The global free-knot search (issue 13): more effort is never worse, rss(n + 1) <= rss(n) for
+the default call, ``n_knots="auto"`` picks one count whatever the seed, NURBS on the true
+residual."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+import knotlab as kl
+from knotlab.fitting import _run as R
+
+X, Y = kl.data.titanium()
+
+
+def _true_rss(res, t, y):
+    pts = y[:, None] if y.ndim == 1 else y
+    return float(np.sum((res.curve.evaluate(t) - pts) ** 2))
+
+
+def _search_states(res, n_knots):
+    """rss of the states of the count ``n_knots``, without the closing copy of the fit."""
+    sel = np.flatnonzero(res.trace["n_knots"] == n_knots)
+    return res.trace["rss"][sel[:-1]]
+
+
+# titanium cases where the starts beyond the first ones find a better fit
+EFFORT = [(False, 8, 4), (True, 4, 3)]
+
+
+@pytest.mark.parametrize(("rational", "n_knots", "degree"), EFFORT)
+def test_more_starts_never_worse_and_the_smaller_search_is_a_prefix(rational, n_knots, degree):
+    kw = dict(n_knots=n_knots, degree=degree, rational=rational, rng=7)
+    runs = [kl.fit(X, Y, n_starts=n, **kw) for n in (1, 3, 10, 30)]
+    rss = [r.rss for r in runs]
+    assert all(b <= a for a, b in itertools.pairwise(rss)), rss
+    assert rss[-1] < rss[0]  # the starts do something
+    for small, big in itertools.pairwise(runs):
+        a, b = _search_states(small, n_knots), _search_states(big, n_knots)
+        assert a.size < b.size
+        np.testing.assert_array_equal(a, b[: a.size])
+
+
+@pytest.mark.parametrize(("rational", "n_knots", "degree"), EFFORT)
+def test_more_evaluations_never_worse(rational, n_knots, degree):
+    kw = dict(n_knots=n_knots, degree=degree, rational=rational, rng=7, n_starts=30)
+    runs = [kl.fit(X, Y, max_evaluations=n, **kw) for n in (20, 200, 2000, 20000, 200000)]
+    rss = [r.rss for r in runs]
+    assert all(b <= a for a, b in itertools.pairwise(rss)), rss
+    assert rss[-1] < rss[0]
+    for small, big in itertools.pairwise(runs):
+        a, b = _search_states(small, n_knots), _search_states(big, n_knots)
+        np.testing.assert_array_equal(a, b[: a.size])
+
+
+@pytest.mark.parametrize("rational", [False, True])
+def test_rss_never_increases_with_the_count(rational):
+    top = 9 if not rational else 7
+    res = [kl.fit(X, Y, n_knots=n, degree=3, rational=rational, rng=1) for n in range(top)]
+    rss = [r.rss for r in res]
+    assert all(b <= a * (1 + 1e-12) for a, b in itertools.pairwise(rss)), rss
+    # the count n fit is the same computation inside the count n + 1 fit
+    big = res[-1]
+    crit_free = [float(big.trace["best_rss"][big.trace["n_knots"] == n][-1])
+                 for n in range(top - 1)]
+    np.testing.assert_allclose(crit_free, rss[:-1], rtol=1e-12)
+
+
+def test_auto_picks_the_same_count_for_every_seed():
+    counts = {kl.fit(X, Y, n_knots="auto", rational=False, rng=s, max_knots=12).n_knots
+              for s in range(5)}
+    assert len(counts) == 1, counts
+
+
+def test_auto_takes_the_smallest_count_within_the_tolerance():
+    res = kl.fit(X, Y, n_knots="auto", rational=False, rng=0, max_knots=10)
+    crit = res.criterion
+    n_obs = X.size
+    low = crit["bic"].min()
+    within = crit["n_knots"][crit["bic"] <= low + n_obs * np.log1p(R.AUTO_TOL)]
+    assert res.n_knots == within.min()
+    assert res.rss == pytest.approx(crit["rss"][list(crit["n_knots"]).index(res.n_knots)])
+
+
+def test_nurbs_titanium_5_knots_on_the_true_residual():
+    # issue 13: the default NURBS fit with 5 knots reaches <= 1.05 x 0.0011036 (median of 5
+    # seeds); its rss is the true residual of its curve, and more starts never make it worse
+    res = [kl.fit(X, Y, n_knots=5, rng=s) for s in range(5)]
+    for r in res:
+        assert r.rss == pytest.approx(_true_rss(r, X, Y), rel=1e-9)
+    assert np.median([r.rss for r in res]) <= 1.05 * 0.0011036
+    more = kl.fit(X, Y, n_knots=5, rng=0, n_starts=40)
+    assert more.rss <= res[0].rss
