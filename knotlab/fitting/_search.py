@@ -106,9 +106,10 @@ def random_start(rng: np.random.Generator, n_knots: int, eps: float) -> np.ndarr
 class CurveKind:
     """What the search needs of a curve fit: start knots, the knot problem, the fits."""
 
-    #: every end of a NURBS search is refined jointly (cheap for a curve); a kind without
-    #: this refines only an end whose fixed-knot fit beats every true fit so far
-    joint_every_end = True
+    #: every end of a NURBS search is fitted on the true residual and refined jointly (cheap
+    #: for a curve); a kind without this fits only an end that beats the best knot-problem
+    #: cost so far, and refines it jointly only if its fit beats every true fit so far
+    every_end = True
 
     @staticmethod
     def equidistant(n_knots: int) -> np.ndarray:
@@ -253,6 +254,7 @@ def search(data: C.Data, n_knots: int, degree: int, rational: bool, alpha: float
     probs = [kind.problem(data, n_knots, degree, False, alpha, eps, "jupp", cnt)]
     if rational:  # Elsasser's linearised residual: exact on NURBS data, so searched too
         probs.append(kind.problem(data, n_knots, degree, True, alpha, eps, "jupp", cnt))
+    every = getattr(kind, "every_end", False)
     firsts = [start_knots, *(th for th, _ in seeds)]
     hints = [None, *(h for _, h in seeds)]
     for i in range(len(firsts) + n_starts - 1):
@@ -277,9 +279,12 @@ def search(data: C.Data, n_knots: int, degree: int, rational: bool, alpha: float
             end = end if refined is None else refined
             if prob.n_solves >= max_evaluations:
                 return
+        improved = end[0] < best.cost[k]
         best.cost[k] = min(best.cost[k], end[0])
         if not rational:
             best.optimum(end[0], end[1], end[2])
+            continue
+        if not (every or improved):  # a kind whose true fits cost much: the best ends only
             continue
         got = yield from _true_fit(s, i, end[2], None, best)
         if got is not None:
@@ -333,8 +338,8 @@ def _true_fit(s: _Search, start: int, theta: np.ndarray, hint: np.ndarray | None
               joint: bool = True) -> Generator[Record, None, tuple | None]:
     """The fixed-knot fit on ``theta`` on the true residual (a NURBS: Elsässer's solve, then
     the polish; ``hint`` polished too) and, a NURBS with ``joint``, LM on knots, control points
-    and weights together from it (for a kind without ``joint_every_end`` only if the fit beats
-    every true fit so far). Returns ``(rss, theta)`` of the end (``None`` if singular)."""
+    and weights together from it (for a kind without ``every_end`` only if the fit beats every
+    true fit so far). Returns ``(rss, theta)`` of the end (``None`` if singular)."""
     try:
         if s.rational and best.true == np.inf:
             # the search's first record comes at once: the B-spline on these knots (a NURBS
@@ -346,7 +351,7 @@ def _true_fit(s: _Search, start: int, theta: np.ndarray, hint: np.ndarray | None
     except ValueError:  # singular on these knots
         return None
     yield s.record(start, theta, y, rss)
-    if joint and s.rational and (getattr(s.kind, "joint_every_end", False) or rss < best.true):
+    if joint and s.rational and (getattr(s.kind, "every_end", False) or rss < best.true):
         last = yield from s.steps(s.joint_refine(theta, y, JOINT_ITER), start,
                                   skip_first=True)
         if last is not None and last.rss < rss:
