@@ -45,7 +45,7 @@ from . import _lm as L
 
 _RIDGE = 1e-13
 #: smallest pivot (times the largest diagonal entry) of band_chol's ridge-free attempt
-_PIVOT = 1e-15
+_PIVOT = 1e-12
 _OPTS = {"cache": True, "nogil": True, "error_model": "numpy"}
 _INLINE = {**_OPTS, "inline": "always"}
 
@@ -373,7 +373,7 @@ def lsq_qr(spans, vals, degree, y_data, y, res, rb, cb, h, yi):
     for j in range(n):
         big = max(big, abs(rb[j, 0]))
     for j in range(n - 1, -1, -1):
-        if not abs(rb[j, 0]) > 1e-13 * big:  # also catches NaN
+        if not abs(rb[j, 0]) > 1e-10 * big:  # also catches NaN
             return False
         for c in range(dim):
             acc = cb[j, c]

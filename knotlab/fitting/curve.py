@@ -68,6 +68,8 @@ STRATEGIES = ("multistart", "equidistant")
 CRITERIA = ("bic", "aic", "gcv")
 #: the largest ``alpha``: above it the penalised cost ``n (alpha Tail)^2`` can overflow
 ALPHA_MAX = 1e100
+#: the largest coefficient (normalised units: the points have unit RMS) of an admissible fit
+COEF_MAX = 1e6
 #: ``n_knots="auto"`` stops once the criterion has not improved for this many counts
 AUTO_PATIENCE = 4
 
@@ -413,7 +415,11 @@ class FitRun(R.KnotRun):
                         build)
 
     def _admissible(self, state: FitState, rec: S.Record, count: R.Count) -> bool:
+        # knots strictly increasing inside the domain, and coefficients within COEF_MAX of
+        # the data's scale (larger ones cancel: their residual is not the curve's to rounding)
         fk, data = state.free_knots, self._data
+        if not np.max(np.abs(rec.coef), initial=0.0) <= COEF_MAX:
+            return False
         return fk.size == 0 or (bool(np.all(fk[1:] > fk[:-1])) and fk[0] > data.a
                                 and fk[-1] < data.a + data.width)
 
