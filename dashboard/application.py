@@ -22,6 +22,7 @@ from typing import Any, ClassVar
 
 import panel as pn
 import param
+from bokeh.protocol.exceptions import ProtocolError
 
 from .compare_view import CompareView
 from .fairing_view import FairingView
@@ -103,6 +104,9 @@ class KnotlabApp(pn.viewable.Viewer):
         self.compare = CompareView()
         self.sweep = SweepView()
         self._views = [self.fairing, self.fit, self.compare, self.sweep]
+        self.models = {"fairing": self.fairing.model, "fit": self.fit.model,
+                       "compare": self.compare.model, "sweep": self.sweep.model}
+        self._stops_logged: dict[str, float] = {}
         self.tabs = pn.Tabs(("Fairing", self.fairing), ("Free-knot fit", self.fit),
                             ("Compare samplers", self.compare), ("Sweep explorer", self.sweep),
                             dynamic=True,
@@ -114,35 +118,81 @@ class KnotlabApp(pn.viewable.Viewer):
             color="success", sizing_mode="stretch_width", css_classes=["report-download"],
             description="One self-contained HTML file of the current runs (works offline).")
         self._callback: Any = None
+        self._doc: Any = None
+        self._was_connected = False
 
     # -- session --------------------------------------------------------------------------
     def start(self) -> KnotlabApp:
         """Attach the periodic callback and the cleanup to the current session."""
+        self._doc = pn.state.curdoc
         self._callback = pn.state.add_periodic_callback(self.tick, period=TICK_MS)
         pn.state.on_session_destroyed(self._destroyed)
         return self
 
     def tick(self) -> None:
-        """Drain every tab's new states into its plots (the periodic callback)."""
+        """Drain every tab's new states into its plots (the periodic callback).
+
+        Also watches the page: once it has connected and then lost its last websocket (the
+        tab was closed), every running run is paused at once, rather than when Bokeh
+        discards the session (:data:`dashboard.serve.SESSION_LIFETIME_MS` later).
+        """
         t = time.perf_counter()
+        connections = page_connections(self._doc)
+        if connections:
+            self._was_connected = True
+        elif connections == 0 and self._was_connected:
+            self._was_connected = False
+            paused = self.pause_all()
+            LOG.info("knotlab session %s: its page disconnected; paused %d running run(s)",
+                     _session_id(self._doc), paused)
         for view in self._views:
             view.tick()
+        self._log_stops()
         if TICK_LOG:  # KNOTLAB_TICK_LOG=file: one line "unix time, seconds" per tick
             with open(TICK_LOG, "a") as fh:
                 fh.write(f"{time.time():.3f} {time.perf_counter() - t:.4f}\n")
 
+    def _log_stops(self) -> None:
+        """One server-log line per Stop, once the run is idle and drained: how long the state
+        in flight took, how many states came after Stop, and the last one as the page names it."""
+        for tab, model in self.models.items():
+            latency = model.stop_latency
+            if (latency is None or not model.drained
+                    or self._stops_logged.get(tab) == model.stop_requested_at):
+                continue
+            self._stops_logged[tab] = model.stop_requested_at
+            LOG.info("knotlab %s: the run stopped %.3f s after Stop (%d state(s) after it, "
+                     "%d in all; the last: %s)", tab, latency, model.states_after_stop,
+                     model.states_produced, model.state_label() or "-")
+
+    def pause_all(self) -> int:
+        """Stop every running run (a fairing or fit can be resumed); returns how many ran."""
+        running = [m for m in self.models.values() if m.running]
+        for model in running:
+            model.stop()
+        return len(running)
+
     def close(self) -> None:
-        for view in (self.fairing, self.fit):
-            view.model.dispose()
+        """End every run of every tab (their threads exit after the state in flight)."""
+        for model in self.models.values():
+            model.dispose()
         if self._callback is not None:
             self._callback.stop()
             self._callback = None
 
     def _destroyed(self, session_context: Any) -> None:
-        running = [v.model for v in (self.fairing, self.fit) if v.model.running]
+        running = [m for m in self.models.values() if m.running]
         self.close()
-        LOG.info("knotlab session %s closed; stopped %d running run(s)",
-                 getattr(session_context, "id", "?"), len(running))
+        session = getattr(session_context, "id", "?")
+        LOG.info("knotlab session %s closed; stopped %d running run(s)", session, len(running))
+        threading.Thread(target=self._log_threads_ended, args=(session,), daemon=True,
+                         name="knotlab-session-end").start()
+
+    def _log_threads_ended(self, session: str, timeout: float = 60.0) -> None:
+        ended = all(model.join(timeout) for model in self.models.values())
+        LOG.info("knotlab session %s: %s", session,
+                 "every worker thread has exited" if ended
+                 else f"a worker thread is still alive after {timeout:.0f} s")
 
     def _tab_changed(self, event: Any) -> None:
         self.sidebar.objects = [self._views[event.new].controls]
@@ -185,6 +235,26 @@ class KnotlabApp(pn.viewable.Viewer):
             design=Fast,
             font="system-ui, 'DejaVu Sans', sans-serif",
         )
+
+
+def page_connections(doc: Any) -> int | None:
+    """Open websocket connections of ``doc``'s server session (None outside a server).
+
+    Read through Bokeh's server contexts (``ApplicationContext.get_session``), which Panel
+    gives no hook for.
+    """
+    ctx = getattr(doc, "session_context", None)
+    app_ctx = getattr(getattr(ctx, "server_context", None), "application_context", None)
+    if app_ctx is None:
+        return None
+    try:
+        return int(app_ctx.get_session(ctx.id).connection_count)
+    except ProtocolError:  # not registered yet (the session is being created) or gone
+        return None
+
+
+def _session_id(doc: Any) -> str:
+    return str(getattr(getattr(doc, "session_context", None), "id", "?"))
 
 
 def write_report(state: dict[str, Any]) -> str:

@@ -11,8 +11,11 @@ import panel as pn
 import param
 
 from . import plots
-from .models import CompareModel
-from .views import PLOT_OPTS, ModelView, message_pane, show_message, status_badge
+from .experiments import CompareModel
+from .views import (
+    PLOT_OPTS,
+    ModelView,
+)
 
 __all__ = ["CompareView"]
 
@@ -27,6 +30,7 @@ tr:nth-child(even) td { background: #f4f6f9; }
 
 class CompareView(ModelView):
     model = param.ClassSelector(class_=CompareModel)
+    RUN_LABEL = "▶ Compare"
 
     def __init__(self, **params: Any) -> None:
         super().__init__(**params)
@@ -38,11 +42,6 @@ class CompareView(ModelView):
             sizing_mode="stretch_width")
         self.w_seeds = pn.widgets.IntSlider.from_param(m.param.n_seeds, name="Seeds per sampler",
                                                        sizing_mode="stretch_width")
-        self.b_run = pn.widgets.Button(label="▶ Compare", color="primary", width=140,
-                                       css_classes=["compare-button"])
-        self.b_run.on_click(lambda e: m.start())
-        self.message = message_pane()
-        self.status = pn.pane.HTML(status_badge(m.status), margin=(12, 10))
         self.intro = pn.pane.Markdown(
             "Both samplers anneal the same problem with the same budget of energy "
             "evaluations; the x axis is that budget, so the curves compare the cost of "
@@ -51,13 +50,15 @@ class CompareView(ModelView):
                                       min_height=430, linked_axes=False)
         self.table = pn.pane.DataFrame(None, index=False, sizing_mode="stretch_width",
                                        css_classes=["compare-table"], stylesheets=[TABLE_CSS])
-        m.param.watch(self._status_changed, ["status", "message"])
+        m.param.watch(self._redraw, "resets")
+        self._status_changed()
 
     @property
     def controls(self) -> pn.Column:
         return pn.Column(
             pn.pane.Markdown("### Metropolis against emcee", margin=(0, 10)),
-            self.w_problem, self.w_budget, self.w_seeds, self.b_run,
+            self.w_problem, self.w_budget, self.w_seeds,
+            pn.Row(self.b_run, self.b_stop, self.b_reset),
             sizing_mode="stretch_width",
         )
 
@@ -87,20 +88,17 @@ class CompareView(ModelView):
             **PLOT_OPTS)
 
     def tick(self) -> bool:
-        m = self.model
-        if not m.poll():
+        if not self.model.drain():
             return False
-        with pn.io.hold():
-            self.plot.object = self._traces_plot()
-            if m.table is not None:
-                self.table.object = _display_table(m.table)
+        self._redraw()
         return True
 
-    def _status_changed(self, *events: Any) -> None:
+    def _redraw(self, *events: Any) -> None:
         m = self.model
-        self.status.object = status_badge(m.status)
-        self.b_run.disabled = m.status == "running"
-        show_message(self.message, m.message, "danger")
+        with pn.io.hold():
+            self.plot.object = self._traces_plot()
+            self.table.object = None if m.table is None else _display_table(m.table)
+
 
 
 def _iter_traces(traces: Any):

@@ -1,8 +1,8 @@
 """Drawing: knotlab objects in, arrays and HoloViews elements out (no optimisation numerics).
 
 The frames (``curve_frame``, ``patch_frame``, ``fit_frame``) sample a shape with the knotlab
-API (``evaluate``) into plain arrays; :mod:`dashboard.live` draws the fairing frames with
-Bokeh, and the ``*_plot`` functions here are the fit tab's DynamicMap callbacks. The style
+API (``evaluate``) into plain arrays; :mod:`dashboard.live` draws them with Bokeh;
+``quantile_elements`` are the Compare tab's HoloViews elements. The style
 follows the fairing paper's Figures 4 and 6: control points as big black triangles, the
 images of the knots (segment borders) as small squares, the original curve grey and the
 current one black, earlier states fading.
@@ -16,20 +16,17 @@ import holoviews as hv
 import numpy as np
 
 import knotlab as kl
+from knotlab.report.figures import project as report_project
 
 hv.extension("bokeh", logo=False)
 
 __all__ = [
     "curve_frame",
     "curve_xy",
-    "empty_trace",
     "fit_frame",
-    "fit_plot",
     "patch_frame",
     "project",
     "quantile_elements",
-    "residual_plot",
-    "weights_plot",
 ]
 
 INK = "#111111"
@@ -38,21 +35,22 @@ ACCENT = "#1f5fa8"
 WARM = "#c2410c"
 FONT = {"title": 15, "labels": 14, "xticks": 12, "yticks": 12, "legend": 12}
 N_SAMPLES = 240
+MAX_SAMPLES = 4000  # samples of a curve with very many segments
+MAX_MARKERS = 2000  # markers (data, control points, borders) drawn; more: every k-th
 
-_COS, _SIN = np.cos(np.radians(30.0)), np.sin(np.radians(30.0))
+
+def thin(n: int, limit: int = MAX_MARKERS) -> slice:
+    """Every k-th of ``n`` items, so that at most ``limit`` are drawn (a 100 000-row upload
+    must not cost the browser 100 000 markers at every update)."""
+    return slice(None, None, max(1, -(-n // limit)))
 
 
 def project(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Screen coordinates of points ``(m, dim)``: the plane as is, space in oblique view."""
+    """Screen ``(x, y)`` of points ``(m, dim)`` or ``(m,)``: the report's projection
+    (:func:`knotlab.report.figures.project`, one for the app and its report), as two arrays."""
     p = np.asarray(points, dtype=float)
-    if p.ndim == 1:
-        p = p[:, None]
-    if p.shape[1] == 1:
-        return np.arange(len(p), dtype=float), p[:, 0]
-    if p.shape[1] == 2:
-        return p[:, 0], p[:, 1]
-    # cabinet projection: x to the right, y into the page at 30 degrees, z up
-    return p[:, 0] + 0.5 * _COS * p[:, 1], p[:, 2] + 0.5 * _SIN * p[:, 1]
+    xy = report_project(p[:, None] if p.ndim == 1 else p)
+    return xy[:, 0], xy[:, 1]
 
 
 def _samples(domain: tuple[float, float], n: int = N_SAMPLES) -> np.ndarray:
@@ -65,14 +63,18 @@ def _border_params(knots: np.ndarray, domain: tuple[float, float]) -> np.ndarray
 
 
 def curve_xy(curve: kl.NurbsCurve) -> tuple[np.ndarray, np.ndarray]:
-    return project(curve.evaluate(_samples(curve.domain)))
+    """The curve sampled finely enough for its segments (8 points each, 240 to 4000)."""
+    n = int(np.clip(8 * len(curve.interior_knots) + 8, N_SAMPLES, MAX_SAMPLES))
+    return project(curve.evaluate(_samples(curve.domain, n)))
 
 
 def curve_frame(original: kl.NurbsCurve, current: kl.NurbsCurve,
                 history: list[tuple[np.ndarray, np.ndarray]] | None = None) -> dict[str, Any]:
-    """Everything the curve plot draws, as arrays."""
-    cx, cy = project(current.control_points)
-    kx, ky = project(current.evaluate(_border_params(current.knots, current.domain)))
+    """Everything the curve plot draws, as arrays (markers thinned, see :func:`thin`)."""
+    cp = np.asarray(current.control_points)
+    cx, cy = project(cp[thin(len(cp))])
+    borders = _border_params(current.knots, current.domain)
+    kx, ky = project(current.evaluate(borders[thin(len(borders))]))
     return {
         "original": curve_xy(original),
         "current": curve_xy(current),
@@ -116,10 +118,6 @@ def patch_frame(original: kl.NurbsSurface, current: kl.NurbsSurface) -> dict[str
             "net": net, "control": (cx, cy)}
 
 
-def empty_trace(keys: tuple[str, ...]) -> dict[str, np.ndarray]:
-    return {k: np.zeros(0) for k in keys}
-
-
 # ------------------------------------------------------------------------------------------
 # fit
 # ------------------------------------------------------------------------------------------
@@ -134,11 +132,16 @@ def fit_frame(t: np.ndarray, points: np.ndarray, initial: kl.NurbsCurve | None,
     """Data, the initial, current and best fits, the knots on the axis, the residuals.
 
     Knots, residuals and weights are those of ``best`` (the fit so far), or of ``current``.
+    Data and residuals are drawn at every k-th point of a large data set (:func:`thin`);
+    ``frame["n_data"]``, ``frame["n_drawn"]`` say how many.
     """
     t = np.asarray(t, dtype=float)
     p = _as_2d(points)
     scalar = p.shape[1] == 1
-    frame: dict[str, Any] = {"scalar": scalar}
+    frame: dict[str, Any] = {"scalar": scalar, "n_data": len(t)}
+    keep = thin(len(t))
+    t, p = t[keep], p[keep]
+    frame["n_drawn"] = len(t)
     frame["data"] = (t, p[:, 0]) if scalar else (p[:, 0], p[:, 1])
 
     def line(c: kl.NurbsCurve | None) -> tuple[np.ndarray, np.ndarray] | None:
@@ -162,65 +165,6 @@ def fit_frame(t: np.ndarray, points: np.ndarray, initial: kl.NurbsCurve | None,
         frame["residuals"] = (t, r[:, 0] if scalar else np.linalg.norm(r, axis=1))
         frame["weights"] = np.asarray(current.weights, dtype=float)
     return frame
-
-
-def _xy(pair: Any) -> tuple[np.ndarray, np.ndarray]:
-    if pair is None:
-        return np.zeros(0), np.zeros(0)
-    return np.asarray(pair[0], dtype=float), np.asarray(pair[1], dtype=float)
-
-
-def _vlines(data: dict[str, Any] | None, on_t_axis: bool = False) -> list[float]:
-    """The knots as vertical lines: on a plot against t (or when x is t, scalar data)."""
-    knots = None if not data else data.get("knots")
-    if knots is None or not (on_t_axis or data.get("scalar", True)):
-        return []
-    return [float(k) for k in knots]
-
-
-# A DynamicMap overlay must keep the layers of its first frame: every callback below returns
-# the same layers, empty ones included.
-def fit_plot(data: dict[str, Any] | None = None) -> hv.Overlay:
-    data = data or {"scalar": True}
-    xlabel, ylabel = ("t", "value") if data["scalar"] else ("x", "y")
-    kd = [xlabel, ylabel]
-    return hv.Overlay([
-        hv.Scatter(_xy(data.get("data")), *kd, label="data").opts(
-            color=GREY, size=5, alpha=0.8),
-        hv.Curve(_xy(data.get("initial")), *kd, label="initial fit").opts(
-            color=WARM, line_dash="dashed", line_width=2),
-        hv.Curve(_xy(data.get("current")), *kd, label="current iterate").opts(
-            color=INK, line_width=1.5, alpha=0.7),
-        hv.Curve(_xy(data.get("best")), *kd, label="best fit so far").opts(
-            color=ACCENT, line_width=3.5),
-        hv.Scatter(_xy(data.get("knot_images")), *kd, label="knots").opts(
-            marker="square", size=9, color="white", line_color=INK, line_width=2),
-        hv.VLines(_vlines(data)).opts(color=ACCENT, alpha=0.35, line_width=1.5),
-    ])
-
-
-def residual_plot(data: dict[str, Any] | None = None) -> hv.Overlay:
-    data = data or {}
-    return hv.Overlay([
-        hv.Spikes(_xy(data.get("residuals")), "t",
-                  "residual" if data.get("scalar", True) else "|residual|").opts(
-            color=ACCENT, line_width=2),
-        hv.HLine(0).opts(color=INK, line_width=1),
-        hv.VLines(_vlines(data, on_t_axis=True)).opts(color=INK, alpha=0.35),
-    ])
-
-
-def weights_plot(data: dict[str, Any] | None = None) -> hv.Overlay:
-    w = None if not data else data.get("weights")
-    w = np.zeros(0) if w is None else np.asarray(w, dtype=float)
-    i = np.arange(len(w), dtype=float)
-    # weights span decades (a NURBS pulls hard at a peak): a log axis, dashed at w = 1
-    return hv.Overlay([
-        hv.Curve((i, w), "control point", "weight").opts(color=ACCENT, line_width=2,
-                                                          logy=True),
-        hv.Scatter((i, w), "control point", "weight").opts(color=INK, size=8, logy=True),
-        hv.HLine(1.0).opts(color=GREY, line_dash="dashed"),
-    ])
 
 
 def quantile_elements(traces: Any, colours: dict[str, str]) -> list[hv.Element]:

@@ -2,20 +2,17 @@
 
 from __future__ import annotations
 
+import threading
 import time
 
 import numpy as np
 import pytest
 
 import knotlab as kl
-from dashboard.models import (
-    OWN_SHAPE,
-    CompareModel,
-    FairingModel,
-    FitModel,
-    parse_shape_upload,
-)
-from dashboard.runner import Runner
+from dashboard.experiments import CompareModel, SweepModel
+from dashboard.models import OWN_SHAPE, FairingModel, FitModel
+from dashboard.runner import Runner, Stopped
+from dashboard.uploads import parse_shape_upload
 
 
 def _fast(**kw):
@@ -43,8 +40,19 @@ def test_fairing_step_grows_trace():
     assert m.latest is got[-1] or m.latest.iteration > got[-1].iteration
 
 
+def _same_result(a, b) -> None:
+    """Two FairingResults of the same run, field by field."""
+    assert (a.energy, a.initial_energy, a.n_iterations, a.n_evaluations, a.t0) == \
+        (b.energy, b.initial_energy, b.n_iterations, b.n_evaluations, b.t0)
+    np.testing.assert_array_equal(a.free_knots, b.free_knots)
+    np.testing.assert_array_equal(a.initial_free_knots, b.initial_free_knots)
+    assert a.trace.keys() == b.trace.keys()
+    for key in a.trace:
+        np.testing.assert_array_equal(a.trace[key], b.trace[key])
+
+
 def test_fairing_matches_kl_fair():
-    """The dashboard streams exactly the run of kl.fair with the same settings."""
+    """The dashboard's result is the run's own ``run.result()``: exactly kl.fair's."""
     m = _fast(seed=7)
     for _ in range(100):
         m.step(50)
@@ -52,9 +60,8 @@ def test_fairing_matches_kl_fair():
             break
     assert m.status == "finished"
     res = kl.fair(m.shape, cooling=0.99, t0="auto", t_min=m.t0_used * 1e-2, rng=7, every=10)
-    assert res.t0 == pytest.approx(m.t0_used, rel=1e-12)
-    np.testing.assert_array_equal(np.asarray(m.trace["energy"]), res.trace["energy"])
-    assert m.latest.best_energy == pytest.approx(res.energy, rel=1e-12)
+    assert res.t0 == m.t0_used
+    _same_result(m.result(), res)
 
 
 def test_auto_t0_preview_is_the_t0_used():
@@ -92,7 +99,7 @@ def test_thread_run_and_stop():
         time.sleep(0.02)
     assert m.latest.iteration > last
     m.dispose()
-    assert m.wait(timeout=2.0)
+    assert m.join(timeout=2.0), "the worker thread must exit after dispose()"
 
 
 def test_run_to_the_end_in_thread():
@@ -112,7 +119,7 @@ def test_reset_clears_and_ignores_old_worker():
     time.sleep(0.2)
     m.reset()
     assert m.status == "idle" and m.n_states == 0 and m.latest is None
-    assert m.wait(timeout=2.0)
+    assert m.join(timeout=2.0)
     assert m.drain() == []
     assert m.trace["energy"] == []
 
@@ -230,6 +237,30 @@ def test_fit_model_streams_and_improves():
     assert isinstance(m.latest.curve, kl.NurbsCurve)
 
 
+def test_fit_model_result_is_kl_fit_and_best_is_its_curve():
+    """Issue 10.1: the tab's result is the run's own result, and the curve it draws as the
+    fit is that result's, while running too (titanium, auto knots, seed 3: the lowest-rss
+    state streamed has 11 knots, the fit 7)."""
+    m = FitModel(dataset="titanium", auto_knots=True, rational=False, seed=3)
+    m.start()
+    assert _run_until(m, lambda: m.n_states >= 5)
+    m.stop()
+    assert m.wait()
+    m.drain()  # every state the run made is in; its partial result is what the tab draws
+    assert m.result().curve == m.best.curve
+    m.start()
+    assert _run_until(m, lambda: m.status == "finished", timeout=120)
+    t, y = m.data
+    res = kl.fit(t, y, n_knots="auto", degree=int(m.degree), rational=False, alpha=m.alpha,
+                 eps=m.eps, rng=3, strategy=m.strategy)
+    got = m.result()
+    assert isinstance(got, kl.FitResult)
+    assert got.rss == res.rss and got.curve == res.curve and got.n_knots == res.n_knots
+    assert m.best.curve == res.curve and m.latest.curve == res.curve
+    assert min(m.trace["rss"]) < res.rss  # the lowest streamed rss is not the fit's
+    assert m.states == []
+
+
 def test_fit_csv_upload_validation(tmp_path):
     m = FitModel()
     with pytest.raises(ValueError, match="5 MB"):
@@ -249,9 +280,16 @@ def test_fit_models_independent():
 
 
 # -- runner machinery ------------------------------------------------------------------------
-class _Counter(Runner):
-    TRACE_KEYS = ("iteration",)
+class _Ints(Runner):
+    """A run of plain integers (its trace column ``i``)."""
 
+    TRACE_KEYS = ("i",)
+
+    def _record(self, state):
+        return {"i": state}
+
+
+class _Counter(_Ints):
     def _build(self):
         def gen():
             i = 0
@@ -260,9 +298,6 @@ class _Counter(Runner):
                 i += 1
                 yield i
         return gen()
-
-    def _record(self, state):
-        return {"iteration": state}
 
 
 def test_runner_stops_between_states():
@@ -273,13 +308,14 @@ def test_runner_stops_between_states():
     assert r.wait(1.0)
     assert r.stop_latency is not None  # measured (figures in the report, never asserted)
     r.drain()
-    assert r.trace["iteration"] == list(range(1, len(r.trace["iteration"]) + 1))
+    assert r.trace["i"] == list(range(1, len(r.trace["i"]) + 1))
 
 
 def test_compare_model_runs():
     m = CompareModel(budget=500, n_seeds=1)
     m.start()
     assert m.wait(timeout=60)
+    m.drain()
     assert m.status == "finished", m.message
     assert set(m.table["sampler"]) == {"metropolis", "emcee"}
 
@@ -292,6 +328,7 @@ def test_compare_view_draws_median_and_quartiles_per_sampler():
     view = CompareView(model=CompareModel(budget=500, n_seeds=2))
     view.model.start()
     assert view.model.wait(timeout=60)
+    assert view.tick()
     bands = [e for e in view._traces_plot() if isinstance(e, hv.Area)]
     assert sorted(b.label for b in bands) == ["emcee: quartiles", "metropolis: quartiles"]
     lo, hi = bands[0].dimension_values(1), bands[0].dimension_values(2)
@@ -340,8 +377,6 @@ def test_report_of_the_state_is_self_contained(tmp_path):
 
 
 def test_sweep_model_runs_a_grid_and_pivots():
-    from dashboard.sweep_view import SweepModel
-
     m = SweepModel(seeds=1)
     with pytest.raises(ValueError, match="two different"):
         m.x = m.y = "k"
@@ -350,6 +385,222 @@ def test_sweep_model_runs_a_grid_and_pivots():
     m.axes["cooling"], m.axes["bound"] = [0.98, 0.99], [0.25, 0.5]  # a quick 2x2 grid
     m.start()
     assert m.wait(120)
+    m.drain()
     assert m.status == "finished", m.message
     piv = m.pivot()
     assert piv.shape == (2, 2) and np.isfinite(piv.to_numpy()).all()
+
+
+# -- one Runner for every tab (issue 10, item 3; issue 11, item 5) ----------------------------
+def _run_until(model, predicate, timeout=30.0):
+    deadline = time.time() + timeout
+    while not predicate() and time.time() < deadline:
+        model.drain()
+        time.sleep(0.01)
+    model.drain()
+    return predicate()
+
+
+def test_step_right_after_stop_continues_the_same_run():
+    """Was: 'generator already executing' (the worker was still inside next())."""
+    m = FairingModel(cooling=0.999, every=10, seed=4)
+    m.start()
+    assert _run_until(m, lambda: m.n_states >= 3)
+    m.stop()
+    got = m.step(2)  # at once: the state in flight counts as the first
+    assert len(got) >= 2 and m.status == "paused"
+    m.start()
+    assert _run_until(m, lambda: m.status == "finished", timeout=60)
+    res = kl.fair(m.shape, cooling=0.999, t0="auto", t_min=m.t0_used * 1e-4, rng=4, every=10)
+    # start, stop, step, resume: exactly the result of one uninterrupted run
+    _same_result(m.result(), res)
+    assert m.latest.iteration == res.n_iterations
+    assert m.states == []  # a fairing model keeps the first and latest state only
+
+
+class _Gated(_Ints):
+    """Yields 0 and 1; computing state 1, and the end of the run, waits for ``gate``."""
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        self.gate = threading.Semaphore(0)
+        self.entered = threading.Semaphore(0)  # released when a gated step begins
+
+    def _build(self):
+        def gen():
+            yield 0
+            self.entered.release()
+            self.gate.acquire()
+            yield 1
+            self.entered.release()
+            self.gate.acquire()
+        return gen()
+
+
+def test_status_is_paused_at_once_and_a_stopped_run_never_finishes_by_itself():
+    m = _Gated()
+    m.start()
+    assert m.entered.acquire(timeout=10)  # state 1 is in flight
+    m.stop()
+    assert m.status == "paused"  # at once, while the state is computed
+    m.gate.release()
+    assert m.wait(10.0)
+    m.drain()
+    assert m.n_states == 2 and m.latest == 1, "the state in flight at Stop is kept"
+    assert m.states_after_stop == 1 and m.states_produced == 2
+    assert m.status == "paused"
+    m.start()
+    assert m.entered.acquire(timeout=10)  # the end of the run is in flight
+    m.stop()
+    m.gate.release()
+    assert m.wait(10.0)
+    m.drain()
+    assert m.status == "paused", "a stopped run must not turn 'finished' on its own"
+    m.start()  # nothing left: Run says so
+    assert m.status == "finished" and m.n_states == 2
+
+
+def test_stop_on_every_tab_and_close_ends_every_thread():
+    from dashboard.application import KnotlabApp
+
+    app = KnotlabApp()
+    app.fairing.model.param.update(cooling=0.99999, every=10)
+    app.fit.model.param.update(dataset="synthetic", n_points=2000, n_knots=20)
+    app.compare.model.param.update(budget=50_000, n_seeds=10)
+    app.sweep.model.param.update(seeds=5)
+    models = app.models
+    for model in models.values():
+        model.start()
+        assert model.status == "running", model.message
+    time.sleep(0.5)
+    assert app.pause_all() == 4
+    for tab, model in models.items():
+        assert model.status == ("stopped" if tab == "compare" else "paused"), tab
+        assert model.wait(30.0), f"{tab}: the state in flight did not end"
+        model.drain()
+        assert model.status == ("stopped" if tab == "compare" else "paused"), tab
+    assert app.compare.model.join(5.0), "a stopped comparison ends its thread"
+    n = {tab: m.n_states for tab, m in models.items()}
+    time.sleep(0.3)
+    for tab, model in models.items():
+        model.drain()
+        assert model.n_states == n[tab], f"{tab}: a state arrived after Stop"
+    for model in (app.fairing.model, app.sweep.model):
+        model.start()  # resumable: the same run goes on
+    assert _run_until(app.sweep.model, lambda: app.sweep.model.n_states > n["sweep"])
+    app.close()
+    for tab, model in models.items():
+        assert model.join(30.0), f"{tab}: a worker thread outlived close()"
+        assert not model.worker_alive
+
+
+def test_compare_stop_is_honoured_within_a_sampler_state():
+    m = CompareModel(budget=50_000, n_seeds=10)  # minutes of work if not stopped
+    m.start()
+    time.sleep(0.5)
+    m.stop()
+    assert m.status == "stopped"
+    assert m.join(10.0), "the comparison kept running after Stop"
+    m.drain()
+    assert m.status == "stopped" and m.table is None
+    m.budget = 500
+    m.n_seeds = 1
+    m.start()  # a stopped comparison starts afresh
+    assert m.wait(60)
+    m.drain()
+    assert m.status == "finished" and len(m.table) == 2
+
+
+def test_interruptible_sampler_is_the_same_sampler():
+    from dashboard.experiments import interruptible
+    from knotlab.experiments.compare import SAMPLERS, compare_samplers
+
+    shape = kl.shapes.curve("wave")
+    plain = compare_samplers(shape, ["metropolis", "emcee"], [0], 600)
+    wrapped = compare_samplers(
+        shape, {name: interruptible(SAMPLERS[name](), lambda: False)
+                for name in ("metropolis", "emcee")}, [0], 600)
+    for col in ("best_energy", "n_evaluations", "iterations"):
+        np.testing.assert_array_equal(plain[col].to_numpy(), wrapped[col].to_numpy())
+    with pytest.raises(Stopped):
+        compare_samplers(shape, {"m": interruptible(SAMPLERS["metropolis"](), lambda: True)},
+                         [0], 600)
+
+
+def test_sweep_stops_between_rows_and_resumes_without_loss():
+    from knotlab.experiments.sweep import sweep
+
+    m = SweepModel(seeds=2)
+    m.axes["cooling"], m.axes["bound"] = [0.98, 0.99], [0.25, 0.5]
+    got = m.step(2)  # two rows, then the worker parks between rows
+    assert len(got) == 2 and m.status == "paused" and len(m.table) == 2
+    m.start()
+    assert _run_until(m, lambda: m.status == "finished", timeout=60)
+    full = sweep(m.grid(), task="fair", seeds=2, workers=0)
+    assert len(m.table) == 8
+    np.testing.assert_array_equal(m.table["energy"].to_numpy(), full["energy"].to_numpy())
+
+
+# -- uploads (issue 11, low items: checked on upload, with knotlab's own checks) --------------
+@pytest.mark.parametrize(("data", "name", "error", "match"), [
+    (b'{"control_points": ' + b"[" * 100_000 + b"]" * 100_000 + b"}", "deep.json",
+     ValueError, "nested too deeply"),
+    (b'{"control_points": ' + b"[" * 80 + b"1" + b"]" * 80 + b"}", "deep.json",
+     ValueError, "control_points"),
+    (b"x,y,z,u\n" + b"".join(b"%d,%d,0,1\n" % (i, i % 2) for i in range(6)), "dim4.csv",
+     ValueError, "1 to 3 coordinates"),
+    (b"x,y\n0,0\n1,1\n2,0\n3,1\n", "four.csv", ValueError, "no interior knots"),
+    (b'{"control_points": [[0,0],[1,2],[2,0],[3,2],[4,0]], "degree": 2.7}', "d.json",
+     TypeError, "degree must be an integer, got 2.7"),
+    (b'{"control_points": [[0,0],[1,2],[2,0],[3,2],[4,0]], "degree": true}', "d.json",
+     TypeError, "degree must be an integer, got True"),
+    (b'{"control_points": [[[0,0,0]]], "degree_u": 1.5}', "p.json", TypeError, "degree_u"),
+])
+def test_shape_upload_refused_at_once(data, name, error, match):
+    with pytest.raises(error, match=match) as info:
+        parse_shape_upload(data, name)
+    assert str(info.value).startswith(f"{name}: ")
+
+
+def test_refused_shape_upload_leaves_the_model_as_it_was():
+    m = _fast()
+    with pytest.raises(ValueError, match="no interior knots"):
+        m.load_own_shape(b"x,y\n0,0\n1,1\n2,0\n3,1\n", "four.csv")
+    assert m.problem == "Curve: wave" and m.status == "idle"
+
+
+def test_messages_quoting_user_data_are_escaped():
+    from dashboard.fit_view import FitView
+    from dashboard.views import text
+
+    view = FitView()
+    view.model.dataset = "upload"
+    name = "script<img src=x onerror=alert(1)>.csv"
+    event = type("E", (), {"new": {name: "t,y\n0,1\n1,<b>bold</b><script>alert(2)</script>\n"}})
+    view._upload(event)
+    shown = view.message.object
+    assert "<b>" not in shown and "<img" not in shown and "<script>" not in shown
+    assert text(name) in shown and "&lt;b&gt;bold&lt;/b&gt;" in shown
+
+
+def test_one_projection_for_the_app_and_its_report():
+    """Issue 10: 3-D shapes were drawn at 30° in the app and 40° in the report."""
+    from dashboard import plots
+    from knotlab.report.figures import project
+
+    helix = kl.shapes.curve("helix")
+    pts = helix.evaluate(np.linspace(*helix.domain, 50))
+    x, y = plots.project(pts)
+    np.testing.assert_array_equal(np.column_stack([x, y]), project(pts))
+    frame = plots.curve_frame(helix, helix)
+    np.testing.assert_array_equal(np.column_stack(frame["control"]),
+                                  project(helix.control_points))
+
+
+def test_a_long_knot_vector_is_shown_by_its_ends():
+    from dashboard.models import vector_text
+
+    assert vector_text([0, 1, 2], "{:.1f}") == "[0.0, 1.0, 2.0]"
+    text = vector_text(np.arange(20_004), "{:.0f}")
+    assert text.startswith("[0, 1, 2,") and text.endswith("20002, 20003]")
+    assert "(19980 more)" in text and len(text) < 300
