@@ -93,3 +93,29 @@ def test_best_known_reproduces(name):
     assert best.command.startswith(".venv/bin/python bench/find_best_known.py")
     d = rec["default"]
     assert len(d["rss"]) == 5 and d["median"] == pytest.approx(np.median(d["rss"]))
+
+
+#: the default call (rng=0) against the best known, as reached by the search of issue 13
+#: (bench/bench_fit.py --cases prints the medians over rng=0..4): at most these, +1 %. The
+#: issue's goal is 1.05 for every case; a better search lowers these, a regression fails here.
+DEFAULT_BOUND = {
+    "titanium_d3_k5": 1.0000,
+    "titanium_d4_k11": 1.1039,
+    "titanium_d4_k13": 1.2058,
+    "titanium_nurbs_d3_k5": 1.4909,
+    "mcycle_d3_k12": 1.2332,
+    "humps65_d2_k19": 1.7877,
+    "heavisine128_d1_k10": 1.0473,
+    "doppler256_d3_k20": 1.1352,
+    "wform_nurbs_d3_k4": 1.0736,
+    "ethanol_nurbs_d2_k4": 1.2529,
+}
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_default_call_within_its_bound(name):
+    c = fc.case(name)
+    t, y = c.load()
+    res = kl.fit(t, y, n_knots=c.n_knots, degree=c.degree, rational=c.rational, rng=0)
+    assert res.rss <= 1.01 * DEFAULT_BOUND[name] * c.best_known().rss
+    assert res.n_knots == c.n_knots
