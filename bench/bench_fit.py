@@ -182,16 +182,8 @@ def cases_table(peer_seconds=5.0, repeats=3):
     for c in fc.CASES:
         t, yy = c.load()
         best = c.best_known().rss
-        rss, secs = [], []
-        for s in range(5):
-            cpu = []
-            for _ in range(repeats):
-                t0 = time.process_time()
-                r = kl.fit(t, yy, n_knots=c.n_knots, degree=c.degree, rational=c.rational,
-                           rng=s)
-                cpu.append(time.process_time() - t0)
-            rss.append(r.rss)
-            secs.append(min(cpu))
+        d = fbk.default_calls(t, yy, c, repeats, clock=time.process_time)
+        rss, secs = d["rss"], d["seconds_min_of_repeats"]
         fp = fbk.fitpack(t, yy, c)
         fp_rss = fp.get("rss_nurbs_on_fitpack_knots", fp.get("rss", np.nan))
         fp_note = "" if fp.get("n_knots", c.n_knots) == c.n_knots else f" ({fp['n_knots']} knots)"

@@ -205,15 +205,16 @@ def fitpack(t, y, case) -> dict:
 # --------------------------------------------------------------------------------------------
 # one case
 # --------------------------------------------------------------------------------------------
-def default_calls(t, y, case, repeats) -> dict:
+def default_calls(t, y, case, repeats, clock=time.perf_counter) -> dict:
+    """The default call at ``rng=0..4``: rss, seconds (min of ``repeats`` on ``clock``)."""
     rss, secs = [], []
     for s in range(5):
         times = []
         for _ in range(repeats):
-            t0 = time.perf_counter()
+            t0 = clock()
             r = kl.fit(t, y, n_knots=case.n_knots, degree=case.degree, rational=case.rational,
                        rng=s)
-            times.append(time.perf_counter() - t0)
+            times.append(clock() - t0)
         rss.append(float(r.rss))
         secs.append(min(times))
     return {"call": f"kl.fit(t, y, n_knots={case.n_knots}, degree={case.degree}, "
@@ -231,8 +232,14 @@ def run_case(case, args, command) -> dict:
     cands: list = []  # (rss by fixed_knot_fit, knots, method)
     methods: dict = {}
 
+    def feasible(knots):
+        # the records' feasible set: gaps >= EPS of the domain, ends included (kl.fit's order
+        # penalty is soft, its knots may come a little closer)
+        gaps = np.diff(np.concatenate([[t.min()], np.sort(knots), [t.max()]])) / np.ptp(t)
+        return gaps.min() >= EPS
+
     def add(knots, method):
-        r = rss_fixed(t, y, knots, d, rat)
+        r = rss_fixed(t, y, knots, d, rat) if feasible(knots) else np.inf
         cands.append((r, np.asarray(knots, float), method))
         return r
 
@@ -296,7 +303,7 @@ def run_case(case, args, command) -> dict:
         fixed = rss_fixed(t, y, r.free_knots, d, rat)
         methods["kl.fit(n_starts=1, knots0=best)"] = {
             "rss_fit": float(r.rss), "rss_fixed_knot_fit": fixed, "from": top[2]}
-        if fixed < top[0]:  # credited to the refinement only if it helped
+        if fixed < top[0] and feasible(r.free_knots):  # credited only if it helped
             cands.append((fixed, np.asarray(r.free_knots, float), name))
     except ValueError as exc:
         log(f"  knots0 refinement refused: {exc}")

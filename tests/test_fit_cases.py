@@ -98,15 +98,17 @@ def test_best_known_reproduces(name):
 #: the default call (rng=0) against the best known, as reached by the search of issue 13
 #: (bench/bench_fit.py --cases prints the medians over rng=0..4): at most these, +1 %. The
 #: issue's goal is 1.05 for every case; a better search lowers these, a regression fails here.
+#: Below 1 (Doppler): kl.fit's order penalty is soft, its knots come to 0.9e-3 of the domain
+#: where the records keep 1e-3.
 DEFAULT_BOUND = {
     "titanium_d3_k5": 1.0000,
     "titanium_d4_k11": 1.1039,
-    "titanium_d4_k13": 1.2058,
+    "titanium_d4_k13": 1.1986,
     "titanium_nurbs_d3_k5": 1.4909,
     "mcycle_d3_k12": 1.2332,
     "humps65_d2_k19": 1.7877,
     "heavisine128_d1_k10": 1.0473,
-    "doppler256_d3_k20": 1.1352,
+    "doppler256_d3_k20": 0.7455,
     "wform_nurbs_d3_k4": 1.0736,
     "ethanol_nurbs_d2_k4": 1.2529,
 }
