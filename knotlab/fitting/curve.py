@@ -528,7 +528,7 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
         unknowns per control point (``dim``, or ``dim + 1`` for a NURBS), ``m`` at most
         10 000: about the same work at every count, so the default call costs about
         ``n_knots + 1`` times one count's search. On this project's 2-core machine that is
-        0.02-0.7 s of CPU per fit on the benchmark set of ``bench/fit_cases`` (49-256 points,
+        0.13-1.0 s of CPU per fit on the benchmark set of ``bench/fit_cases`` (49-256 points,
         up to 20 knots; ``bench/bench_fit.py --cases``).
     max_evaluations : int, optional
         Budget of linear solves of the search at the count ``n_knots`` (each Jacobian column
