@@ -112,7 +112,7 @@ AUTO_TOL = 0.02
 def pick(counts: list, criterion: str, n_obs: int) -> Any:
     """The count ``n_knots="auto"`` takes among complete ``counts`` (each with ``.value``):
     the first (fewest knots) whose criterion is within :data:`AUTO_TOL` of the least (so a
-    flat criterion past some count does not let a seed's noise pick a far larger one)."""
+    flat criterion past some count is less likely to let a seed's noise pick a far larger one)."""
     low = min(c.value for c in counts)
     if criterion == "gcv":
         limit = low * (1 + AUTO_TOL) if low > 0 else low

@@ -32,8 +32,8 @@ knots*), completed:
 * ``n_knots="auto"`` is the same scan, every count with the default search (or ``n_starts``),
   and keeps the smallest count whose criterion (BIC, AIC or GCV) is within
   :data:`._run.AUTO_TOL` of the least (for AIC/BIC ``N log(1.02)``, what a 2 % larger rss
-  adds; for GCV a factor 1.02), so a criterion that is flat past some count does not let a
-  seed's noise pick a far larger one.
+  adds; for GCV a factor 1.02), so that where the criterion is flat past some count a seed's
+  noise is less likely to pick a far larger one (not a guarantee: see the README).
 
 :func:`fit_states` returns the run as a :class:`FitRun`: an iterator of :class:`FitState` whose
 ``result()`` builds the :class:`FitResult` from the states consumed so far; :func:`fit` is that
