@@ -23,7 +23,11 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from ._metric import accept, delta, full, reject, resum, set_free
+from ._metric import accept, delta, full, helper, inlined, reject, resum, set_free
+
+#: The entry points, called from Python: no C wrapper (``no_cfunc_wrapper``), which only a
+#: ``cfunc`` caller would use.
+entry = njit(cache=True, nogil=True, no_cfunc_wrapper=True)
 
 
 class Chunk(NamedTuple):
@@ -37,7 +41,7 @@ class Chunk(NamedTuple):
     status: int  # 0 fine, 1 the energy was NaN (the state is the one before the proposal)
 
 
-@njit(cache=True, nogil=True)
+@inlined
 def _copy(dst, src):
     """``dst[:] = src`` for 1-D arrays as a loop (an array slice assignment compiles numba's
     shape-error formatting: seconds of compile time)."""
@@ -45,7 +49,7 @@ def _copy(dst, src):
         dst[i] = src[i]
 
 
-@njit(cache=True, nogil=True)
+@helper
 def feasible(x, lower, upper, n_free_u, ends):
     """Inside the box and strictly increasing within each direction (ends included)."""
     n = x.shape[0]
@@ -64,7 +68,7 @@ def feasible(x, lower, upper, n_free_u, ends):
     return (ends[1] if n_free_u >= n else ends[3]) > prev
 
 
-@njit(cache=True, nogil=True)
+@inlined
 def _fits(x, j, v, lower, upper, n_free_u, ends):
     """Whether knot ``j`` of the feasible ``x`` may move to ``v`` (box and neighbours)."""
     if not (lower[j] <= v <= upper[j]):
@@ -76,13 +80,13 @@ def _fits(x, j, v, lower, upper, n_free_u, ends):
     return left < v < right
 
 
-@njit(cache=True, nogil=True)
+@entry
 def full_energy(M):
     """The energy of the record's working knots as they are; fills its caches."""
     return full(M)
 
 
-@njit(cache=True, nogil=True)
+@entry
 def energy_rows(M, X, lower, upper, n_free_u, ends):
     """Full energies of the rows of ``X`` ``(m, n)``; ``inf`` for infeasible rows."""
     out = np.empty(X.shape[0])
@@ -96,7 +100,7 @@ def energy_rows(M, X, lower, upper, n_free_u, ends):
     return out
 
 
-@njit(cache=True, nogil=True)
+@inlined
 def _best_from_log(best_x, x, log_j, log_v, n_log):
     """``best_x`` = ``x`` with the logged moves since the best undone (newest first)."""
     _copy(best_x, x)
@@ -104,9 +108,9 @@ def _best_from_log(best_x, x, log_j, log_v, n_log):
         best_x[log_j[q]] = log_v[q]
 
 
-@njit(cache=True, nogil=True)
+@entry
 def anneal_single(M, x, e, best_x, best_e, lower, upper, n_free_u, ends, temps, kb, draws,
-                  sweeps, steps, members, offsets, it0, block_iterations, resync):
+                  sweeps, steps, members, offsets, it0, block_iterations, resync, log_j, log_v):
     """``len(temps)`` iterations of ``sweeps`` single-knot Metropolis steps each, in place.
 
     ``draws`` ``(len(temps) * sweeps, 3)``: which knot, the displacement (uniform in
@@ -115,17 +119,18 @@ def anneal_single(M, x, e, best_x, best_e, lower, upper, n_free_u, ends, temps, 
 
     The best knots are tracked lazily (a new best costs O(1), not a copy of all ``n`` knots):
     after a new best the accepted moves are logged, and ``best_x`` is rebuilt from ``x`` and
-    the log when the log is full or the chunk ends.
+    the log when the log is full or the chunk ends; ``log_j`` (int64) and ``log_v`` (float64),
+    ``(n,)`` each, are its scratch (passed in: an allocation here would compile ``np.empty``
+    twice more).
     """
     n = x.shape[0]
     n_blocks = offsets.shape[0] - 1
-    log_j = np.empty(n, dtype=np.int64)
-    log_v = np.empty(n)
-    n_log = 0
+    n_log = np.int64(0)  # not 0: a literal argument is a second compilation
     tracking = False  # True: the best is x with the logged moves undone
     n_acc = 0
     n_prop = 0
     n_eval = 0
+    status = 0
     row = 0
     for it in range(temps.shape[0]):
         kt = kb * temps[it]
@@ -136,16 +141,14 @@ def anneal_single(M, x, e, best_x, best_e, lower, upper, n_free_u, ends, temps, 
             d = draws[row]
             row += 1
             n_prop += 1
-            j = members[lo + min(int(d[0] * size), size - 1)]
+            q = int(d[0] * size)
+            j = members[lo + (q if q < size else size - 1)]  # no min(): one compilation less
             v = x[j] + steps[j] * (2.0 * d[1] - 1.0)
             if _fits(x, j, v, lower, upper, n_free_u, ends):
                 de = delta(M, j, v)
                 n_eval += 1
-                if math.isnan(de):
-                    reject(M, j, x[j])
-                    if tracking:
-                        _best_from_log(best_x, x, log_j, log_v, n_log)
-                    return Chunk(e, best_e, n_acc, n_prop, n_eval, 1)
+                # a NaN fails both tests: it is rejected, and the chunk ends (one exit: less
+                # code to compile)
                 if de <= 0.0 or d[2] < math.exp(-de / kt):
                     accept(M)
                     if tracking:
@@ -162,17 +165,22 @@ def anneal_single(M, x, e, best_x, best_e, lower, upper, n_free_u, ends, temps, 
                     if e < best_e:
                         best_e = e
                         tracking = True
-                        n_log = 0
+                        n_log = np.int64(0)
                 else:
                     reject(M, j, x[j])
+                    if math.isnan(de):
+                        status = 1
+                        break
             if ((it0 + it) * sweeps + sw + 1) % resync == 0:
                 e = resum(M)
+        if status:
+            break
     if tracking:
         _best_from_log(best_x, x, log_j, log_v, n_log)
-    return Chunk(e, best_e, n_acc, n_prop, n_eval, 0)
+    return Chunk(e, best_e, n_acc, n_prop, n_eval, status)
 
 
-@njit(cache=True, nogil=True)
+@entry
 def anneal_all(M, x, e, best_x, best_e, lower, upper, n_free_u, ends, temps, kb, draws,
                sweeps, steps, members, offsets, it0, block_iterations):
     """As :func:`anneal_single` with moves of every knot of the active block at once
