@@ -55,13 +55,13 @@ def server():
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT,
                             env=environment(dict(os.environ, PYTHONUNBUFFERED="1")))
     try:
-        deadline = time.time() + 180  # a cold numba cache compiles in --setup
+        deadline = time.time() + 600  # a cold numba cache compiles in --setup: 112 s at load 6
         while not _listening(port):
             if proc.poll() is not None:
                 pytest.fail(f"panel serve exited with {proc.returncode}; "
                             "see tests/ui/screenshots/server.log")
             if time.time() > deadline:
-                pytest.fail("panel serve did not listen within 180 s")
+                pytest.fail("panel serve did not listen within 600 s")
             time.sleep(0.1)
         yield {"url": f"http://127.0.0.1:{port}/app", "origin": f"http://127.0.0.1:{port}/",
                "start": start,
