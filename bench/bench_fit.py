@@ -1,7 +1,8 @@
 """Free-knot fit benchmarks: quality and speed against SciPy peers measured in the same run.
 
 Run: ``.venv/bin/python bench/bench_fit.py`` (add ``--quick`` to skip the 1e6-point case,
-``--cold`` for the cold-start figures only, ``--cases`` for the benchmark-set table only:
+``--cold`` for the cold-start figures only (``--repeat N`` fresh caches each, default 2),
+``--cases`` for the benchmark-set table only:
 ``bench/fit_cases``, issue 13). Prints README-ready Markdown tables, the scaling
 figures, the seconds between two states of a large fit (how soon a Stop takes effect) and the
 cold-start times of ``knotlab fit`` in fresh, empty ``NUMBA_CACHE_DIR``s; asserts nothing.
@@ -108,7 +109,8 @@ def _run(args, cache) -> tuple[float, float, str]:
 
 
 def cold_start(repeat=2):
-    """``knotlab fit titanium.csv --knots 5`` (NURBS, and ``--bspline``) in empty caches."""
+    """``knotlab fit titanium.csv --knots 5`` (NURBS, and ``--bspline``) in empty caches: the
+    run of least CPU of ``repeat`` (``--repeat N``), each in a fresh cache, then warm."""
     print("\n## Cold start: `knotlab fit titanium.csv --knots 5`, empty NUMBA_CACHE_DIR\n")
     with tempfile.TemporaryDirectory() as tmp:
         csv = Path(tmp) / "titanium.csv"
@@ -292,4 +294,4 @@ if __name__ == "__main__":
         main(quick="--quick" in sys.argv)
         cases_table()
         stop_latency()
-    cold_start()
+    cold_start(int(sys.argv[sys.argv.index("--repeat") + 1]) if "--repeat" in sys.argv else 2)

@@ -14,9 +14,17 @@ B-spline or NURBS
 branches on ``z is None`` at compile time, so one source serves both and a B-spline fit
 compiles no NURBS code. Kernels take arguments of one type each (no literal or duplicate
 specialisations) and allocate little; ``error_model="numpy"``: a division by zero gives
-inf/NaN, which the engine treats as a rejected step, never an exception. Small helpers are
-inlined (``inline="always"``) so that numba does not compile, and re-optimise at every level
-of the call tree, a function of their own.
+inf/NaN, which the engine treats as a rejected step, never an exception.
+
+Cold start: three decorators (:data:`._lm._HELPER`, :data:`._lm._ENTRY`, ``inline``). A
+function that only compiled code calls is a *helper*: compiled once, without the CPython and C
+wrappers nobody calls (each costs compile time, most for a function of many arrays). Entry
+points called from Python keep the CPython wrapper only. Only tiny leaf helpers (a few lines,
+no loop nest) are inlined at numba-IR level (``inline="always"``): inlining copies and retypes
+the callee at every call site, which for anything larger costs more compile time than a
+function of its own (measured: ``_lm._propose`` inlined made ``lm_next`` compile in 1.9 s of
+CPU, as a helper in 1.3 s). No ``min``/``max`` builtins (an overload compiled again in every
+calling context) and no literal arguments (a second specialisation).
 
 Unknowns
 --------
@@ -48,12 +56,14 @@ _RIDGE = 1e-13
 _PIVOT = 1e-12
 _OPTS = {"cache": True, "nogil": True, "error_model": "numpy"}
 _INLINE = {**_OPTS, "inline": "always"}
+_HELPER = L._HELPER
+_ENTRY = L._ENTRY
 
 
 # --------------------------------------------------------------------------------------------
 # basis and banded linear algebra
 # --------------------------------------------------------------------------------------------
-@njit(**_OPTS)
+@njit(**_ENTRY)
 def basis_rows(knots, degree, u, spans, vals, work):
     """Spans ``(m,)`` and the ``degree + 1`` non-zero basis values ``(m, degree + 1)`` at ``u``.
 
@@ -108,7 +118,7 @@ def _first_above(u, v):
     return lo
 
 
-@njit(**_OPTS)
+@njit(**_HELPER)
 def band_chol(band, low):
     """Lower banded Cholesky factor of an SPD band matrix into ``low``; ``False`` if it fails.
 
@@ -122,7 +132,9 @@ def band_chol(band, low):
     bw = w - 1
     big = 0.0
     for i in range(n):
-        big = max(big, abs(band[i, 0]))
+        d = abs(band[i, 0])
+        if d > big:  # no max(): a builtin is compiled once more in every calling context
+            big = d
     if not (big > 0.0 and big < np.inf):
         return False
     for attempt in range(4):
@@ -130,7 +142,7 @@ def band_chol(band, low):
         floor = _PIVOT * big if attempt == 0 else ridge * 1e-3
         ok = True
         for i in range(n):
-            k0 = min(bw, i)
+            k0 = i if i < bw else bw
             for k in range(k0, 0, -1):
                 j = i - k
                 s = band[i, k]
@@ -149,19 +161,21 @@ def band_chol(band, low):
     return False
 
 
-@njit(**_OPTS)
+@njit(**_HELPER)
 def band_subst(low, rhs, out):
     """Solve ``L L^T x = rhs`` for one vector ``rhs`` ``(n,)`` into ``out`` ``(n,)``."""
     n, w = low.shape
     bw = w - 1
     for i in range(n):
         s = rhs[i]
-        for ll in range(max(0, i - bw), i):
+        l0 = i - bw if i - bw > 0 else 0
+        for ll in range(l0, i):
             s -= low[i, i - ll] * out[ll]
         out[i] = s / low[i, 0]
     for i in range(n - 1, -1, -1):
         s = out[i]
-        for ll in range(i + 1, min(n, i + bw + 1)):
+        l1 = i + bw + 1 if i + bw + 1 < n else n
+        for ll in range(i + 1, l1):
             s -= low[ll, ll - i] * out[ll]
         out[i] = s / low[i, 0]
 
@@ -188,7 +202,7 @@ def add_block(a_band, b_band, ja, jb, scale, blocks, t, bval, q):
     b_band[r0 + q - 1, off] += bval
 
 
-@njit(**_OPTS)
+@njit(**_HELPER)
 def _add_point(a_band, b_band, rhs, s, nv, degree, y_data, z_data, i, q, sign):
     """Add (``sign=1``) or remove (``-1``) point ``i`` with basis ``nv`` on span ``s``."""
     p = degree
@@ -207,7 +221,7 @@ def _add_point(a_band, b_band, rhs, s, nv, degree, y_data, z_data, i, q, sign):
                 add_block(a_band, b_band, ja, s - p + b, nn, z_data, i, nn, q)
 
 
-@njit(**_INLINE)
+@njit(**_HELPER)
 def _assemble(spans, vals, degree, y_data, z_data, q, a_band, b_band, rhs):
     """Band matrices ``A`` (and Elsässer's ``B``) and the right-hand side ``r`` (overwritten)."""
     _fill(a_band, 0.0)
@@ -217,7 +231,7 @@ def _assemble(spans, vals, degree, y_data, z_data, q, a_band, b_band, rhs):
         _add_point(a_band, b_band, rhs, spans[i], vals[i], degree, y_data, z_data, i, q, 1.0)
 
 
-@njit(**_OPTS)
+@njit(**_HELPER)
 def _solve(a_band, b_band, rhs, q, z_data, lam0, wtol, y, low, mat, r):
     """Coefficients ``y``; returns the ``lambda`` used (``0`` for a B-spline), ``-1`` failed.
 
@@ -248,15 +262,17 @@ def _solve(a_band, b_band, rhs, q, z_data, lam0, wtol, y, low, mat, r):
             wmin = np.inf
             for j in range(n):
                 w = y[j * q + q - 1]
-                wmax = max(wmax, w)
-                wmin = min(wmin, w)
+                if w > wmax:
+                    wmax = w
+                if w < wmin:
+                    wmin = w
             if wmax > 0 and wmin > wtol * wmax:
                 return lam
         lam *= 10.0
     return -1.0
 
 
-@njit(**_OPTS)
+@njit(**_HELPER)
 def _point_value(s, nv, degree, y, q, z_data, out):
     """The curve's point ``(dim,)`` into ``out[:dim]`` from basis ``nv`` on span ``s``."""
     p = degree
@@ -310,7 +326,7 @@ def solve_knots(knots, degree, u, y_data, z_data, lam0, wtol, spans, vals, y, re
                         sc.a_band, sc.b_band, sc.rhs, sc.low, sc.mat, sc.rr, sc.buf, sc.work)
 
 
-@njit(**_OPTS)
+@njit(**_ENTRY)
 def _solve_knots(knots, degree, u, y_data, z_data, lam0, wtol, spans, vals, y, res, a_band,
                  b_band, rhs, low, mat, rr, buf, work):
     """:func:`solve_knots` on the scratch arrays (compiled helpers take arrays, not records)."""
@@ -328,7 +344,7 @@ def _solve_knots(knots, degree, u, y_data, z_data, lam0, wtol, spans, vals, y, r
     return lam
 
 
-@njit(**_OPTS)
+@njit(**_ENTRY)
 def lsq_qr(spans, vals, degree, y_data, y, res, rb, cb, h, yi):
     """B-spline least squares by Givens rotations of the design matrix's rows (FITPACK's way,
     no normal equations: accurate for a badly conditioned basis), coefficients ``y``
@@ -371,13 +387,16 @@ def lsq_qr(spans, vals, degree, y_data, y, res, rb, cb, h, yi):
                 cb[j, c] = cs * tmp + sn * yi[c]
                 yi[c] = cs * yi[c] - sn * tmp
     for j in range(n):
-        big = max(big, abs(rb[j, 0]))
+        d = abs(rb[j, 0])
+        if d > big:
+            big = d
     for j in range(n - 1, -1, -1):
         if not abs(rb[j, 0]) > 1e-10 * big:  # also catches NaN
             return False
         for c in range(dim):
             acc = cb[j, c]
-            for k in range(1, min(p + 1, n - j)):
+            kend = n - j if n - j < p + 1 else p + 1
+            for k in range(1, kend):
                 acc -= rb[j, k] * y[(j + k) * dim + c]
             y[j * dim + c] = acc / rb[j, 0]
     for i in range(spans.shape[0]):
@@ -465,7 +484,7 @@ def knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res,
                           w_point, budget)
 
 
-@njit(**_OPTS)
+@njit(**_HELPER)
 def _knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res, a_band,
                    b_band, rhs, low, mat, rr, buf, work, nv, a2, b2, r2, ys, ok, lo, hi, kts,
                    step, yk, jtj, jtr, colsum, row, prog, w_window, w_point, budget):
@@ -553,7 +572,7 @@ def _knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res
 # --------------------------------------------------------------------------------------------
 # a NURBS on its true residual, variables (knots, P, s = log w)
 # --------------------------------------------------------------------------------------------
-@njit(**_OPTS)
+@njit(**_HELPER)
 def _rational_point(nb, p, w, pts, s0, nw, x):
     """The NURBS point ``x`` ``(dim,)`` from the basis ``nb`` ``(p + 1,)`` of the span whose
     first control point is ``s0``; ``nw`` gets the rational basis ``nb * w / W``.
@@ -575,7 +594,7 @@ def _rational_point(nb, p, w, pts, s0, nw, x):
     return big_w
 
 
-@njit(**_OPTS)
+@njit(**_HELPER)
 def _rational_cost(spans, vals, degree, pts, logw, y_data, w, nw, x):
     """``(sum |X_i - M_i|^2, sum (X_i - M_i))``; ``inf`` where a weight sum is not positive.
 
@@ -649,7 +668,7 @@ def joint_normal(knots, degree, u, n_free, h, pts, logw, y_data, js):
                          js.xk, js.cols, js.jv, js.w, js.pbase)
 
 
-@njit(**_OPTS)
+@njit(**_HELPER)
 def _joint_normal(knots, degree, u, n_free, h, pts, logw, y_data, jtj, jtr, colsum, lo, hi,
                   step, kts, work, nb, nw, x, xk, cols, jv, w, pbase):
     """:func:`joint_normal` on the scratch arrays."""
@@ -719,7 +738,7 @@ def _joint_normal(knots, degree, u, n_free, h, pts, logw, y_data, jtj, jtr, cols
     return cost, ressum
 
 
-@njit(**_INLINE)
+@njit(**_HELPER)
 def add_residual_row(jtj, jtr, colsum, pbase, pval, c, cols, jv, e, r):
     """Add one residual ``r`` (coordinate ``c`` of a point) to ``JtJ``, ``Jtr`` and ``J^T 1``.
 
@@ -808,7 +827,7 @@ def residual_sums(res):
     return rss, ssum
 
 
-@njit(**_INLINE)
+@njit(**_HELPER)
 def homogeneous_into(v, start, n, dim, coef):
     """Homogeneous coefficients ``(w P, w)`` into ``coef`` ``(n*(dim+1),)`` from the
     true-residual variables ``v[start:] = (P (n*dim), log w (n))``, the weights scaled to
@@ -825,7 +844,7 @@ def homogeneous_into(v, start, n, dim, coef):
         coef[a * (dim + 1) + dim] = wa
 
 
-@njit(**_INLINE)
+@njit(**_HELPER)
 def _record(rec, theta, coef, rss, cnt):
     r = rec.n[0]
     for j in range(theta.shape[0]):
@@ -839,7 +858,7 @@ def _record(rec, theta, coef, rss, cnt):
     return r + 1 >= rec.rss.shape[0]
 
 
-@njit(**_OPTS)
+@njit(**_ENTRY)
 def run_knots(st, ws, rec, u, y_data, z_data, degree, raw, alpha, eps, lam0, wtol, h,
               max_solves, w_cost, w_window, w_point, budget):
     """Levenberg-Marquardt over the interior knots (variable projection) for ``budget`` work.
@@ -921,10 +940,12 @@ def _centre_clip(v, start, log_wmax):
         mean += v[r]
     mean /= n
     for r in range(start, v.shape[0]):
-        v[r] = min(max(v[r] - mean, -log_wmax), log_wmax)
+        t = v[r] - mean
+        t = -log_wmax if -log_wmax > t else t
+        v[r] = log_wmax if log_wmax < t else t
 
 
-@njit(**_OPTS)
+@njit(**_ENTRY)
 def run_joint(st, ws, rec, u, y_data, degree, alpha, eps, h, log_wmax, w_cost, w_normal,
               budget):
     """Levenberg-Marquardt on a NURBS's true residual ``S_i = X(t_i) - M_i``.
@@ -972,7 +993,7 @@ def run_joint(st, ws, rec, u, y_data, degree, alpha, eps, h, log_wmax, w_cost, w
             v = st.x
             rss, ressum = joint_normal(ws.kn, p, u, nf, h, v[nf:w0].reshape((n, dim)), v[w0:],
                                        y_data, js)
-            cnt[SOLVES] += max(nf, 1)
+            cnt[SOLVES] += 1 if 1 > nf else nf
             cnt[WORK] += w_normal * m
             spent += w_normal * m
             if nf > 0:

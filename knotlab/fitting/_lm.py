@@ -84,6 +84,11 @@ __all__ = [
 
 _OPTS = {"cache": True, "nogil": True, "error_model": "numpy"}
 _INLINE = {**_OPTS, "inline": "always"}
+#: functions only compiled code calls: no CPython or C wrapper (compiled, never called, each
+#: costs compile time; most for a function of many arrays)
+_HELPER = {**_OPTS, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
+#: entry points called from Python: no C wrapper
+_ENTRY = {**_OPTS, "no_cfunc_wrapper": True}
 
 # what the engine needs next (st.i[STATUS]); the last five end the run
 NEED_COST, NEED_NORMAL, CONVERGED, STALLED, MAX_ITER, FAILED, BUDGET = range(7)
@@ -172,7 +177,7 @@ def lm_state(x0: np.ndarray, *, ftol: float, max_iter: int, xtol: float = 1e-9,
                    f, i)
 
 
-@njit(**_INLINE)
+@njit(**_HELPER)
 def _propose(x, trial, h, g, d, low, step, f, i):
     """Solve ``(H + mu D) dx = -g`` for the next trial point, raising ``mu`` until it works."""
     n = g.shape[0]
@@ -225,7 +230,7 @@ def _propose(x, trial, h, g, d, low, step, f, i):
     i[STATUS] = STALLED
 
 
-@njit(**_OPTS)
+@njit(**_HELPER)
 def _lm_next(x, trial, h, g, diag, low, step, f, i, cost, rss):
     """:func:`lm_next` on the state's arrays (compiled helpers take arrays, not records).
 
@@ -241,7 +246,7 @@ def _lm_next(x, trial, h, g, diag, low, step, f, i, cost, rss):
         for r in range(n):
             if h[r, r] > dmax:
                 dmax = h[r, r]
-        floor = 1e-12 * max(dmax, 1e-300)
+        floor = 1e-12 * (1e-300 if 1e-300 > dmax else dmax)  # (no max(): see _kernels)
         for r in range(n):
             v = h[r, r]
             diag[r] = v if v > floor else floor
@@ -265,15 +270,21 @@ def _lm_next(x, trial, h, g, diag, low, step, f, i, cost, rss):
         if f[NIELSEN] > 0:
             pred = f[PRED]
             rho = (old - cost) / pred if pred > 0 else 0.0
-            f[MU] *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
+            e = 1.0 - (2.0 * rho - 1.0) ** 3
+            f[MU] *= e if e > 1.0 / 3.0 else 1.0 / 3.0
         else:
-            f[MU] = max(f[MU] / 3.0, f[MU_MIN])
+            mu = f[MU] / 3.0
+            f[MU] = f[MU_MIN] if f[MU_MIN] > mu else mu
         f[NU] = 2.0
         big = 0.0
         dx = 0.0
         for r in range(n):
-            big = max(big, abs(x[r]))
-            dx = max(dx, abs(trial[r] - x[r]))
+            a = abs(x[r])
+            if a > big:
+                big = a
+            a = abs(trial[r] - x[r])
+            if a > dx:
+                dx = a
         done = old - cost <= f[FTOL] * old or dx <= f[XTOL] * (1.0 + big) \
             or rss <= f[RSS_FLOOR]
         for r in range(n):
@@ -355,7 +366,7 @@ def normal_equations(st, jtj, jtr, colsum, ressum, rss, n_res, dmat, tl, tgrad, 
                              n_res, dmat, tl, tgrad, alpha)
 
 
-@njit(**_OPTS)
+@njit(**_HELPER)
 def _normal_equations(h, g, jd, cs, tv, jtj, jtr, colsum, ressum, rss, n_res, dmat, tl, tgrad,
                       alpha):
     """:func:`normal_equations` on the state's arrays."""
@@ -407,7 +418,7 @@ def _normal_equations(h, g, jd, cs, tv, jtj, jtr, colsum, ressum, rss, n_res, dm
 # --------------------------------------------------------------------------------------------
 # knot variables: the order penalty and Jupp's log gaps
 # --------------------------------------------------------------------------------------------
-@njit(**_INLINE)
+@njit(**_ENTRY)
 def tail(raw, eps, grad):
     """``Tail`` (eq. 18) of the interior knots ``raw`` with the ends 0, 1; gradient into ``grad``.
 
@@ -435,7 +446,7 @@ def tail(raw, eps, grad):
 GAP_MIN = 1e-12
 
 
-@njit(**_OPTS)
+@njit(**_ENTRY)
 def jupp_to_knots(z, out, gaps):
     """Interior knots in (0, 1) into ``out`` from Jupp's log gaps ``z_j = log(g_j / g_{j-1})``.
 
@@ -448,7 +459,8 @@ def jupp_to_knots(z, out, gaps):
     top = 0.0
     for j in range(k):
         gaps[j + 1] = gaps[j] + z[j]
-        top = max(top, gaps[j + 1])
+        if gaps[j + 1] > top:
+            top = gaps[j + 1]
     total = 0.0
     for j in range(k + 1):
         gaps[j] = np.exp(gaps[j] - top)
@@ -480,7 +492,7 @@ def finite(a):
     return True
 
 
-@njit(**_OPTS)
+@njit(**_ENTRY)
 def jupp_chain(gaps, tgrad_knots, dmat, tgrad_vars):
     """``d theta / d z`` into ``dmat`` ``(n, n)`` and ``d Tail / d z`` into ``tgrad_vars``.
 
@@ -511,7 +523,8 @@ def raw_knots(x, out):
     """
     k = x.shape[0]
     for j in range(k):
-        out[j] = min(max(x[j], 0.0), 1.0)
+        v = 0.0 if 0.0 > x[j] else x[j]
+        out[j] = 1.0 if 1.0 < v else v
     for j in range(1, k):  # insertion sort (a handful of knots)
         v = out[j]
         r = j - 1

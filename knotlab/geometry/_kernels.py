@@ -254,10 +254,11 @@ def _curve_points(knots, degree, cpw, u, out, check, lo, hi, tol):
             x = u[i]
             if check and not (x >= lo and x <= hi):
                 if x >= lo - tol and x <= hi + tol:
-                    x = min(max(x, lo), hi)
+                    x = lo if lo > x else x  # no min()/max(): compiled per calling context
+                    x = hi if hi < x else x
                 else:
                     return i
-            s = find_span(knots, 3, x)
+            s = find_span(knots, degree, x)  # (degree == 3; a literal 3 compiles it again)
             b0, b1, b2, b3 = _basis3(knots, rec, s, x)
             r = s - 3
             for c in range(dimw):
@@ -273,7 +274,8 @@ def _curve_points(knots, degree, cpw, u, out, check, lo, hi, tol):
         x = u[i]
         if check and not (x >= lo and x <= hi):
             if x >= lo - tol and x <= hi + tol:
-                x = min(max(x, lo), hi)
+                x = lo if lo > x else x
+                x = hi if hi < x else x
             else:
                 return i
         s = find_span(knots, degree, x)
