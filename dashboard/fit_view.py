@@ -23,12 +23,60 @@ from .views import (
     upload_widget,
 )
 
-__all__ = ["FitView"]
+__all__ = ["FitTab", "FitView", "StreamedFitView"]
 
 PLOT_EVERY = 0.3  # seconds between two updates of the fit plots while running
 
 
-class FitView(ModelView):
+class StreamedFitView(ModelView):
+    """The live part every fit view shares: new states go to the readout at every tick, and
+    to the figures (the trace, ``_traces``: a :class:`~dashboard.live.TraceSource`, and
+    :meth:`_send_frame`) as often as a :class:`Throttle` of ``PLOT_EVERY`` s allows."""
+
+    PLOT_EVERY = PLOT_EVERY
+
+    def __init__(self, **params: Any) -> None:
+        super().__init__(**params)
+        self._pending: list = []
+        self._throttle = Throttle(self.PLOT_EVERY)
+        self.model.param.watch(self._reset_plots, "resets")
+
+    def _send_frame(self) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _update_readout(self) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _idle_tick(self) -> bool:
+        """Hook: a tick with no new state (True when it redrew)."""
+        return False
+
+    def tick(self) -> bool:
+        m = self.model
+        new = m.drain()
+        if new:
+            self._pending.extend(new)
+        if not self._pending:
+            return self._idle_tick()
+        if m.running and not self._throttle.due():
+            self._update_readout()
+            return True
+        chunk = {k: np.asarray([float(getattr(s, k)) for s in self._pending])
+                 for k in m.TRACE_KEYS}
+        self._pending = []
+        with self._throttle, pn.io.hold():
+            self._traces.stream(chunk)
+            self._send_frame()
+        return True
+
+    def _reset_plots(self, *events: Any) -> None:
+        self._pending = []
+        with pn.io.hold():
+            self._traces.clear()
+            self._send_frame()
+
+
+class FitView(StreamedFitView):
     model = param.ClassSelector(class_=FitModel)
 
     def __init__(self, **params: Any) -> None:
@@ -68,12 +116,9 @@ class FitView(ModelView):
 
         self.w_upload.param.watch(self._upload, "value")
         m.param.watch(self._dataset_changed, "dataset")
-        m.param.watch(self._reset_plots, "resets")
         self._dataset_changed()
 
-        self._pending: list = []
-        self._throttle = Throttle(PLOT_EVERY)
-        self.plots = FitPlots()
+        self.plots = self._traces = FitPlots()
         self.readout = pn.pane.HTML("", sizing_mode="stretch_width", stylesheets=[READOUT_CSS],
                                     min_height=60)
         self._send_frame()
@@ -142,32 +187,6 @@ class FitView(ModelView):
             fields, f"iteration <b>{r['iteration']}</b> · start {r['start']} · "
                     f"{r['evaluations']} linear solves · {len(t)} data points")
 
-    def tick(self) -> bool:
-        """New states: the readout at every tick, the four figures as often as
-        :class:`Throttle` allows (at most every PLOT_EVERY seconds while running)."""
-        m = self.model
-        new = m.drain()
-        if new:
-            self._pending.extend(new)
-        if not self._pending:
-            return False
-        if m.running and not self._throttle.due():
-            self._update_readout()
-            return True
-        chunk = {k: np.asarray([float(getattr(s, k)) for s in self._pending])
-                 for k in m.TRACE_KEYS}
-        self._pending = []
-        with self._throttle, pn.io.hold():
-            self.plots.stream(chunk)
-            self._send_frame()
-        return True
-
-    def _reset_plots(self, *events: Any) -> None:
-        self._pending = []
-        with pn.io.hold():
-            self.plots.clear()
-            self._send_frame()
-
     def _dataset_changed(self, *events: Any) -> None:
         m = self.model
         self.w_upload.visible = self.upload_note.visible = m.dataset == "upload"
@@ -176,3 +195,46 @@ class FitView(ModelView):
 
     def _load(self, data: bytes, name: str) -> None:
         self.model.load_csv(data, name)
+
+
+class FitTab(pn.viewable.Viewer):
+    """The Free-knot fit tab: the curve fit (:class:`FitView`) or, in surface mode, the
+    surface fit (:class:`~dashboard.surface_fit_view.SurfaceFitView`); each keeps its own
+    model and run (switching pauses neither)."""
+
+    def __init__(self, **params: Any) -> None:
+        from .surface_fit_view import SurfaceFitView
+
+        super().__init__(**params)
+        self.curve = FitView()
+        self.surface = SurfaceFitView()
+        self.w_mode = pn.widgets.RadioButtonGroup(
+            label="Fit", options=["Curve", "Surface"], value="Curve", color="primary",
+            sizing_mode="stretch_width", css_classes=["fit-mode"])
+        # each mode's layout is built once (its panes wrap the views' Bokeh figures)
+        self.layouts = {"Curve": (self.curve.controls, self.curve.__panel__()),
+                        "Surface": (self.surface.controls, self.surface.__panel__())}
+        controls, main = self.layouts["Curve"]
+        self._controls = pn.Column(controls, sizing_mode="stretch_width")
+        self._main = pn.Column(main, sizing_mode="stretch_width")
+        self.w_mode.param.watch(self._mode_changed, "value")
+
+    @property
+    def views(self) -> tuple[FitView, Any]:
+        return self.curve, self.surface
+
+    @property
+    def controls(self) -> pn.Column:
+        return pn.Column(self.w_mode, self._controls, sizing_mode="stretch_width")
+
+    def __panel__(self) -> pn.viewable.Viewable:
+        return self._main
+
+    def _mode_changed(self, event: Any) -> None:
+        controls, main = self.layouts[event.new]
+        self._controls.objects = [controls]
+        self._main.objects = [main]
+
+    def tick(self) -> bool:
+        a, b = self.curve.tick(), self.surface.tick()
+        return a or b

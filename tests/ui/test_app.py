@@ -20,6 +20,10 @@ pytestmark = pytest.mark.ui
 # page, never for the server: the server's own timings are checked in its log).
 UPDATE_DEADLINE = 20.0
 UPDATE_MS = 1000 * UPDATE_DEADLINE
+# The same for a Plotly 3-D view (the shaded patch, the fitted surface): its WebGL render runs
+# on software GL here and took 6-33 s per figure at load 5-8 (measured with Plotly.react alone).
+PLOTLY_DEADLINE = 120.0
+PLOTLY_MS = 1000 * PLOTLY_DEADLINE
 
 
 def _wait_change(read, old: str, timeout: float, poll: float = 0.1) -> str:
@@ -50,6 +54,29 @@ COUNT_UPDATES = """() => new Promise(resolve => {
     const id = setInterval(() => { const v = read(); if (v !== last) { n += 1; last = v; } }, 40);
     setTimeout(() => { clearInterval(id); resolve(n); }, 2000);
 })"""
+
+
+def _plotly_drawn(page, selector: str) -> None:
+    """Wait until a Plotly view has rendered: its svg is there (PLOTLY_DEADLINE), then two
+    animation frames have passed (its WebGL frame is drawn in one; until then the page's main
+    thread is busy and every other query of the page would wait for it)."""
+    page.locator(f"{selector} .main-svg").first.wait_for(timeout=PLOTLY_MS)
+    page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+
+
+def _patch_drawn(page) -> None:
+    """Wait until the shaded patch shows the state the readout shows (its title names the
+    iteration), and has rendered (:func:`_plotly_drawn`)."""
+    readout = page.locator(".iteration-value").first
+    title = page.locator(".patch-view .gtitle").first
+
+    def same() -> bool:  # both read afresh: a state still in flight reaches both
+        return f"iteration {readout.inner_text()}:" in (title.text_content() or "")
+
+    assert _wait_for(same, timeout=PLOTLY_DEADLINE), (
+        f"the patch view shows {title.text_content()!r}, the readout iteration "
+        f"{readout.inner_text()}")
+    _plotly_drawn(page, ".patch-view")
 
 
 def _wait_for(predicate, timeout: float, poll: float = 0.1) -> bool:
@@ -191,14 +218,18 @@ def test_patch_and_fit_and_compare_render(app_page):
     p.open()
     p.page.get_by_role("combobox").first.select_option(label="Patch: gauss")
     p.page.get_by_text("Knot vectors").first.wait_for(timeout=UPDATE_MS)
+    _patch_drawn(p.page)  # shaded
     _click(p.page, "▶ Run")
     _wait_change(lambda: p.text(".iteration-value"), "0", timeout=UPDATE_DEADLINE)
     time.sleep(1.0)
     _stop(p.page)
+    _patch_drawn(p.page)  # redrawn once the run paused
     p.shot("fairing_patch")
     _tab(p.page, "Free-knot fit").click()
-    _click(p.page, "▶ Run")
+    # the fit's controls first: a finished fairing's "▶ Run" is in the sidebar until then
+    p.page.get_by_text(re.compile(r"^Interior knots:")).first.wait_for(timeout=UPDATE_MS)
     p.page.locator(".rss-value").first.wait_for(timeout=UPDATE_MS)
+    _click(p.page, "▶ Run")
     _wait_change(lambda: p.text(".rss-value"), "–", timeout=UPDATE_DEADLINE)
     time.sleep(2.0)
     _stop(p.page)
