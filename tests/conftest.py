@@ -13,6 +13,7 @@ then a bug to fix and to pin with ``@example``).
 
 import os
 
+import pytest
 from hypothesis import settings
 
 from knotlab.cli._common import RAISE_INTERNAL_ERRORS
@@ -22,3 +23,13 @@ os.environ[RAISE_INTERNAL_ERRORS] = "1"
 settings.register_profile("deterministic", derandomize=True, database=None)
 settings.register_profile("explore", derandomize=False)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "deterministic"))
+
+
+@pytest.fixture(scope="session")
+def compiled_kernels() -> None:
+    """The dashboard's warm-up (:func:`dashboard.application.preload`) run once: a test that
+    waits on a run's state in flight with a time bound must not count numba compiling the
+    kernels of a clean clone (a first scattered NURBS surface state: a minute at load 6)."""
+    from dashboard.application import preload
+
+    preload()

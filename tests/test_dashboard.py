@@ -14,6 +14,9 @@ from dashboard.models import OWN_SHAPE, FairingModel, FitModel
 from dashboard.runner import Runner, Stopped
 from dashboard.uploads import parse_shape_upload
 
+# time-bounded waits below must not include compiling a clean clone's kernels
+pytestmark = pytest.mark.usefixtures("compiled_kernels")
+
 
 def _fast(**kw):
     """A fairing model that finishes quickly (fast cooling, high Tmin)."""

@@ -14,6 +14,9 @@ import knotlab as kl
 from dashboard.models import OWN_SHAPE, FairingModel, SurfaceFitModel
 from tests.ui.cad_files import CURVE_POINTS, chord_knots, designer_3dm, surface_points
 
+# time-bounded waits below must not include compiling a clean clone's kernels
+pytestmark = pytest.mark.usefixtures("compiled_kernels")
+
 
 def _fast(**kw) -> FairingModel:
     params = dict(cooling=0.99, t_min_ratio=1e-2, every=10, seed=1)
