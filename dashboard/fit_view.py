@@ -167,7 +167,7 @@ class FitView(StreamedFitView):
             return
         initial = None if m.first is None else m.first.curve
         current = None if m.latest is None else m.latest.curve
-        best = None if m.best is None else m.best.curve
+        best = None if m.chosen is None else m.chosen.curve
         self.plots.show(plots.fit_frame(t, points, initial, current, best))
         self._update_readout()
 

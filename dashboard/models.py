@@ -370,6 +370,19 @@ class FitSettings(Runner):
     seed = param.Integer(default=0, bounds=(0, None), doc="Random seed (data and starts).")
     upload_name = param.String(default="", doc="Name of the uploaded CSV file.")
 
+    def _clear(self) -> None:
+        super()._clear()
+        self.chosen: Any = None  # the state the run's result is built from so far
+
+    def _observe(self, run: Any, state: Any) -> Any:
+        return run.chosen()
+
+    def _observed(self, state: Any, chosen: Any) -> None:
+        self.chosen = chosen
+
+    def _record(self, state: Any) -> dict[str, float]:
+        return {k: float(getattr(state, k)) for k in self.TRACE_KEYS}
+
     def _search_text(self) -> dict[str, str]:
         """The readout's fields of the search: best rss, start, iteration, evaluations."""
         s = self.latest
@@ -440,10 +453,6 @@ class FitModel(FitSettings):
         self._data = None
         self.chosen_n_knots = None
 
-    def _clear(self) -> None:
-        super()._clear()
-        self.best = None
-
     def _build(self) -> Iterator:
         from knotlab.fitting.curve import fit_states
 
@@ -453,15 +462,9 @@ class FitModel(FitSettings):
                           rational=bool(self.rational), alpha=float(self.alpha),
                           eps=float(self.eps), rng=int(self.seed), strategy=self.strategy)
 
-    def _observe(self, run: Any, state: Any) -> Any:
-        return run.chosen()  # the state the run's result is built from so far
-
-    def _observed(self, state: Any, chosen: Any) -> None:
-        self.best = chosen
-
     def _record(self, state: Any) -> dict[str, float]:
         self.chosen_n_knots = len(state.free_knots) if self.auto_knots else None
-        return {k: float(getattr(state, k)) for k in self.TRACE_KEYS}
+        return super()._record(state)
 
     def readout(self) -> dict[str, str]:
         s = self.latest
@@ -552,19 +555,6 @@ class SurfaceFitModel(FitSettings):
                                   degree=int(self.degree), rational=bool(self.rational),
                                   alpha=float(self.alpha), eps=float(self.eps),
                                   rng=int(self.seed), grid=grid)
-
-    def _record(self, state: Any) -> dict[str, float]:
-        return {k: float(getattr(state, k)) for k in self.TRACE_KEYS}
-
-    def _observe(self, run: Any, state: Any) -> Any:
-        return run.chosen()  # the state the run's result is built from so far
-
-    def _observed(self, state: Any, chosen: Any) -> None:
-        self.chosen = chosen
-
-    def _clear(self) -> None:
-        super()._clear()
-        self.chosen = None
 
     def shown(self) -> tuple[Any, float | None]:
         """``(surface, rss)`` the tab draws: while the run streams, the state its result is

@@ -236,7 +236,7 @@ def test_fit_model_streams_and_improves():
     m = FitModel(dataset="synthetic", n_points=60, n_knots=3, strategy="equidistant", seed=0)
     got = m.step(4)
     assert got and len(m.trace["rss"]) == len(got)
-    assert m.best.rss == min(m.trace["rss"])
+    assert m.chosen.rss == min(m.trace["rss"])
     assert isinstance(m.latest.curve, kl.NurbsCurve)
 
 
@@ -250,7 +250,7 @@ def test_fit_model_result_is_kl_fit_and_best_is_its_curve():
     m.stop()
     assert m.wait()
     m.drain()  # every state the run made is in; its partial result is what the tab draws
-    assert m.result().curve == m.best.curve
+    assert m.result().curve == m.chosen.curve
     m.start()
     assert _run_until(m, lambda: m.status == "finished", timeout=120)
     t, y = m.data
@@ -259,7 +259,7 @@ def test_fit_model_result_is_kl_fit_and_best_is_its_curve():
     got = m.result()
     assert isinstance(got, kl.FitResult)
     assert got.rss == res.rss and got.curve == res.curve and got.n_knots == res.n_knots
-    assert m.best.curve == res.curve and m.latest.curve == res.curve
+    assert m.chosen.curve == res.curve and m.latest.curve == res.curve
     assert min(m.trace["rss"]) < res.rss  # the lowest streamed rss is not the fit's
     assert m.states == []
 

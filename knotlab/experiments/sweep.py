@@ -76,12 +76,6 @@ _NUMERIC = {"energy", "initial_energy", "rss", "initial_rss", "iterations", "eva
 # --------------------------------------------------------------------------------------------
 
 
-def _shape(name: str, kind: str | None, shape_seed: Any):
-    from .. import shapes
-
-    return shapes.named(name, kind, rng=shape_seed)[1]
-
-
 def _fit_data(name: str, options: dict, data_seed: Any):
     from .. import data
 
@@ -136,10 +130,10 @@ def _call(task: str | Callable, params: Mapping[str, Any], seed: int) -> Any:
         return task(rng=seed, **options)
     if task == "fair":
         from ..fairing.fair import fair
+        from ..shapes import named
 
-        name = options.pop("shape", "wave")
-        kind = options.pop("kind", None)
-        shape = _shape(name, kind, options.pop("shape_seed", None))
+        _, shape = named(options.pop("shape", "wave"), options.pop("kind", None),
+                         rng=options.pop("shape_seed", None))
         return fair(shape, rng=seed, **options)
     if task == "fit":
         from ..fitting.curve import fit
@@ -274,15 +268,16 @@ def _check_configs(task: Any, configs: list[dict[str, Any]]) -> None:
     if task == "fair":
         from ..fairing.energy import check_metric
         from ..fairing.fair import check_settings
+        from ..shapes import named
 
-        shapes: dict[str, Any] = {}
+        built: dict[str, Any] = {}
 
         def check(cfg: Mapping[str, Any]) -> None:
             spec = (cfg.get("shape", "wave"), cfg.get("kind"), cfg.get("shape_seed"))
-            if repr(spec) not in shapes:
-                shapes[repr(spec)] = _shape(*spec)
+            if repr(spec) not in built:
+                built[repr(spec)] = named(spec[0], spec[1], rng=spec[2])[1]
             if "metric" in cfg:
-                check_metric(cfg["metric"], shapes[repr(spec)])
+                check_metric(cfg["metric"], built[repr(spec)])
             check_settings(**_given(check_settings, cfg))
     elif task == "fit":
         from ..fitting.curve import check_settings
