@@ -98,11 +98,12 @@ def test_best_known_reproduces(name):
 #: the default call (rng=0) against the best known, as reached by the search of issue 13
 #: (bench/bench_fit.py --cases prints the medians over rng=0..4): at most these, +1 %. The
 #: issue's goal is 1.05 for every case; a better search lowers these, a regression fails here.
-#: Below 1 (Doppler): kl.fit's order penalty is soft, its knots come to 0.9e-3 of the domain
-#: where the records keep 1e-3.
+#: Every fit keeps its knots 1e-3 of the domain apart, as the records do (before issue 13's
+#: fix titanium degree 4 with 11 knots reached 1.104 at rng=0 with knots 0.91e-3 apart);
+#: below 1 (Doppler): the default call beats the record with knots as far apart.
 DEFAULT_BOUND = {
     "titanium_d3_k5": 1.0000,
-    "titanium_d4_k11": 1.1039,
+    "titanium_d4_k11": 1.4875,
     "titanium_d4_k13": 1.1986,
     "titanium_nurbs_d3_k5": 1.4909,
     "mcycle_d3_k12": 1.2332,

@@ -12,8 +12,10 @@ from knotlab.cli import main as cli_main
 from knotlab.fitting.curve import ALPHA_MAX, check_settings
 
 
-def _assert_valid_fit(r, t, p):
-    """A finite rss that is the curve's residual, strictly increasing knots inside the domain."""
+def _assert_valid_fit(r, t, p, eps=1e-3):
+    """A finite rss that is the curve's residual, strictly increasing knots inside the domain,
+    every gap (the domain's ends included) at least ``eps`` of the domain ``[min t, max t]``
+    (``eps`` acts on the domain mapped to [0, 1])."""
     pts = np.reshape(p, (len(t), -1))
     assert np.isfinite(r.rss) and r.rss >= 0
     resid = float(np.sum((r.curve.evaluate(t) - pts) ** 2))
@@ -22,6 +24,8 @@ def _assert_valid_fit(r, t, p):
     k = r.free_knots
     lo, hi = float(np.min(t)), float(np.max(t))
     assert np.all(np.diff(k) > 0) and (k.size == 0 or (k[0] > lo and k[-1] < hi))
+    gaps = np.diff(np.concatenate([[0.0], (k - lo) / (hi - lo), [1.0]]))
+    assert gaps.min() >= eps * (1 - 1e-9), (gaps.min(), eps)
     assert np.all(np.isfinite(r.curve.control_points)) and np.all(r.curve.weights > 0)
 
 
@@ -150,6 +154,36 @@ def test_large_values_below_the_limit_fit_finitely(rational):
     ref = kl.fit(X, Y, n_knots=4, rational=rational, rng=0)
     assert r.rss == ref.rss * big**2
     np.testing.assert_array_equal(r.curve.control_points, ref.curve.control_points * big)
+
+
+def _step_case():
+    # the case a random Hypothesis run found (issue 13): step data, 6 knots; main returned
+    # two knots 0.88 eps apart (the knot search's penalty is soft: an end closer than eps was
+    # admitted as the fit)
+    g = np.random.default_rng(56)
+    for m in (20, 30, 40):
+        x = np.sort(g.uniform(-1, 1, m))
+        u = (x - x.min()) / np.ptp(x)
+        y = (u > 0.5).astype(float) + g.normal(0, 0.01, m)
+    return x, y
+
+
+@pytest.mark.parametrize("rational", [False, True])
+def test_knots_closer_than_eps_are_never_the_fit(rational):
+    x, y = _step_case()
+    r = kl.fit(x, y, n_knots=6, degree=3, rational=rational, rng=56)
+    _assert_valid_fit(r, x, y)
+    # every count of the scan too, and a larger eps is kept as well
+    r = kl.fit(x, y, n_knots=6, degree=2, rational=rational, rng=56, eps=0.02)
+    _assert_valid_fit(r, x, y, eps=0.02)
+
+
+def test_start_knots_closer_than_eps_are_refused():
+    x, y = _step_case()
+    with pytest.raises(ValueError, match=r"knots0 must be at least eps=0\.01 of the domain"):
+        kl.fit(x, y, n_knots=2, knots0=[0.0, 0.005], eps=0.01, rng=0)
+    with pytest.raises(ValueError, match=r"n_knots=10 knots cannot be eps=0\.1 of the domain"):
+        kl.fit(x, y, n_knots=10, eps=0.1, rng=0)
 
 
 # --------------------------------------------------------------------------------------------

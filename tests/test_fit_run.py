@@ -88,14 +88,21 @@ def test_fit_is_the_last_result_of_fit_states(name, options):
     assert direct.rss == pytest.approx(np.sum((direct.curve.evaluate(t) - pts) ** 2), rel=1e-9)
 
 
+def _separated(state, x, eps=1e-3):
+    th = (state.free_knots - x.min()) / np.ptp(x)
+    return np.diff(np.concatenate([[0.0], th, [1.0]])).min() >= eps * (1 - 1e-9)
+
+
 def test_issue_10_auto_titanium_stream_ends_at_the_fit():
     x, y = kl.data.titanium()
     for rational in (False, True):
         run = kl.fit_states(x, y, n_knots="auto", rng=3, rational=rational, max_knots=8)
         states = list(run)
         res = kl.fit(x, y, n_knots="auto", rng=3, rational=rational, max_knots=8)
+        # the best state of the count with knots at least eps = 1e-3 of the domain apart
+        # (the search's iterates may come closer: the penalty is soft; they are no fit)
         assert states[-1].rss == res.rss == min(
-            s.rss for s in states if s.n_knots == res.n_knots)
+            s.rss for s in states if s.n_knots == res.n_knots and _separated(s, x))
         # every count of the scan was streamed, in order
         counts = [s.n_knots for s in states[:-1]]
         assert counts == sorted(counts)

@@ -51,6 +51,7 @@ FTOL = 1e-6  # relative cost decrease that ends a converging run
 MAX_ITER = 100
 SUBSAMPLE = 10000  # above this many points the multi-start search runs on a thinned copy
 FTOL_FINE, MAX_ITER_FINE = 1e-6, 3  # then LM on all points from its knots
+HARD_ALPHA = 1e15  # the order penalty's weight when an end closer than eps is searched again
 WORK = 2e5  # default budget of the multi-start search, in units of m * n_knots * q^2 * 25
 
 
@@ -94,6 +95,58 @@ def default_starts(m: int, n_knots: int, q: int) -> int:
     return int(np.clip(WORK / (m * max(n_knots, 1) * q * q * 25), 1, 30))
 
 
+#: a gap counts as ``eps`` wide down to this relative shortfall (rounding of the projection)
+GAP_RTOL = 1e-9
+
+
+def separated(theta: np.ndarray, eps: float) -> bool:
+    """Whether the unit-interval interior knots ``theta`` increase strictly and every gap
+    (the ends of ``[0, 1]`` included) is at least ``eps`` (to :data:`GAP_RTOL`): an admissible
+    fit's knots. The penalty ``Tail`` of the knot search is soft, so its iterates can come
+    closer; such knots are :func:`separate`-d and re-fitted, never a result."""
+    g = np.diff(np.concatenate([[0.0], theta, [1.0]]))
+    return bool(np.all(g > 0) and np.all(g >= eps * (1 - GAP_RTOL)))
+
+
+def room(eps: float) -> int:
+    """The most interior knots that fit ``eps`` apart (ends included) in ``[0, 1]``."""
+    return 10**9 if eps <= 0 else int(np.floor((1 + GAP_RTOL) / eps)) - 1
+
+
+def check_separation(name: str, theta: np.ndarray, n_knots: int, eps: float) -> None:
+    """Raise ``ValueError`` if ``n_knots`` knots cannot be ``eps`` apart, or if the start
+    knots ``theta`` (unit interval, ``None``: none given) named ``name`` are closer."""
+    if n_knots > room(eps):
+        raise ValueError(f"n_knots={n_knots} knots cannot be eps={eps} of the domain apart "
+                         f"(ends included): at most {room(eps)}")
+    if theta is not None and not separated(theta, eps):
+        g = np.diff(np.concatenate([[0.0], theta, [1.0]]))
+        raise ValueError(f"{name} must be at least eps={eps} of the domain apart (ends "
+                         f"included); its least gap is {g.min():.3g} of the domain")
+
+
+def separate(theta: np.ndarray, eps: float) -> np.ndarray:
+    """The nearest (least squares) knots to ``theta`` whose gaps are all at least ``eps``
+    (ends included; needs ``(n + 1) eps <= 1``): with ``phi_j = theta_j - j eps`` the gaps are
+    ``eps`` plus those of ``phi``, so it is the isotonic regression of ``phi`` (pool adjacent
+    violators) clipped to ``[0, 1 - (n + 1) eps]``, plus ``j eps`` back."""
+    n = theta.shape[0]
+    j = np.arange(1, n + 1)
+    phi = np.asarray(theta, dtype=float) - j * eps
+    means: list[float] = []
+    sizes: list[int] = []
+    for v in phi:
+        means.append(float(v))
+        sizes.append(1)
+        while len(means) > 1 and means[-2] > means[-1]:
+            w = sizes[-2] + sizes[-1]
+            means[-2] = (means[-2] * sizes[-2] + means[-1] * sizes[-1]) / w
+            sizes[-2] = w
+            del means[-1], sizes[-1]
+    iso = np.repeat(means, sizes)
+    return np.clip(iso, 0.0, max(1.0 - (n + 1) * eps, 0.0)) + j * eps
+
+
 def random_start(rng: np.random.Generator, n_knots: int, eps: float) -> np.ndarray:
     """Interior knots with Dirichlet(2) gaps, all wider than ``2 eps`` (equidistant if none)."""
     for _ in range(100):
@@ -114,6 +167,11 @@ class CurveKind:
     @staticmethod
     def equidistant(n_knots: int) -> np.ndarray:
         return np.arange(1, n_knots + 1) / (n_knots + 1)
+
+    @staticmethod
+    def parts(theta: np.ndarray, n_knots: int) -> tuple[np.ndarray, ...]:
+        """The knot vectors whose gaps are kept ``eps`` apart: a curve's one."""
+        return (theta,)
 
     @staticmethod
     def random_start(rng: np.random.Generator, n_knots: int, eps: float) -> np.ndarray:
@@ -167,6 +225,17 @@ class _Search:
         """The kind's fixed-knot fit on ``theta`` (a chunked generator)."""
         return self.kind.fixed(self.data, self.n_knots, theta, self.degree, self.rational,
                                self.cnt, hint)
+
+    def separated(self, theta: np.ndarray) -> bool:
+        """Whether the free knots ``theta`` are admissible: :func:`separated` in each part."""
+        return all(separated(t, self.eps) for t in self.kind.parts(theta, self.n_knots))
+
+    def separate(self, theta: np.ndarray) -> np.ndarray:
+        """``theta`` with each part :func:`separate`-d (unchanged if already separated)."""
+        if self.separated(theta):
+            return theta
+        return np.concatenate([separate(t, self.eps)
+                               for t in self.kind.parts(theta, self.n_knots)])
 
     def joint_refine(self, theta: np.ndarray, y0: np.ndarray, max_iter: int) -> Generator:
         """The kind's joint refinement from ``(theta, y0)``."""
@@ -244,7 +313,7 @@ def search(data: C.Data, n_knots: int, degree: int, rational: bool, alpha: float
         yield from _true_fit(s, 0, start_knots, None, best, joint=False)
         prob = kind.problem(data, n_knots, degree, rational, alpha, eps, "raw", cnt)
         end = yield from _local(s, prob, 0, prob.variables_of(start_knots), FTOL, MAX_ITER)
-        if end is not None and rational:
+        if end is not None and (rational or not s.separated(end[2])):
             yield from _true_fit(s, 0, end[2], None, best)
         return
     # the knots are searched on the B-spline's residual (cheap, and the same ranking as a
@@ -281,8 +350,19 @@ def search(data: C.Data, n_knots: int, degree: int, rational: bool, alpha: float
                 return
         improved = end[0] < best.cost[k]
         best.cost[k] = min(best.cost[k], end[0])
+        if not s.separated(end[2]):
+            # the soft penalty let knots come closer than eps (no admissible fit): searched
+            # again from the nearest separated knots under a hard penalty
+            end = yield from _hard(s, prob, i, end)
+            if prob.n_solves >= max_evaluations:
+                return
         if not rational:
-            best.optimum(end[0], end[1], end[2])
+            if s.separated(end[2]):
+                best.optimum(end[0], end[1], end[2])
+                continue
+            got = yield from _true_fit(s, i, end[2], None, best)  # fitted, separated
+            if got is not None:
+                best.optimum(got[0], prob.variables_of(got[1]), got[1])
             continue
         if not (every or improved):  # a kind whose true fits cost much: the best ends only
             continue
@@ -319,6 +399,18 @@ def _local(s: _Search, prob: Any, start: int, x0: np.ndarray, ftol: float, iters
     return run.cost, run.state.x.copy(), last.theta
 
 
+def _hard(s: _Search, prob: Any, start: int, end: tuple) -> Generator[Record, None, tuple]:
+    """An end whose knots are closer than ``eps``: LM again from the nearest separated knots
+    with the order penalty weighted :data:`HARD_ALPHA` (gaps then short of ``eps`` by a
+    fraction of a percent at most, which :func:`_true_fit` separates); returns its end (the
+    separated knots themselves if it made no step)."""
+    theta = s.separate(end[2])
+    hard = s.kind.problem(s.data, s.n_knots, s.degree, prob.rational, max(s.alpha, HARD_ALPHA),
+                          s.eps, "jupp", s.cnt)
+    got = yield from _local(s, hard, start, hard.variables_of(theta), FTOL, MAX_ITER)
+    return got if got is not None else (end[0], hard.variables_of(theta), theta)
+
+
 def _next_start(s: _Search, prob: Any, best: _Best, j: int) -> np.ndarray:
     """Variables of the ``j``-th start after the first ones: random knots (Dirichlet gaps) for
     the first :data:`FIRST_RANDOM` and every odd one, otherwise a hop from one of the best
@@ -339,7 +431,11 @@ def _true_fit(s: _Search, start: int, theta: np.ndarray, hint: np.ndarray | None
     """The fixed-knot fit on ``theta`` on the true residual (a NURBS: Elsässer's solve, then
     the polish; ``hint`` polished too) and, a NURBS with ``joint``, LM on knots, control points
     and weights together from it (for a kind without ``every_end`` only if the fit beats every
-    true fit so far). Returns ``(rss, theta)`` of the end (``None`` if singular)."""
+    true fit so far). Knots closer than ``eps`` (the knot search's or the joint refinement's
+    soft penalty) are :func:`separate`-d first, so every fit it records is admissible.
+    Returns ``(rss, theta)`` of the end (``None`` if singular)."""
+    if not s.separated(theta):
+        theta, hint = s.separate(theta), None
     try:
         if s.rational and best.true == np.inf:
             # the search's first record comes at once: the B-spline on these knots (a NURBS
@@ -355,7 +451,12 @@ def _true_fit(s: _Search, start: int, theta: np.ndarray, hint: np.ndarray | None
         last = yield from s.steps(s.joint_refine(theta, y, JOINT_ITER), start,
                                   skip_first=True)
         if last is not None and last.rss < rss:
-            rss, theta = last.rss, last.theta
+            if s.separated(last.theta):
+                rss, theta = last.rss, last.theta
+            else:  # its knots refitted, separated
+                got = yield from _true_fit(s, start, last.theta, None, best, joint=False)
+                if got is not None and got[0] < rss:
+                    rss, theta = got
     best.true = min(best.true, rss)
     return rss, theta
 
@@ -376,5 +477,6 @@ def _coarse(s: _Search, start_knots: np.ndarray, best: _Best) -> Iterator[Record
         return
     prob = s.kind.problem(data, s.n_knots, s.degree, False, s.alpha, s.eps, "jupp", s.cnt)
     end = yield from _local(s, prob, 0, prob.variables_of(first), FTOL_FINE, MAX_ITER_FINE)
-    if end is not None and s.rational and s.cnt[0] < s.max_evaluations:
+    if end is not None and (s.rational or not s.separated(end[2])) \
+            and s.cnt[0] < s.max_evaluations:
         yield from _true_fit(s, 0, end[2], None, best)

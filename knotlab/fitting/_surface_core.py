@@ -399,6 +399,11 @@ class SurfaceKind:
     random_start = staticmethod(random_start)
 
     @staticmethod
+    def parts(theta: np.ndarray, n_knots: Pair) -> tuple[np.ndarray, ...]:
+        """The knot vectors whose gaps are kept ``eps`` apart: u-interior, v-interior."""
+        return theta[: n_knots[0]], theta[n_knots[0]:]
+
+    @staticmethod
     def problem(data: SurfaceData, n_knots: Pair, degree: Pair, rational: bool, alpha: float,
                 eps: float, mode: str, cnt: np.ndarray) -> SurfaceKnotProblem:
         if mode != "jupp":

@@ -220,8 +220,9 @@ def _check_count(data: C.Data, n_knots: int, degree: int) -> None:
         )
 
 
-def _interior0(knots0: Any, data: C.Data, n_knots: int) -> np.ndarray | None:
+def _interior0(knots0: Any, data: C.Data, n_knots: int, eps: float) -> np.ndarray | None:
     if knots0 is None:
+        S.check_separation("knots0", None, n_knots, eps)
         return None
     try:
         k = np.array(knots0, dtype=float).ravel()
@@ -233,6 +234,7 @@ def _interior0(knots0: Any, data: C.Data, n_knots: int) -> np.ndarray | None:
     if not (np.all(np.isfinite(th)) and np.all(np.diff(th) > 0) and (th.size == 0 or (
             th.min() > 0 and th.max() < 1))):
         raise ValueError(f"knots0 must increase strictly inside the data's domain, got {k}")
+    S.check_separation("knots0", th, n_knots, eps)
     return th
 
 
@@ -387,6 +389,7 @@ class FitRun(R.KnotRun):
             if top < 0:
                 _check_count(data, 0, s.degree)
             kmax = min(30, max(top - 1, 0)) if s.max_knots is None else min(s.max_knots, top)
+            kmax = min(kmax, S.room(s.eps))
         since, best_value = 0, None
         for n in range(kmax + 1):
             seed = None
@@ -415,13 +418,15 @@ class FitRun(R.KnotRun):
                         build)
 
     def _admissible(self, state: FitState, rec: S.Record, count: R.Count) -> bool:
-        # knots strictly increasing inside the domain, and coefficients within COEF_MAX of
-        # the data's scale (larger ones cancel: their residual is not the curve's to rounding)
+        # knots strictly increasing inside the domain, every gap (ends included) at least eps
+        # of it (the search's penalty is soft: its iterates may come closer, never a result),
+        # and coefficients within COEF_MAX of the data's scale (larger ones cancel: their
+        # residual is not the curve's to rounding)
         fk, data = state.free_knots, self._data
         if not np.max(np.abs(rec.coef), initial=0.0) <= COEF_MAX:
             return False
-        return fk.size == 0 or (bool(np.all(fk[1:] > fk[:-1])) and fk[0] > data.a
-                                and fk[-1] < data.a + data.width)
+        return S.separated(rec.theta, self._s.eps) and (fk.size == 0 or (
+            bool(np.all(fk[1:] > fk[:-1])) and fk[0] > data.a and fk[-1] < data.a + data.width))
 
     # -- the result -----------------------------------------------------------------------
     def result(self) -> FitResult:
@@ -470,7 +475,7 @@ def fit_states(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
     t, p = _prepare(params, points)
     data = C.Data(t, p)
     th0 = R.start_knots(s, knots0, lambda n: _check_count(data, n, s.degree),
-                        lambda k: _interior0(k, data, s.n_knots))
+                        lambda k: _interior0(k, data, s.n_knots, s.eps))
     return FitRun(t, data, s, gen, th0)
 
 
@@ -501,7 +506,10 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
         Weight of the order penalty ``Tail`` (eq. 17), default ``1e9``, at most ``1e100``.
     eps : float, optional
         Minimum gap between neighbouring knots (and to the ends) as a fraction of the domain
-        (eq. 18), in ``[0, 0.5)``, default ``1e-3``.
+        (eq. 18), in ``[0, 0.5)``, default ``1e-3``. The search's penalty is soft (its
+        iterates may come closer); a fit's knots are always at least ``eps`` apart: an end
+        closer than that is searched again from the nearest separated knots under a hard
+        penalty and refitted on separated knots, never returned as it is.
     rng : numpy.random.Generator, int or None
         Random starts and hops of the multi-start search.
     strategy : {"multistart", "equidistant"}
@@ -535,8 +543,9 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
         is one; per count for ``n_knots="auto"``); default unlimited. The search stops where
         the budget ends (what it found so far is kept).
     knots0 : array_like, shape (n_knots,), optional
-        First start instead of the equidistant knots. The fit is never worse than
-        :func:`fixed_knot_fit` on the first start.
+        First start instead of the equidistant knots, at least ``eps`` of the domain apart
+        (ends included). The fit is never worse than :func:`fixed_knot_fit` on the first
+        start.
     criterion : {"bic", "aic", "gcv"}
         For ``n_knots="auto"``.
     max_knots : int, optional
@@ -553,7 +562,8 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
         A setting of the wrong type (see :func:`check_settings`), data that are not numbers.
     ValueError
         Non-finite or too large data, differing lengths, all parameters equal, bad settings,
-        fewer distinct parameters than basis functions (Schoenberg-Whitney).
+        fewer distinct parameters than basis functions (Schoenberg-Whitney), more knots than
+        fit ``eps`` apart, ``knots0`` closer than ``eps``.
     """
     run = fit_states(params, points, n_knots=n_knots, degree=degree, rational=rational,
                      alpha=alpha, eps=eps, rng=rng, strategy=strategy, n_starts=n_starts,

@@ -268,8 +268,11 @@ def _check_count(data: SC.SurfaceData, n_knots: Pair, degree: Pair) -> None:
                          f"points ({n_knots[0] + degree[0] + 1} x {n_knots[1] + degree[1] + 1})")
 
 
-def _start_knots(knots0: Any, data: SC.SurfaceData, n_knots: Pair) -> np.ndarray | None:
+def _start_knots(knots0: Any, data: SC.SurfaceData, n_knots: Pair, eps: float
+                 ) -> np.ndarray | None:
     if knots0 is None:
+        for d in (0, 1):
+            S.check_separation(f"knots0[{d}]", None, n_knots[d], eps)
         return None
     if not (isinstance(knots0, tuple | list | np.ndarray) and len(knots0) == 2):
         raise TypeError(f"knots0 must be a pair (ku0, kv0) of interior knot arrays, "
@@ -285,6 +288,7 @@ def _start_knots(knots0: Any, data: SC.SurfaceData, n_knots: Pair) -> np.ndarray
             lo, hi = data.a[d], data.a[d] + data.width[d]
             raise ValueError(f"{name} must increase strictly inside the data's domain "
                              f"({lo}, {hi}), got {k}")
+        S.check_separation(name, th, n_knots[d], eps)
         out.append(th)
     return np.concatenate(out)
 
@@ -382,7 +386,7 @@ class SurfaceFitRun(R.KnotRun):
         if min(top) < 0:
             _check_count(data, (0, 0), s.degree)
         cap = s.max_knots or (AUTO_MAX, AUTO_MAX)
-        kmax = tuple(min(cap[d], top[d]) for d in (0, 1))
+        kmax = tuple(min(cap[d], top[d], S.room(s.eps)) for d in (0, 1))
         yield from self._fit_count((0, 0), None, ())
         here = self._counts[-1]
         best_value, since = here.value, 0
@@ -417,7 +421,8 @@ class SurfaceFitRun(R.KnotRun):
                                int(self._cnt[1]), build)
 
     def _admissible(self, state: SurfaceFitState, rec: S.Record, count: R.Count) -> bool:
-        return all(t.size == 0 or (np.all(t[1:] > t[:-1]) and t[0] > 0 and t[-1] < 1)
+        # knots increasing, every gap (ends included) at least eps in both directions
+        return all(S.separated(t, self._s.eps)
                    for t in self._data.split(rec.theta, count.n_knots))
 
     # -- the result -----------------------------------------------------------------------
@@ -465,7 +470,7 @@ def fit_surface_states(u: Any, v: Any, z: Any, *, n_knots: Any, degree: Any = 3,
     gen = np.random.default_rng(rng)
     data = _prepare(u, v, z, grid)
     theta0 = R.start_knots(s, knots0, lambda n: _check_count(data, n, s.degree),
-                           lambda k: _start_knots(k, data, s.n_knots))
+                           lambda k: _start_knots(k, data, s.n_knots, s.eps))
     return SurfaceFitRun(data, s, gen, theta0)
 
 
