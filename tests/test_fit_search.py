@@ -69,19 +69,35 @@ def test_rss_never_increases_with_the_count(rational):
 
 
 def test_auto_picks_the_same_count_for_every_seed():
-    counts = {kl.fit(X, Y, n_knots="auto", rational=False, rng=s, max_knots=12).n_knots
-              for s in range(5)}
+    # issue 13: the whole default scan (up to 20 knots on titanium): 14 or 11 knots by seed
+    # under the former rule (the smallest count within N log 1.02 of the least: the least
+    # came from 14 knots, where the search depends on the seed)
+    counts = {kl.fit(X, Y, n_knots="auto", rational=False, rng=s).n_knots for s in range(5)}
     assert len(counts) == 1, counts
 
 
-def test_auto_takes_the_smallest_count_within_the_tolerance():
-    res = kl.fit(X, Y, n_knots="auto", rational=False, rng=0, max_knots=10)
+def test_auto_is_forward_selection_on_the_criterion():
+    res = kl.fit(X, Y, n_knots="auto", rational=False, rng=0)
     crit = res.criterion
-    n_obs = X.size
-    low = crit["bic"].min()
-    within = crit["n_knots"][crit["bic"] <= low + n_obs * np.log1p(R.AUTO_TOL)]
-    assert res.n_knots == within.min()
-    assert res.rss == pytest.approx(crit["rss"][list(crit["n_knots"]).index(res.n_knots)])
+    n, bic = list(crit["n_knots"]), crit["bic"]
+    assert n == list(range(len(n)))
+    chosen = 0  # each count taken over the one before it only if lower by more than 2
+    for i in range(1, len(n)):
+        if bic[i] < bic[chosen] - R.AUTO_GAIN:
+            chosen = i
+    assert res.n_knots == n[chosen]
+    # the scan stopped after 4 counts in a row that were not taken
+    assert len(n) - 1 - chosen == 4
+    assert res.rss == pytest.approx(crit["rss"][chosen])
+    # a count lower by less than the gain was not taken: the choice is not the least BIC
+    assert R.pick([_C(0.0), _C(-1.5)], "bic").value == 0.0
+    assert R.pick([_C(0.0), _C(-2.5), _C(-4.0)], "bic").value == -2.5
+    assert R.pick([_C(1.0), _C(0.97), _C(0.96)], "gcv").value == 0.97
+
+
+class _C:
+    def __init__(self, value):
+        self.value = value
 
 
 def test_nurbs_titanium_5_knots_on_the_true_residual():

@@ -9,9 +9,9 @@ this run with their own states and results. What they share lives here once:
   best admissible state on all points and the best on a thinned copy kept, then the count's
   criterion value (:func:`._core.information`);
 * the choice: for a fixed count its best state (stopped on the counts below it, the best
-  state so far); for ``n_knots="auto"`` the best state of the first complete count whose
-  criterion is within :data:`AUTO_TOL` of the least (:func:`pick`; stopped early, the
-  latest count's best); the stream's last state is that choice;
+  state so far); for ``n_knots="auto"`` forward selection: the best state of the last count
+  of the scan that :func:`improves` on the count chosen before it (:func:`pick`; stopped
+  early, the latest count's best); the stream's last state is that choice;
 * the trace: one entry per state of ``iteration``, ``rss``, ``n_evaluations``, ``start``,
   ``best_rss``, ``n_knots``, ``n_points``, ``work`` and the list of ``free_knots``.
 """
@@ -103,22 +103,35 @@ def built(state: Any) -> Any:
     return shape
 
 
-#: ``n_knots="auto"`` takes the smallest count whose criterion is within this of the least:
-#: for AIC and BIC ``N log(1 + AUTO_TOL)`` (what an rss ``AUTO_TOL`` larger adds), for GCV a
-#: factor ``1 + AUTO_TOL``
+#: ``n_knots="auto"``: a count is taken over the one chosen before it only if its AIC or BIC is
+#: lower by more than AUTO_GAIN (2: "positive evidence", Kass & Raftery 1995; within 2 both
+#: counts have substantial support, Burnham & Anderson 2002) ...
+AUTO_GAIN = 2.0
+#: ... or its GCV lower by more than this fraction
 AUTO_TOL = 0.02
 
 
-def pick(counts: list, criterion: str, n_obs: int) -> Any:
-    """The count ``n_knots="auto"`` takes among complete ``counts`` (each with ``.value``):
-    the first (fewest knots) whose criterion is within :data:`AUTO_TOL` of the least (so a
-    flat criterion past some count is less likely to let a seed's noise pick a far larger one)."""
-    low = min(c.value for c in counts)
+def improves(value: float, chosen: float, criterion: str) -> bool:
+    """Whether a count with criterion ``value`` is taken over the count chosen so far (whose
+    criterion is ``chosen``): lower by more than :data:`AUTO_GAIN` (AIC, BIC), or by more than
+    the fraction :data:`AUTO_TOL` (GCV)."""
     if criterion == "gcv":
-        limit = low * (1 + AUTO_TOL) if low > 0 else low
-    else:
-        limit = low + n_obs * np.log1p(AUTO_TOL)
-    return next(c for c in counts if c.value <= limit)
+        return bool(value < chosen - AUTO_TOL * abs(chosen))
+    return bool(value < chosen - AUTO_GAIN)
+
+
+def pick(counts: list, criterion: str) -> Any:
+    """The count ``n_knots="auto"`` takes among complete ``counts`` (each with ``.value``, in
+    the order scanned): forward selection, the first count, replaced by every later one that
+    :func:`improves` on the one chosen so far. A count is thus chosen on the counts up to it
+    and the few after it that the scan looks at (:data:`~.curve.AUTO_PATIENCE`), not on
+    how low far larger counts happen to get: where the criterion is flat, the search's noise
+    at many knots (which depends on the seed) does not decide."""
+    chosen = counts[0]
+    for c in counts[1:]:
+        if improves(c.value, chosen.value, criterion):
+            chosen = c
+    return chosen
 
 
 class Count:
@@ -249,7 +262,7 @@ class KnotRun(Iterator[Any]):
             bests = [c.best for c in self._counts if c.best is not None]
             return min(bests, key=lambda b: b.rss) if bests else None
         if done:
-            return pick(done, self._s.criterion, self._data.m * self._data.dim).best
+            return pick(done, self._s.criterion).best
         for c in reversed(self._counts):
             if c.best is not None or c.best_coarse is not None:
                 return c.best if c.best is not None else c.best_coarse

@@ -30,10 +30,12 @@ knots*), completed:
   and the rss of the default call never increases with the count (by construction: the
   inserted knot leaves the curve unchanged).
 * ``n_knots="auto"`` is the same scan, every count with the default search (or ``n_starts``),
-  and keeps the smallest count whose criterion (BIC, AIC or GCV) is within
-  :data:`._run.AUTO_TOL` of the least (for AIC/BIC ``N log(1.02)``, what a 2 % larger rss
-  adds; for GCV a factor 1.02), so that where the criterion is flat past some count a seed's
-  noise is less likely to pick a far larger one (not a guarantee: see the README).
+  by forward selection: a count is taken over the one chosen before it only if its criterion
+  (BIC, AIC or GCV) is lower by more than :data:`._run.AUTO_GAIN` (2, AIC/BIC) or the fraction
+  :data:`._run.AUTO_TOL` (GCV), and the scan stops after :data:`AUTO_PATIENCE` counts in a
+  row that are not; so the choice rests on the counts up to it and the few after it, not on
+  how low far larger counts get, where the search (and so the criterion) depends on the
+  seed (not a guarantee: see the README).
 
 :func:`fit_states` returns the run as a :class:`FitRun`: an iterator of :class:`FitState` whose
 ``result()`` builds the :class:`FitResult` from the states consumed so far; :func:`fit` is that
@@ -70,7 +72,8 @@ CRITERIA = ("bic", "aic", "gcv")
 ALPHA_MAX = 1e100
 #: the largest coefficient (normalised units: the points have unit RMS) of an admissible fit
 COEF_MAX = 1e6
-#: ``n_knots="auto"`` stops once the criterion has not improved for this many counts
+#: ``n_knots="auto"`` stops once this many counts in a row did not improve on the chosen one
+#: (:func:`._run.improves`)
 AUTO_PATIENCE = 4
 
 
@@ -390,7 +393,7 @@ class FitRun(R.KnotRun):
                 _check_count(data, 0, s.degree)
             kmax = min(30, max(top - 1, 0)) if s.max_knots is None else min(s.max_knots, top)
             kmax = min(kmax, S.room(s.eps))
-        since, best_value = 0, None
+        since, chosen = 0, None
         for n in range(kmax + 1):
             seed = None
             if self._counts and self._counts[-1].best is not None:
@@ -401,10 +404,10 @@ class FitRun(R.KnotRun):
             if s.n_knots != "auto":
                 continue
             value = self._counts[-1].value
-            if best_value is not None and value < best_value:
-                best_value, since = value, 0
+            if chosen is not None and R.improves(value, chosen, s.criterion):
+                chosen, since = value, 0
             else:  # the first count counts as one without improvement
-                best_value = value if best_value is None else best_value
+                chosen = value if chosen is None else chosen
                 since += 1
                 if since >= AUTO_PATIENCE:
                     break
@@ -496,8 +499,10 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
         The data ``M_i``; their squared distances to their mean must add up to at most
         ``1e300`` (so every residual sum of squares is a finite float).
     n_knots : int or "auto"
-        Number of free interior knots; ``"auto"`` tries ``0 .. max_knots`` and keeps the
-        smallest count whose ``criterion`` is within :data:`._run.AUTO_TOL` of the least.
+        Number of free interior knots; ``"auto"`` tries ``0, 1, ...`` and keeps the last
+        count whose ``criterion`` is lower than the count kept before it by more than
+        :data:`._run.AUTO_GAIN` (AIC, BIC; GCV: the fraction :data:`._run.AUTO_TOL`),
+        stopping after 4 counts in a row that are not (or at ``max_knots``).
     degree : int, optional
         Polynomial degree (default 3, cubic).
     rational : bool, optional

@@ -406,7 +406,7 @@ class SurfaceFitRun(R.KnotRun):
             if not tried:
                 break
             here = min(tried, key=lambda c: c.value)
-            if here.value < best_value:
+            if R.improves(here.value, best_value, s.criterion):
                 best_value, since = here.value, 0
             else:
                 since += 1
