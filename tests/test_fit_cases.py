@@ -99,19 +99,20 @@ def test_best_known_reproduces(name):
 #: (bench/bench_fit.py --cases prints the medians over rng=0..4): at most these, +1 %. The
 #: issue's goal is 1.05 for every case; a better search lowers these, a regression fails here.
 #: Every fit keeps its knots 1e-3 of the domain apart, as the records do (before issue 13's
-#: fix titanium degree 4 with 11 knots reached 1.104 at rng=0 with knots 0.91e-3 apart);
+#: fix titanium degree 4 with 11 knots reached 1.104 at rng=0 with knots 0.91e-3 apart; the
+#: bounds are those of the default budget WORK=4e5);
 #: below 1 (Doppler): the default call beats the record with knots as far apart.
 DEFAULT_BOUND = {
-    "titanium_d3_k5": 1.0000,
-    "titanium_d4_k11": 1.4875,
-    "titanium_d4_k13": 1.1986,
-    "titanium_nurbs_d3_k5": 1.4909,
-    "mcycle_d3_k12": 1.2332,
-    "humps65_d2_k19": 1.7877,
-    "heavisine128_d1_k10": 1.0473,
-    "doppler256_d3_k20": 0.7455,
+    "titanium_d3_k5": 1.0001,
+    "titanium_d4_k11": 1.3305,
+    "titanium_d4_k13": 1.0845,
+    "titanium_nurbs_d3_k5": 1.2020,
+    "mcycle_d3_k12": 1.2230,
+    "humps65_d2_k19": 1.0022,
+    "heavisine128_d1_k10": 1.0414,
+    "doppler256_d3_k20": 0.7074,
     "wform_nurbs_d3_k4": 1.0736,
-    "ethanol_nurbs_d2_k4": 1.2529,
+    "ethanol_nurbs_d2_k4": 1.0819,
 }
 
 

@@ -52,7 +52,8 @@ MAX_ITER = 100
 SUBSAMPLE = 10000  # above this many points the multi-start search runs on a thinned copy
 FTOL_FINE, MAX_ITER_FINE = 1e-6, 3  # then LM on all points from its knots
 HARD_ALPHA = 1e15  # the order penalty's weight when an end closer than eps is searched again
-WORK = 2e5  # default budget of the multi-start search, in units of m * n_knots * q^2 * 25
+MAX_STARTS = 30  # the most starts of the default search
+WORK = 4e5  # default budget of the multi-start search, in units of m * n_knots * q^2 * 25
 
 
 class Record(NamedTuple):
@@ -87,12 +88,15 @@ class Record(NamedTuple):
 
 
 def default_starts(m: int, n_knots: int, q: int) -> int:
-    """Starts of the multi-start search: ``WORK / (m n_knots q^2 25)`` clipped to [1, 30].
+    """Starts of the multi-start search: ``WORK / (m n_knots q^2 25)`` clipped to
+    ``[1, MAX_STARTS]``.
 
     One LM run of ~25 iterations costs about ``m n_knots q^2 25`` (``q`` unknowns per basis
-    function); titanium (m=49, 5 knots, B-spline) gets the maximum, 30 starts.
+    function); titanium (m=49, B-spline) gets the maximum, 30 starts, up to 10 knots (a NURBS
+    up to 2), and 5 knots of a NURBS 16. ``WORK`` was 2e5 before issue 13's benchmark set
+    showed that the searches at 9-20 knots were starved (HeaviSine 9 knots: 6 starts).
     """
-    return int(np.clip(WORK / (m * max(n_knots, 1) * q * q * 25), 1, 30))
+    return int(np.clip(WORK / (m * max(n_knots, 1) * q * q * 25), 1, MAX_STARTS))
 
 
 #: a gap counts as ``eps`` wide down to this relative shortfall (rounding of the projection)

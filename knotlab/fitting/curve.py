@@ -537,12 +537,12 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
         Starts of the search at the count ``n_knots``: the start knots and ``n_starts - 1``
         random starts and hops (the previous count's seed comes on top; the counts below
         ``n_knots`` always get the default). Default ``WORK / (m n_knots q^2 25)`` clipped
-        to ``[1, 30]``, ``WORK = 2e5``, ``q`` =
+        to ``[1, 30]``, ``WORK = 4e5``, ``q`` =
         unknowns per control point (``dim``, or ``dim + 1`` for a NURBS), ``m`` at most
         10 000: about the same work at every count, so the default call costs about
         ``n_knots + 1`` times one count's search. On this project's 2-core machine that is
-        0.13-1.0 s of CPU per fit on the benchmark set of ``bench/fit_cases`` (49-256 points,
-        up to 20 knots; ``bench/bench_fit.py --cases``).
+        0.1-1.5 s of CPU per fit on the benchmark set of ``bench/fit_cases`` (49-256 points,
+        up to 20 knots; ``bench/bench_fit.py --cases`` prints the figures).
     max_evaluations : int, optional
         Budget of linear solves of the search at the count ``n_knots`` (each Jacobian column
         is one; per count for ``n_knots="auto"``); default unlimited. The search stops where
