@@ -20,7 +20,9 @@ its method on tensor-product patches, built from the curve fit's parts (:mod:`.c
 * ``n_knots="auto"`` walks the pairs from ``(0, 0)``, each step adding a knot in u or in v
   (both tried, each seeded by the previous fit with one knot inserted where the residual is
   largest) and keeping the better by the curve's criterion (BIC, AIC or GCV); it stops once the
-  criterion has not improved for :data:`~.curve.AUTO_PATIENCE` steps.
+  criterion has not improved on the pair chosen (:func:`._run.improves`: by more than
+  :data:`._run.AUTO_GAIN` for AIC/BIC) for :data:`~.curve.AUTO_PATIENCE` steps, and takes
+  the pair :func:`._run.pick` chooses (forward selection over the pairs in the order fitted).
 
 :func:`fit_surface_states` returns the run as a :class:`SurfaceFitRun` (an iterator of
 :class:`SurfaceFitState` with ``result()``); :func:`fit_surface` is that run exhausted. States
