@@ -151,7 +151,7 @@ def test_chunks_never_change_the_computation(monkeypatch, name, options):
 
 
 def test_states_come_after_bounded_work_on_large_data():
-    # issue 11 item 5: the next state comes after at most CHUNK_WORK work units (about 0.05 s)
+    # issue 11 item 5: the next state comes after at most CHUNK_WORK work units (about 0.02 s)
     # plus one uninterruptible step (a cost evaluation, one Jacobian column, a joint normal
     # matrix) and a few fixed-knot solves, whatever the data size
     t, p = _smooth(100_000, seed=3)

@@ -29,8 +29,8 @@ LAMBDA0 = 1e-2
 LOG_WMAX = float(np.log(1e3))
 #: forward-difference step of the knot Jacobian, in unit-interval knot units
 FD_STEP = 1e-7
-#: work units between two states (a unit is about a CPU nanosecond: 0.05 s), whatever the data size
-CHUNK_WORK = 50_000_000
+#: work units between two states (a unit is about a CPU nanosecond: 0.02 s), whatever the data size
+CHUNK_WORK = 20_000_000
 #: the largest sum of squared deviations of the points accepted (so every rss is finite)
 MAX_SQUARES = 1e300
 #: what a chunked generator yields between two chunks

@@ -38,7 +38,7 @@ knots*), completed:
 :func:`fit_states` returns the run as a :class:`FitRun`: an iterator of :class:`FitState` whose
 ``result()`` builds the :class:`FitResult` from the states consumed so far; :func:`fit` is that
 run exhausted, so the function, the stream and the dashboard never disagree. A state comes at
-least every :data:`~._core.CHUNK_WORK` work units (about 0.05 s of CPU) plus one step, whatever
+least every :data:`~._core.CHUNK_WORK` work units (about 0.02 s of CPU) plus one step, whatever
 the data size, and the chunking never changes the computation.
 
 Units: ``alpha`` and ``eps`` act on the parameter domain mapped to ``[0, 1]`` (the paper's
@@ -455,7 +455,7 @@ def fit_states(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
     which: the counts ``0 .. n_knots`` of the coarse-to-fine scan, or those ``"auto"``
     scanned), and a progress state (the last iterate again,
     with the evaluations so far) after any chunk of about :data:`~._core.CHUNK_WORK` work
-    units without a new iterate, so a state comes about every 0.05 s of CPU at the latest.
+    units without a new iterate, so a state comes about every 0.02 s of CPU at the latest.
     Above 10 000 points the search first runs on a thinned copy of the data
     (``n_points < m``). The last state is the fit.
 
