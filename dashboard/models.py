@@ -16,6 +16,7 @@ import numpy as np
 import param
 
 import knotlab as kl
+from knotlab.data import surface_rows
 
 from .experiments import CompareModel
 from .runner import Runner
@@ -512,14 +513,10 @@ class SurfaceFitModel(FitSettings):
     def load_csv(self, data: bytes, filename: str) -> None:
         """An uploaded CSV with columns ``u, v, z`` (or ``x, y, z``): gridded when its rows
         hold every (u, v) pair of a grid exactly once, scattered otherwise; raises ValueError."""
-        from knotlab.cli.fit import as_grid
-
         u, rest = read_csv_upload(data, filename, "header row, then columns u, v, z")
         if rest.shape[1] != 2:
             raise ValueError(f"{filename}: expected 3 columns u, v, z, got {1 + rest.shape[1]}")
-        v, z = rest[:, 0], rest[:, 1:]
-        grid = as_grid(u, v, z)
-        self._upload = (*grid, True) if grid is not None else (u, v, z[:, 0], False)
+        self._upload = surface_rows(u, rest[:, 0], rest[:, 1:])
         _select_upload(self, filename)
 
     @property

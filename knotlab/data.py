@@ -114,6 +114,34 @@ def franke(n: int = 33, *, grid: bool = True, noise: float = 0.01, rng: Any = No
     return u, v, z + gen.normal(0.0, noise, z.shape)
 
 
+def surface_rows(u: np.ndarray, v: np.ndarray, z: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
+    """Rows of surface data in :func:`knotlab.fit_surface`'s layout.
+
+    Parameters
+    ----------
+    u, v : ndarray, shape (m,)
+        The rows' parameters.
+    z : ndarray, shape (m, dim)
+        The rows' values.
+
+    Returns
+    -------
+    u, v, z, grid
+        A grid ``(axis u (mu,), axis v (mv,), z (mu, mv[, dim]), True)`` if the rows hold every
+        pair of their distinct u and v values exactly once (in any order), else the rows as
+        scattered points ``(u, v, z (m[, dim]), False)``; ``z`` drops its last axis if ``dim`` is 1.
+    """
+    du, dv = np.unique(u), np.unique(v)
+    if du.size * dv.size == u.size and du.size >= 2 and dv.size >= 2:
+        i, j = np.searchsorted(du, u), np.searchsorted(dv, v)
+        if np.unique(i * dv.size + j).size == u.size:
+            grid = np.empty((du.size, dv.size, z.shape[1]))
+            grid[i, j] = z
+            return du, dv, grid[..., 0] if z.shape[1] == 1 else grid, True
+    return u, v, z[:, 0] if z.shape[1] == 1 else z, False
+
+
 def read_csv(path: str | PathLike) -> tuple[np.ndarray, np.ndarray]:
     """Data from a CSV file: a header row, then rows ``t, x1[, x2, ...]``.
 

@@ -84,3 +84,22 @@ def test_read_csv_missing_file_and_binary(tmp_path):
     f.write_bytes(b"\xff\xfe\x00garbage\x00\x81")
     with pytest.raises(ValueError, match=r"not a readable CSV file|not a number|header"):
         read_csv(f)
+
+
+def test_surface_rows_find_a_grid_in_any_row_order_and_else_keep_the_points():
+    g = np.random.default_rng(4)
+    uu, vv = np.meshgrid([0.0, 0.5, 1.0], [0.0, 0.3, 0.6, 1.0], indexing="ij")
+    z = np.sin(uu + 2 * vv)
+    order = g.permutation(uu.size)
+    u, v, zr = uu.ravel()[order], vv.ravel()[order], z.ravel()[order, None]
+    au, av, zg, grid = kl.data.surface_rows(u, v, zr)
+    assert grid and np.array_equal(au, [0.0, 0.5, 1.0]) and np.array_equal(av, [0, .3, .6, 1])
+    assert np.array_equal(zg, z)
+    # two values per row: a grid of 2-vectors
+    _, _, z2, grid = kl.data.surface_rows(u, v, np.c_[zr, 2 * zr])
+    assert grid and z2.shape == (3, 4, 2) and np.array_equal(z2[..., 1], 2 * z)
+    # a pair twice (and one missing): scattered points, as given
+    u2 = u.copy()
+    u2[u2 == 1.0] = 0.5
+    su, sv, sz, grid = kl.data.surface_rows(u2, v, zr)
+    assert not grid and su is u2 and sv is v and np.array_equal(sz, zr[:, 0])

@@ -171,26 +171,11 @@ def _surface_knots(text: str) -> int | tuple[int, int] | str:
     return counts[0] if len(counts) == 1 else (counts[0], counts[1])
 
 
-def as_grid(u: np.ndarray, v: np.ndarray, z: np.ndarray
-            ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """Rows ``(u, v, z)`` as a grid ``(axis u, axis v, z (mu, mv[, dim]))`` if they hold every
-    pair of their distinct u and v values exactly once (in any order), else ``None``."""
-    du, dv = np.unique(u), np.unique(v)
-    if du.size * dv.size != u.size or du.size < 2 or dv.size < 2:
-        return None
-    i, j = np.searchsorted(du, u), np.searchsorted(dv, v)
-    if np.unique(i * dv.size + j).size != u.size:
-        return None
-    grid = np.empty((du.size, dv.size, z.shape[1]))
-    grid[i, j] = z
-    return du, dv, grid[..., 0] if z.shape[1] == 1 else grid
-
-
 def run_surface(args: argparse.Namespace) -> int:
     """``knotlab fit DATA.csv --surface``: a NURBS (or B-spline) surface with free knots."""
     import time
 
-    from ..data import read_csv
+    from ..data import read_csv, surface_rows
     from ..fitting.surface import fit_surface
 
     n_knots = _surface_knots(args.knots)
@@ -208,18 +193,16 @@ def run_surface(args: argparse.Namespace) -> int:
     if rest.shape[1] < 2:
         raise UsageError(f"{args.data}: --surface needs at least 3 columns (u, v, z), got "
                          f"{1 + rest.shape[1]}")
-    v, z = rest[:, 0], rest[:, 1:]
-    grid = as_grid(u, v, z)
-    data = grid if grid is not None else (u, v, z[:, 0] if z.shape[1] == 1 else z)
+    *data, grid = surface_rows(u, rest[:, 0], rest[:, 1:])
     t0 = time.perf_counter()
     res = fit_surface(*data, n_knots=n_knots, degree=args.degree, rational=not args.bspline,
                       alpha=args.alpha, eps=args.eps, rng=args.seed, n_starts=args.starts,
-                      grid=grid is not None)
+                      grid=grid)
     seconds = time.perf_counter() - t0
     s = res.surface
     if args.out:
         _write_surface(args.out, s, args.data)
-    shape = f"{grid[0].size} x {grid[1].size} grid" if grid is not None else "scattered"
+    shape = f"{data[0].size} x {data[1].size} grid" if grid else "scattered"
     if args.json:
         out = {"rss": res.rss, "knots": res.free_knots, "knots_u": res.free_knots_u,
                "knots_v": res.free_knots_v, "weights": s.weights,

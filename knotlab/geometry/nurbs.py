@@ -24,13 +24,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from types import MappingProxyType
-from typing import Any, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn
 
 import numpy as np
-import scipy.sparse as sp
 
 from .. import _checks
 from . import _kernels as K
+
+if TYPE_CHECKING:
+    from scipy.sparse import csr_array
 
 __all__ = [
     "NurbsCurve",
@@ -204,7 +206,7 @@ def _params(u: Any, domain: tuple[float, float], name: str = "u") -> np.ndarray:
     _raise_param(a, code, lo, hi, name)
 
 
-def design_matrix(knots: Any, degree: int, u: Any, derivative: int = 0) -> sp.csr_array:
+def design_matrix(knots: Any, degree: int, u: Any, derivative: int = 0) -> csr_array:
     """The B-spline design matrix (or its ``derivative``-th derivative) at ``u``.
 
     Parameters
@@ -231,11 +233,13 @@ def design_matrix(knots: Any, degree: int, u: Any, derivative: int = 0) -> sp.cs
     return _csr(spans, vals[derivative], degree, n_basis)
 
 
-def _csr(spans: np.ndarray, vals: np.ndarray, degree: int, n_basis: int) -> sp.csr_array:
+def _csr(spans: np.ndarray, vals: np.ndarray, degree: int, n_basis: int) -> csr_array:
     m = spans.shape[0]
     cols = (spans[:, None] - degree + np.arange(degree + 1)).ravel()
     indptr = np.arange(0, m * (degree + 1) + 1, degree + 1)
-    return sp.csr_array((vals.ravel(), cols, indptr), shape=(m, n_basis))
+    from scipy.sparse import csr_array  # imported on use: it costs ~0.2-1 s of `import knotlab`
+
+    return csr_array((vals.ravel(), cols, indptr), shape=(m, n_basis))
 
 
 # --------------------------------------------------------------------------------------------
@@ -435,7 +439,7 @@ class NurbsCurve:
         order = _checks.positive_integer("order", order)
         return self.derivatives(u, order)[order]
 
-    def design_matrix(self, u: Any, derivative: int = 0) -> sp.csr_array:
+    def design_matrix(self, u: Any, derivative: int = 0) -> csr_array:
         """B-spline design matrix of this curve's knots at ``u`` (see :func:`design_matrix`)."""
         return design_matrix(self.knots, self.degree, u, derivative)
 
