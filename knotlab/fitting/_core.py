@@ -191,11 +191,12 @@ class Data:
         idx = np.unique(np.linspace(0, self.m - 1, size).round().astype(np.int64))
         return Data(self.t[idx], self.p[idx], (self.a, self.a + self.width))
 
-    def z(self, rational: bool) -> np.ndarray | None:
-        """Elsässer's per-point blocks ``Z_i`` (F and c, eq. 19) once per data set; ``None``
-        for a B-spline."""
+    def z(self, rational: bool) -> np.ndarray:
+        """Elsässer's per-point blocks ``Z_i`` ``(m, dim + 1, dim + 1)`` (F and c, eq. 19) once
+        per data set; for a B-spline an empty ``(0, dim + 1, dim + 1)`` array (the kernels branch
+        on its length at run time, so one compiled kernel serves both)."""
         if not rational:
-            return None
+            return np.zeros((0, self.dim + 1, self.dim + 1))
         if True not in self._z:
             self._z[True] = elsasser_blocks(self.y)
         return self._z[True]
@@ -439,7 +440,7 @@ class KnotProblem:
         ws = _workspace(d, equi, self.n_knots, self.degree, self.rational, self.cnt)
         rec = _records(self.n_knots, self.n_coef, records)
         st = L.lm_state(x0, ftol=ftol, max_iter=max_iter)
-        raw = None if self.mode == "jupp" else True
+        raw = self.mode != "jupp"
         z, p, alpha, eps, lam0 = self.z, self.degree, self.alpha, self.eps, self.lam0
 
         w = weights(p, d.dim, self.n_knots, self.rational)

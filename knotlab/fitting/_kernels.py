@@ -10,11 +10,13 @@ the polish and the joint refinement).
 
 B-spline or NURBS
 -----------------
-``z`` is ``None`` for a B-spline and Elsässer's per-point blocks for a NURBS. Numba prunes the
-branches on ``z is None`` at compile time, so one source serves both and a B-spline fit
-compiles no NURBS code. Kernels take arguments of one type each (no literal or duplicate
-specialisations) and allocate little; ``error_model="numpy"``: a division by zero gives
-inf/NaN, which the engine treats as a rejected step, never an exception.
+``z`` is Elsässer's per-point blocks ``(m, q, q)`` for a NURBS and an empty ``(0, q, q)`` array
+for a B-spline; the kernels branch on its length at run time (helpers that need no blocks take
+a ``rational`` flag), so one compiled specialisation serves both and a NURBS fit, which
+searches the knots on the B-spline's residual first, compiles the knot pump once. Kernels
+take arguments of one type each (no literal or duplicate specialisations) and allocate little;
+``error_model="numpy"``: a division by zero gives inf/NaN, which the engine treats as a
+rejected step, never an exception.
 
 Cold start: three decorators (:data:`._lm._HELPER`, :data:`._lm._ENTRY`, ``inline``). A
 function that only compiled code calls is a *helper*: compiled once, without the CPython and C
@@ -206,10 +208,11 @@ def add_block(a_band, b_band, ja, jb, scale, blocks, t, bval, q):
 def _add_point(a_band, b_band, rhs, s, nv, degree, y_data, z_data, i, q, sign):
     """Add (``sign=1``) or remove (``-1``) point ``i`` with basis ``nv`` on span ``s``."""
     p = degree
+    bspline = z_data.shape[0] == 0
     for a in range(p + 1):
         ja = s - p + a
         na = nv[a] * sign
-        if z_data is None:  # the Gram matrix G (n, p + 1), shared by the coordinates
+        if bspline:  # the Gram matrix G (n, p + 1), shared by the coordinates
             for c in range(q):
                 rhs[ja * q + c] += na * y_data[i, c]
             for b in range(a + 1):
@@ -232,14 +235,14 @@ def _assemble(spans, vals, degree, y_data, z_data, q, a_band, b_band, rhs):
 
 
 @njit(**_HELPER)
-def _solve(a_band, b_band, rhs, q, z_data, lam0, wtol, y, low, mat, r):
+def _solve(a_band, b_band, rhs, q, rational, lam0, wtol, y, low, mat, r):
     """Coefficients ``y``; returns the ``lambda`` used (``0`` for a B-spline), ``-1`` failed.
 
     For a NURBS, ``lambda`` starts at ``lam0`` and grows tenfold until every weight exceeds
     ``wtol`` times the largest (as ``lambda -> inf`` the weights tend to the least-squares fit
     of 1, which is exactly 1). ``low``, ``mat``, ``r`` are scratch (:class:`SolveScratch`).
     """
-    if z_data is None:  # G c = r for each coordinate (r: (n,) scratch)
+    if not rational:  # G c = r for each coordinate (r: (n,) scratch)
         if not band_chol(a_band, low):
             return -1.0
         for c in range(q):
@@ -273,7 +276,7 @@ def _solve(a_band, b_band, rhs, q, z_data, lam0, wtol, y, low, mat, r):
 
 
 @njit(**_HELPER)
-def _point_value(s, nv, degree, y, q, z_data, out):
+def _point_value(s, nv, degree, y, q, rational, out):
     """The curve's point ``(dim,)`` into ``out[:dim]`` from basis ``nv`` on span ``s``."""
     p = degree
     for c in range(q):
@@ -283,7 +286,7 @@ def _point_value(s, nv, degree, y, q, z_data, out):
         b = nv[a]
         for c in range(q):
             out[c] += b * y[base0 + a * q + c]
-    if z_data is not None:
+    if rational:
         inv = 1.0 / out[q - 1]
         for c in range(q - 1):
             out[c] *= inv
@@ -332,13 +335,14 @@ def _solve_knots(knots, degree, u, y_data, z_data, lam0, wtol, spans, vals, y, r
     """:func:`solve_knots` on the scratch arrays (compiled helpers take arrays, not records)."""
     p = degree
     m, dim = y_data.shape
-    q = dim if z_data is None else dim + 1
+    rational = z_data.shape[0] > 0
+    q = dim + 1 if rational else dim
     basis_rows(knots, p, u, spans, vals, work)
     _assemble(spans, vals, p, y_data, z_data, q, a_band, b_band, rhs)
-    lam = _solve(a_band, b_band, rhs, q, z_data, lam0, wtol, y, low, mat, rr)
+    lam = _solve(a_band, b_band, rhs, q, rational, lam0, wtol, y, low, mat, rr)
     if lam >= 0:
         for i in range(m):
-            _point_value(spans[i], vals[i], p, y, q, z_data, buf)
+            _point_value(spans[i], vals[i], p, y, q, rational, buf)
             for c in range(dim):
                 res[i, c] = buf[c] - y_data[i, c]
     return lam
@@ -493,7 +497,8 @@ def _knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res
     n_basis = knots.shape[0] - p - 1
     nk = n_basis - p - 1
     m, dim = y_data.shape
-    q = dim if z_data is None else dim + 1
+    rational = z_data.shape[0] > 0
+    q = dim + 1 if rational else dim
     nq = n_basis * q
     n_solves = 0
     spent = 0
@@ -531,7 +536,7 @@ def _knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res
             _add_point(a2, b2, r2, s, nv, p, y_data, z_data, i, q, 1.0)
         n_solves += 1
         spent += w_window * (hi[k] - lo[k])
-        if _solve(a2, b2, r2, q, z_data, lam, 0.0, yk, low, mat, rr) >= 0:
+        if _solve(a2, b2, r2, q, rational, lam, 0.0, yk, low, mat, rr) >= 0:
             for r in range(nq):
                 ys[k, r] = yk[r]
             ok[k] = 1
@@ -546,9 +551,9 @@ def _knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res
                 kn = kts[k]
                 s = find_span(kn, p, u[i])
                 basis_funs(kn, p, s, u[i], nv, work)
-                _point_value(s, nv, p, ys[k], q, z_data, buf)
+                _point_value(s, nv, p, ys[k], q, rational, buf)
             else:
-                _point_value(spans[i], vals[i], p, ys[k], q, z_data, buf)
+                _point_value(spans[i], vals[i], p, ys[k], q, rational, buf)
             inv = 1.0 / step[k]
             for c in range(dim):
                 row[k, c] = (buf[c] - y_data[i, c] - res[i, c]) * inv
@@ -704,7 +709,7 @@ def _joint_normal(knots, degree, u, n_free, h, pts, logw, y_data, jtj, jtr, cols
         if not _rational_point(nb, p, w, pts, s0, nw, x) > 0:
             return np.inf, ressum
         # entries of this point's Jacobian rows (one row per coordinate)
-        e = 0
+        e = np.int64(0)  # not ``0``: a Literal[int](0) would compile add_residual_row twice
         for a in range(p + 1):
             cols[e] = nk + n * dim + s0 + a
             for c in range(dim):
@@ -863,10 +868,10 @@ def run_knots(st, ws, rec, u, y_data, z_data, degree, raw, alpha, eps, lam0, wto
               max_solves, w_cost, w_window, w_point, budget):
     """Levenberg-Marquardt over the interior knots (variable projection) for ``budget`` work.
 
-    The variables are Jupp's log gaps (``raw=None``) or the paper's raw knots (``raw=True``;
-    sorted and clipped for the basis while ``Tail`` sees them as they are; pruned at compile
-    time like ``z``); residuals ``S + alpha Tail`` (eq. 17)
-    of the coefficients that :func:`solve_knots` solves for. Stops when the run ends, after
+    The variables are Jupp's log gaps (``raw`` false) or the paper's raw knots (``raw`` true;
+    sorted and clipped for the basis while ``Tail`` sees them as they are; a run-time flag
+    like ``z``'s length, one specialisation for all four cases); residuals ``S + alpha Tail``
+    (eq. 17) of the coefficients that :func:`solve_knots` solves for. Stops when the run ends, after
     ``max_solves`` linear solves in all (``BUDGET``), when ``rec`` is full, or once ``budget``
     work units were spent in this call (then a later call resumes exactly, also in the middle
     of a Jacobian); a cost evaluation costs ``w_cost`` units per point, the Jacobian as
@@ -886,7 +891,7 @@ def run_knots(st, ws, rec, u, y_data, z_data, degree, raw, alpha, eps, lam0, wto
             break
         if status == L.NEED_COST:
             x = st.trial
-            if raw is None:
+            if not raw:
                 L.jupp_to_knots(x, ws.theta, ws.gaps)
             else:
                 L.raw_knots(x, ws.theta)
@@ -905,7 +910,7 @@ def run_knots(st, ws, rec, u, y_data, z_data, degree, raw, alpha, eps, lam0, wto
             ssum = 0.0
             if lam >= 0:
                 rss, ssum = residual_sums(ws.res)
-                tl = L.tail(ws.theta if raw is None else x, eps, ws.tgrad)
+                tl = L.tail(x if raw else ws.theta, eps, ws.tgrad)
                 cost = L.penalised_cost(rss, ssum, n_res, tl, alpha)
             if L.lm_next(st, cost, rss):
                 x_sc[LAM], x_sc[TL], x_sc[SSUM] = lam, tl, ssum
@@ -920,7 +925,7 @@ def run_knots(st, ws, rec, u, y_data, z_data, degree, raw, alpha, eps, lam0, wto
             spent += w
             if not done:  # the rest of the Jacobian in the next call
                 break
-            if raw is None:
+            if not raw:
                 L.jupp_chain(ws.gaps, ws.tgrad, ws.dmat, ws.tgrad_vars)
             else:
                 L.raw_chain(st.x, ws.dmat)

@@ -350,13 +350,13 @@ def solve(bs, pu, pv, nbu, nbv, lay, y_data, f_data, lam0, wtol, coef, res):
     if f_data.shape[0] == 0:  # a runtime branch: one compiled kernel for both kinds
         g, r = _assemble_bspline(bs, pu, pv, nbu, nbv, lay, y_data)
         # the curve's solve: G c = r per coordinate (r flat, point-major as coef)
-        if FK._solve(g, g, r.reshape(r.size), y_data.shape[1], None, 0.0, 0.0, coef,
+        if FK._solve(g, g, r.reshape(r.size), y_data.shape[1], False, 0.0, 0.0, coef,
                      np.empty(g.shape), g, np.empty(g.shape[0])) < 0:
             return -1.0
         residuals(bs, pu, pv, nbv, lay, y_data, coef, False, res)
         return 0.0
     a_band, b_band, rhs = _assemble_nurbs(bs, pu, pv, nbu, nbv, lay, f_data)
-    lam = FK._solve(a_band, b_band, rhs, f_data.shape[1], f_data, lam0, wtol, coef,
+    lam = FK._solve(a_band, b_band, rhs, f_data.shape[1], True, lam0, wtol, coef,
                     np.empty(a_band.shape), np.empty(a_band.shape), np.empty(rhs.shape[0]))
     if lam >= 0:
         residuals(bs, pu, pv, nbv, lay, y_data, coef, True, res)
@@ -695,7 +695,7 @@ def true_normal(ws, pu, pv, lay, n_free, h, pts, logw, y_data, want_jac):
                 cost += r * r
                 ressum += r
             continue
-        e = 0
+        e = np.int64(0)  # not ``0``: a Literal[int](0) would compile add_residual_row twice
         for a in range(ne):  # log-weight columns
             g = idx[a]
             pbase[a] = n_free + g * dim
