@@ -387,6 +387,22 @@ def basis(data: Data, kn: np.ndarray, degree: int) -> tuple[np.ndarray, np.ndarr
     return spans, vals
 
 
+def squared_residuals(data: Data, theta: np.ndarray, curve: NurbsCurve) -> np.ndarray:
+    """``|curve(t_i) - M_i|^2`` ``(m,)`` of a fitted curve on unit-interval interior knots
+    ``theta`` (normalised units: the caller's over ``data.scale**2``).
+
+    The fit's own basis (:func:`basis`, compiled in every fit) times the homogeneous
+    coefficients, in NumPy: evaluating the :class:`NurbsCurve` would compile the geometry
+    kernels (about 2 s of a cold start) for this one cold-path call.
+    """
+    p = curve.degree
+    spans, vals = basis(data, data.full_knots(theta, p), p)
+    w = curve.weights
+    hom = np.hstack([(curve.control_points - data.center) / data.scale * w[:, None], w[:, None]])
+    h = np.einsum("ia,iaq->iq", vals, hom[spans[:, None] - p + np.arange(p + 1)])
+    return np.sum((h[:, :-1] / h[:, -1:] - data.y) ** 2, axis=1)
+
+
 def elsasser_lambda0(data: Data, kn: np.ndarray, degree: int) -> float:
     """Starting ``lambda``: ``LAMBDA0 * trace(A) / trace(B)`` at the knot vector ``kn``.
 

@@ -326,7 +326,7 @@ def _insert_seed(data: C.Data, best: FitState, eps: float, rational: bool
     """
     theta = (best.free_knots - data.a) / data.width
     edges = np.concatenate([[0.0], theta, [1.0]])
-    r2 = np.sum((best.curve.evaluate(data.t) - data.p) ** 2, axis=1)
+    r2 = C.squared_residuals(data, theta, best.curve)
     span = np.clip(np.searchsorted(edges, data.u, side="right") - 1, 0, edges.size - 2)
     ss = np.bincount(span, weights=r2, minlength=edges.size - 1)
     ss[np.diff(edges) <= 4 * eps] = -1.0
