@@ -26,7 +26,9 @@ no loop nest) are inlined at numba-IR level (``inline="always"``): inlining copi
 the callee at every call site, which for anything larger costs more compile time than a
 function of its own (measured: ``_lm._propose`` inlined made ``lm_next`` compile in 1.9 s of
 CPU, as a helper in 1.3 s). No ``min``/``max`` builtins (an overload compiled again in every
-calling context) and no literal arguments (a second specialisation).
+calling context) and no literal arguments (a second specialisation). Scalar functions come
+from :mod:`math` (``math.sqrt``, not ``np.sqrt``): numba lowers both to the same code, but a
+NumPy ufunc on a scalar takes longer to type.
 
 Unknowns
 --------
@@ -45,6 +47,7 @@ Matrices are symmetric banded, stored lower: ``band[r, k] = M[r, r - k]``, bandw
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -157,7 +160,7 @@ def band_chol(band, low):
             if not s > floor:  # also catches NaN
                 ok = False
                 break
-            low[i, 0] = np.sqrt(s)
+            low[i, 0] = math.sqrt(s)
         if ok:
             return True
     return False
@@ -379,7 +382,7 @@ def lsq_qr(spans, vals, degree, y_data, y, res, rb, cb, h, yi):
                 for c in range(dim):
                     cb[j, c] = yi[c]
                 break
-            rr = np.hypot(piv, h[a])
+            rr = math.hypot(piv, h[a])
             cs, sn = piv / rr, h[a] / rr
             rb[j, 0] = rr
             for k in range(1, p + 1 - a):
@@ -608,7 +611,7 @@ def _rational_cost(spans, vals, degree, pts, logw, y_data, w, nw, x):
     p = degree
     m, dim = y_data.shape
     for a in range(w.shape[0]):
-        w[a] = np.exp(logw[a])
+        w[a] = math.exp(logw[a])
     cost = 0.0
     ressum = 0.0
     for i in range(m):
@@ -685,7 +688,7 @@ def _joint_normal(knots, degree, u, n_free, h, pts, logw, y_data, jtj, jtr, cols
     _fill(jtr, 0.0)
     _fill(colsum, 0.0)
     for a in range(n):
-        w[a] = np.exp(logw[a])
+        w[a] = math.exp(logw[a])
     ressum = 0.0
     for k in range(nk):
         lo[k] = 0
@@ -843,7 +846,7 @@ def homogeneous_into(v, start, n, dim, coef):
         mean += v[w0 + a]
     mean /= n
     for a in range(n):
-        wa = np.exp(v[w0 + a] - mean)
+        wa = math.exp(v[w0 + a] - mean)
         for c in range(dim):
             coef[a * (dim + 1) + c] = v[start + a * dim + c] * wa
         coef[a * (dim + 1) + dim] = wa

@@ -55,6 +55,7 @@ block; ``alpha = 0`` and no knot block give the plain Gauss-Newton system (the p
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -195,7 +196,7 @@ def _propose(x, trial, h, g, d, low, step, f, i):
                     if not s > 0.0:  # also catches NaN
                         ok = False
                         break
-                    low[r, r] = np.sqrt(s)
+                    low[r, r] = math.sqrt(s)
                 else:
                     low[r, c] = s / low[c, c]
             if not ok:
@@ -217,7 +218,7 @@ def _propose(x, trial, h, g, d, low, step, f, i):
                 for c in range(n):
                     hs += h[r, c] * step[c]
                 pred -= step[r] * (2.0 * g[r] + hs)
-                if not np.isfinite(step[r]):
+                if not math.isfinite(step[r]):
                     ok = False
             if ok:
                 for r in range(n):
@@ -250,14 +251,14 @@ def _lm_next(x, trial, h, g, diag, low, step, f, i, cost, rss):
         for r in range(n):
             v = h[r, r]
             diag[r] = v if v > floor else floor
-        if not np.isfinite(dmax):
+        if not math.isfinite(dmax):
             i[STATUS] = STALLED
         else:
             _propose(x, trial, h, g, diag, low, step, f, i)
         return False
     if i[STARTED] == 0:
         i[STARTED] = 1
-        if not np.isfinite(cost):
+        if not math.isfinite(cost):
             i[STATUS] = FAILED
             return False
         for r in range(n):
@@ -266,7 +267,7 @@ def _lm_next(x, trial, h, g, diag, low, step, f, i, cost, rss):
         i[STATUS] = NEED_NORMAL if i[MAX_ITERS] > 0 and rss > f[RSS_FLOOR] else CONVERGED
         return True
     old = f[COST]
-    if np.isfinite(cost) and cost < old:
+    if math.isfinite(cost) and cost < old:
         if f[NIELSEN] > 0:
             pred = f[PRED]
             rho = (old - cost) / pred if pred > 0 else 0.0
@@ -463,7 +464,7 @@ def jupp_to_knots(z, out, gaps):
             top = gaps[j + 1]
     total = 0.0
     for j in range(k + 1):
-        gaps[j] = np.exp(gaps[j] - top)
+        gaps[j] = math.exp(gaps[j] - top)
         total += gaps[j]
     small = 0
     rest = 0.0
@@ -487,7 +488,7 @@ def jupp_to_knots(z, out, gaps):
 def finite(a):
     """Whether every entry of the 1-d array ``a`` is finite."""
     for v in a:
-        if not np.isfinite(v):
+        if not math.isfinite(v):
             return False
     return True
 
