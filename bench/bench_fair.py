@@ -209,8 +209,9 @@ def _warm_run(code: list[str]) -> tuple[float, float]:
         return _timed_run(code, cache)
 
 
-#: Run in a fresh cache: ``knotlab fair --shape wave`` with numba's compile events recorded;
-#: prints one line per compiled function (CPU seconds of its own compilation, callees
+#: Run in a fresh cache: ``knotlab ARGS`` (``python -c _COMPILES ARGS``; here ``fair --shape
+#: wave``, bench_fit.py: ``fit``) with numba's compile events recorded; prints one line per
+#: compiled function (CPU seconds of its own compilation, callees
 #: excluded; its name).
 _COMPILES = """
 import contextlib, os, sys, time
@@ -233,7 +234,7 @@ rec = Rec()
 event.register("numba:compile", rec)
 from knotlab.cli import main
 with contextlib.redirect_stdout(open(os.devnull, "w")):
-    main(["fair", "--shape", "wave"])
+    main(sys.argv[1:])
 for took, name in sorted(rec.rows, reverse=True):
     print(f"{took:.3f} {name}")
 """
@@ -261,7 +262,8 @@ def cold_start(repeat: int) -> None:
               f"{warm_cpu:5.2f} s   "
               f"(load {os.getloadavg()[0]:.1f})")
     with tempfile.TemporaryDirectory() as cache:
-        out = subprocess.run([sys.executable, "-c", _COMPILES], check=True, text=True,
+        out = subprocess.run([sys.executable, "-c", _COMPILES, "fair", "--shape", "wave"],
+                             check=True, text=True,
                              capture_output=True,
                              env=dict(os.environ, NUMBA_CACHE_DIR=cache)).stdout.split("\n")
     rows = [line.split(" ", 1) for line in out if line]

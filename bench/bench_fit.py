@@ -32,6 +32,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from bench_fair import _COMPILES  # (bench/ is on sys.path when this script runs)
 from scipy.interpolate import generate_knots, make_lsq_spline
 from scipy.optimize import least_squares
 
@@ -108,9 +109,24 @@ def _run(args, cache) -> tuple[float, float, str]:
     return time.perf_counter() - t0, _child_cpu() - c0, out
 
 
+def _compiles(label, args, tmp):
+    """The functions ``knotlab fit ARGS`` compiles in an empty cache (numba's compile events,
+    :data:`bench_fair._COMPILES`): count, CPU seconds, any compiled twice, the largest."""
+    out = subprocess.run([sys.executable, "-c", _COMPILES, "fit", *args], check=True, text=True,
+                         capture_output=True,
+                         env=dict(os.environ, NUMBA_CACHE_DIR=tempfile.mkdtemp(dir=tmp)))
+    rows = [line.split(" ", 1) for line in out.stdout.splitlines() if line]
+    names = [name for _, name in rows]
+    twice = sorted({name for name in names if names.count(name) > 1})
+    print(f"\n{label}: {len(rows)} functions compiled, {sum(float(t) for t, _ in rows):.2f} s "
+          f"CPU in all; compiled more than once: {', '.join(twice) or 'none'}; the largest "
+          "(own seconds): " + ", ".join(f"{name} {float(t):.2f}" for t, name in rows[:6]))
+
+
 def cold_start(repeat=2):
     """``knotlab fit titanium.csv --knots 5`` (NURBS, and ``--bspline``) in empty caches: the
-    run of least CPU of ``repeat`` (``--repeat N``), each in a fresh cache, then warm."""
+    run of least CPU of ``repeat`` (``--repeat N``), each in a fresh cache, then warm; then
+    the functions each call compiles."""
     print("\n## Cold start: `knotlab fit titanium.csv --knots 5`, empty NUMBA_CACHE_DIR\n")
     with tempfile.TemporaryDirectory() as tmp:
         csv = Path(tmp) / "titanium.csv"
@@ -118,7 +134,8 @@ def cold_start(repeat=2):
         np.savetxt(csv, np.column_stack([x, y]), delimiter=",", header="t,y", comments="")
         print("| call | cold wall s | cold CPU s | warm wall s | warm CPU s | load |")
         print("|---|---:|---:|---:|---:|---:|")
-        for label, extra in (("NURBS (default)", []), ("B-spline `--bspline`", ["--bspline"])):
+        calls = (("NURBS (default)", []), ("B-spline `--bspline`", ["--bspline"]))
+        for label, extra in calls:
             best = None
             for i in range(repeat):
                 cache = tempfile.mkdtemp(dir=tmp, prefix=f"cache{i}")
@@ -130,6 +147,8 @@ def cold_start(repeat=2):
             (cw, cc, _), (ww, wc, _) = best
             print(f"| {label} | {cw:.1f} | {cc:.1f} | {ww:.2f} | {wc:.2f} | "
                   f"{os.getloadavg()[0]:.1f} |")
+        for label, extra in calls:
+            _compiles(label, [str(csv), "--knots", "5", *extra], tmp)
         code = "\n".join([
             "import time", "t = time.perf_counter()", "import knotlab as kl",
             "x, y = kl.data.titanium()", "print('import', time.perf_counter() - t)",
