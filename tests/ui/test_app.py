@@ -159,7 +159,7 @@ def _slow_cooling(page) -> None:
     page.get_by_text("Cooling rate: 0.99990").first.wait_for(timeout=UPDATE_MS)
 
 
-def test_run_changes_energy_stop_freezes(app_page):
+def test_run_changes_energy_stop_freezes(app_page, server):
     p = app_page()
     p.open()
     _slow_cooling(p.page)
@@ -172,13 +172,10 @@ def test_run_changes_energy_stop_freezes(app_page):
     # update rate: changes of the readout seen by the page itself in 2 s
     rate = p.page.evaluate(COUNT_UPDATES) / 2.0
     p.shot("fairing_running")
-    t_stop = time.perf_counter()
-    _click(p.page, "■ Stop")
-    status = p.page.locator(".run-status").first
-    _wait_change(lambda: status.inner_text(), "running", timeout=UPDATE_DEADLINE)
-    confirmed = time.perf_counter() - t_stop
-    assert status.inner_text() in ("paused", "finished")
-    time.sleep(0.3)  # the last states drained before the worker stopped
+    # "paused" shows at once; the state in flight still comes after it: the page must come to
+    # show the run's last state (the server's log) and stay there
+    confirmed, _, _ = _stop_and_measure(
+        p, server, "fairing", lambda: f"iteration {p.text('.iteration-value')}")
     frozen = p.text(".energy-value"), p.text(".iteration-value")
     time.sleep(1.0)
     print(f"\nfirst energy change {first_change:.2f} s after Run; {rate:.1f} readout "
@@ -188,7 +185,7 @@ def test_run_changes_energy_stop_freezes(app_page):
     assert p.errors == []
 
 
-def test_second_session_is_independent(app_page):
+def test_second_session_is_independent(app_page, server):
     a, b = app_page(), app_page()
     a.open()
     b.open()
@@ -199,10 +196,8 @@ def test_second_session_is_independent(app_page):
     assert a.text(".iteration-value") != "0"
     assert b.text(".iteration-value") == "0"
     assert b.page.locator(".run-status").first.inner_text() == "idle"
-    _click(a.page, "■ Stop")
-    _wait_change(lambda: a.text(".run-status"), "running", timeout=UPDATE_DEADLINE)
-    time.sleep(0.3)
-    # a change in b leaves a alone
+    _stop_and_measure(a, server, "fairing", lambda: f"iteration {a.text('.iteration-value')}")
+    # a change in b leaves a alone (a shows its run's last state: Stop's state in flight came)
     knots_a, knots_b = a.text(".knots-value"), b.text(".knots-value")
     b.page.get_by_role("combobox").first.select_option(label="Curve: helix")
     new_b = _wait_change(lambda: b.text(".knots-value"), knots_b, timeout=UPDATE_DEADLINE)
