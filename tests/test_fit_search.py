@@ -12,6 +12,8 @@ import pytest
 import knotlab as kl
 from bench import fit_cases as fc
 from knotlab.fitting import _run as R
+from knotlab.fitting import _search as S
+from knotlab.fitting import curve as CV
 
 X, Y = kl.data.titanium()
 
@@ -70,19 +72,18 @@ def test_rss_never_increases_with_the_count(rational):
 
 
 def test_auto_picks_the_same_count_for_every_seed():
-    # issue 13: titanium up to 10 knots (over the whole scan to 20 knots the searches at
-    # 11-15 knots still depend on the seed: see the README), and the whole default scan on
-    # HeaviSine and the NURBS W-form of the benchmark set (10 or 11, and 3 or 2 knots by
-    # seed under the former rule and budget)
-    counts = {kl.fit(X, Y, n_knots="auto", rational=False, rng=s, max_knots=10).n_knots
-              for s in range(5)}
-    assert len(counts) == 1, counts
-    for name in ("heavisine128_d1_k10", "wform_nurbs_d3_k4"):
+    # issue 13: the whole default scan, with each case's degree and kind: titanium cubic and
+    # degree 4 B-splines (7, 14, 7, 11, 7 and 7, 7, 7, 14, 7 by seed with a look-ahead of 4
+    # counts), HeaviSine (8 or 10 with a look-ahead of 1), the W-form, mcycle, ethanol
+    runs = [(X, Y, 3, False), (X, Y, 4, False)]
+    for name in ("heavisine128_d1_k10", "wform_nurbs_d3_k4", "mcycle_d3_k12",
+                 "ethanol_nurbs_d2_k4"):
         c = fc.case(name)
-        t, y = c.load()
-        counts = {kl.fit(t, y, n_knots="auto", degree=c.degree, rational=c.rational,
+        runs.append((*c.load(), c.degree, c.rational))
+    for t, y, degree, rational in runs:
+        counts = {kl.fit(t, y, n_knots="auto", degree=degree, rational=rational,
                          rng=s).n_knots for s in range(5)}
-        assert len(counts) == 1, (name, counts)
+        assert len(counts) == 1, (degree, rational, counts)
 
 
 def test_auto_is_forward_selection_on_the_criterion():
@@ -95,8 +96,8 @@ def test_auto_is_forward_selection_on_the_criterion():
         if bic[i] < bic[chosen] - R.AUTO_GAIN:
             chosen = i
     assert res.n_knots == n[chosen]
-    # the scan stopped after 4 counts in a row that were not taken
-    assert len(n) - 1 - chosen == 4
+    # the scan stopped after AUTO_PATIENCE (2) counts in a row that were not taken
+    assert len(n) - 1 - chosen == CV.AUTO_PATIENCE == 2
     assert res.rss == pytest.approx(crit["rss"][chosen])
     # a count lower by less than the gain was not taken: the choice is not the least BIC
     assert R.pick([_C(0.0), _C(-1.5)], "bic").value == 0.0
@@ -118,3 +119,21 @@ def test_nurbs_titanium_5_knots_on_the_true_residual():
     assert np.median([r.rss for r in res]) <= 1.05 * 0.0011036
     more = kl.fit(X, Y, n_knots=5, rng=0, n_starts=40)
     assert more.rss <= res[0].rss
+
+
+def test_a_start_without_a_step_does_not_end_the_search(monkeypatch):
+    # a local run that takes no step (a start whose cost is not finite) used to end the whole
+    # search as if the budget were spent; the search goes on with the next start
+    local = S._local
+
+    def no_step_at_start_3(s, prob, start, *args, **kw):
+        if s.n_knots == 3 and start == 3:
+            return None
+        return (yield from local(s, prob, start, *args, **kw))
+
+    monkeypatch.setattr(S, "_local", no_step_at_start_3)
+    res = kl.fit(X, Y, n_knots=3, degree=3, rational=False, n_starts=8, rng=0)
+    starts = set(res.trace["start"][res.trace["n_knots"] == 3].tolist())
+    assert 3 not in starts - {0}  # start 3 recorded nothing ...
+    # ... and the starts after it ran: 0 the start knots, 1 the seed, then 7 (n_starts - 1)
+    assert max(starts) == 8

@@ -344,8 +344,10 @@ def search(data: C.Data, n_knots: int, degree: int, rational: bool, alpha: float
             x0 = _next_start(s, prob, best, i - len(firsts) + 1)
             ftol, iters = FTOL_SCOUT, MAX_ITER_SCOUT
         end = yield from _local(s, prob, i, x0, ftol, iters)
-        if end is None or prob.n_solves >= max_evaluations:
+        if prob.n_solves >= max_evaluations:
             return  # cut by the budget: nothing after it (a larger budget continues it)
+        if end is None:  # no step (a start whose cost is not finite): the next start
+            continue
         if ftol == FTOL_SCOUT and end[0] <= (1 + REFINE_WITHIN) * best.cost[k]:
             # a promising scout, to convergence (decided on what came before only)
             refined = yield from _local(s, prob, i, end[1], FTOL, MAX_ITER, skip_first=True)

@@ -32,9 +32,10 @@ knots*), completed:
 * ``n_knots="auto"`` is the same scan, every count with the default search (or ``n_starts``),
   by forward selection: a count is taken over the one chosen before it only if its criterion
   (BIC, AIC or GCV) is lower by more than :data:`._run.AUTO_GAIN` (2, AIC/BIC) or the fraction
-  :data:`._run.AUTO_TOL` (GCV), and the scan stops after :data:`AUTO_PATIENCE` counts in a
-  row that are not; so the choice rests on the counts up to it and the few after it, not on
-  how low far larger counts get, where the search (and so the criterion) depends on the
+  :data:`._run.AUTO_TOL` (GCV), and the scan stops after :data:`AUTO_PATIENCE` (2) counts in
+  a row that are not (a look-ahead of two counts: a jump of a linear spline needs two knots);
+  so the choice rests on the counts up to it and the two after it, not on how low larger
+  counts get, where the criterion is flat and the search (so the criterion) depends on the
   seed (not a guarantee: see the README).
 
 :func:`fit_states` returns the run as a :class:`FitRun`: an iterator of :class:`FitState` whose
@@ -73,8 +74,12 @@ ALPHA_MAX = 1e100
 #: the largest coefficient (normalised units: the points have unit RMS) of an admissible fit
 COEF_MAX = 1e6
 #: ``n_knots="auto"`` stops once this many counts in a row did not improve on the chosen one
-#: (:func:`._run.improves`)
-AUTO_PATIENCE = 4
+#: (:func:`._run.improves`): forward selection with a look-ahead of two counts, since some
+#: features need two knots before the criterion drops (a jump of a linear spline: HeaviSine
+#: picks 8 or 10 knots by seed with a look-ahead of one). A longer look-ahead reaches counts
+#: where the criterion is flat and the search's noise decides (4: titanium 7, 14, 7, 11, 7
+#: knots by seed; 2: 7 for every seed)
+AUTO_PATIENCE = 2
 
 
 @dataclass(frozen=True)
@@ -404,10 +409,9 @@ class FitRun(R.KnotRun):
             if s.n_knots != "auto":
                 continue
             value = self._counts[-1].value
-            if chosen is not None and R.improves(value, chosen, s.criterion):
+            if chosen is None or R.improves(value, chosen, s.criterion):
                 chosen, since = value, 0
-            else:  # the first count counts as one without improvement
-                chosen = value if chosen is None else chosen
+            else:
                 since += 1
                 if since >= AUTO_PATIENCE:
                     break
@@ -502,7 +506,8 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
         Number of free interior knots; ``"auto"`` tries ``0, 1, ...`` and keeps the last
         count whose ``criterion`` is lower than the count kept before it by more than
         :data:`._run.AUTO_GAIN` (AIC, BIC; GCV: the fraction :data:`._run.AUTO_TOL`),
-        stopping after 4 counts in a row that are not (or at ``max_knots``).
+        stopping after :data:`AUTO_PATIENCE` (2) counts in a row that are not (or at
+        ``max_knots``): forward selection with a look-ahead of two counts.
     degree : int, optional
         Polynomial degree (default 3, cubic).
     rational : bool, optional
@@ -555,7 +560,8 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
         For ``n_knots="auto"``.
     max_knots : int, optional
         Largest count tried by ``n_knots="auto"`` (default: ``min(30, m_distinct - degree - 2)``);
-        the scan also stops once the criterion has not improved for 4 counts.
+        the scan also stops once the criterion has not improved for :data:`AUTO_PATIENCE` (2)
+        counts.
 
     Returns
     -------
