@@ -191,11 +191,12 @@ class Data:
         idx = np.unique(np.linspace(0, self.m - 1, size).round().astype(np.int64))
         return Data(self.t[idx], self.p[idx], (self.a, self.a + self.width))
 
-    def z(self, rational: bool) -> np.ndarray | None:
-        """Elsässer's per-point blocks ``Z_i`` (F and c, eq. 19) once per data set; ``None``
-        for a B-spline."""
+    def z(self, rational: bool) -> np.ndarray:
+        """Elsässer's per-point blocks ``Z_i`` ``(m, dim + 1, dim + 1)`` (F and c, eq. 19) once
+        per data set; for a B-spline an empty ``(0, dim + 1, dim + 1)`` array (the kernels branch
+        on its length at run time, so one compiled kernel serves both)."""
         if not rational:
-            return None
+            return np.zeros((0, self.dim + 1, self.dim + 1))
         if True not in self._z:
             self._z[True] = elsasser_blocks(self.y)
         return self._z[True]
@@ -386,6 +387,22 @@ def basis(data: Data, kn: np.ndarray, degree: int) -> tuple[np.ndarray, np.ndarr
     return spans, vals
 
 
+def squared_residuals(data: Data, theta: np.ndarray, curve: NurbsCurve) -> np.ndarray:
+    """``|curve(t_i) - M_i|^2`` ``(m,)`` of a fitted curve on unit-interval interior knots
+    ``theta`` (normalised units: the caller's over ``data.scale**2``).
+
+    The fit's own basis (:func:`basis`, compiled in every fit) times the homogeneous
+    coefficients, in NumPy: evaluating the :class:`NurbsCurve` would compile the geometry
+    kernels (about 2 s of a cold start) for this one cold-path call.
+    """
+    p = curve.degree
+    spans, vals = basis(data, data.full_knots(theta, p), p)
+    w = curve.weights
+    hom = np.hstack([(curve.control_points - data.center) / data.scale * w[:, None], w[:, None]])
+    h = np.einsum("ia,iaq->iq", vals, hom[spans[:, None] - p + np.arange(p + 1)])
+    return np.sum((h[:, :-1] / h[:, -1:] - data.y) ** 2, axis=1)
+
+
 def elsasser_lambda0(data: Data, kn: np.ndarray, degree: int) -> float:
     """Starting ``lambda``: ``LAMBDA0 * trace(A) / trace(B)`` at the knot vector ``kn``.
 
@@ -439,7 +456,7 @@ class KnotProblem:
         ws = _workspace(d, equi, self.n_knots, self.degree, self.rational, self.cnt)
         rec = _records(self.n_knots, self.n_coef, records)
         st = L.lm_state(x0, ftol=ftol, max_iter=max_iter)
-        raw = None if self.mode == "jupp" else True
+        raw = self.mode != "jupp"
         z, p, alpha, eps, lam0 = self.z, self.degree, self.alpha, self.eps, self.lam0
 
         w = weights(p, d.dim, self.n_knots, self.rational)
