@@ -120,18 +120,31 @@ def improves(value: float, chosen: float, criterion: str) -> bool:
     return bool(value < chosen - AUTO_GAIN)
 
 
+class Forward:
+    """Forward selection over counts in the order scanned (each with ``.value``): the first
+    count, replaced by every later one that :func:`improves` on the one chosen so far; the
+    scans of the curve and the surface fit stop once ``since`` (counts in a row not taken)
+    reaches :data:`~.curve.AUTO_PATIENCE`. A count is thus chosen on the counts up to it and
+    the few after it, not on how low far larger counts happen to get: where the criterion is
+    flat, the search's noise at many knots (which depends on the seed) does not decide."""
+
+    def __init__(self, criterion: str) -> None:
+        self.criterion, self.chosen, self.since = criterion, None, 0
+
+    def add(self, count: Any) -> None:
+        """The next count scanned."""
+        if self.chosen is None or improves(count.value, self.chosen.value, self.criterion):
+            self.chosen, self.since = count, 0
+        else:
+            self.since += 1
+
+
 def pick(counts: list, criterion: str) -> Any:
-    """The count ``n_knots="auto"`` takes among complete ``counts`` (each with ``.value``, in
-    the order scanned): forward selection, the first count, replaced by every later one that
-    :func:`improves` on the one chosen so far. A count is thus chosen on the counts up to it
-    and the few after it that the scan looks at (:data:`~.curve.AUTO_PATIENCE`), not on
-    how low far larger counts happen to get: where the criterion is flat, the search's noise
-    at many knots (which depends on the seed) does not decide."""
-    chosen = counts[0]
-    for c in counts[1:]:
-        if improves(c.value, chosen.value, criterion):
-            chosen = c
-    return chosen
+    """The count ``n_knots="auto"`` takes among complete ``counts``: :class:`Forward`."""
+    f = Forward(criterion)
+    for c in counts:
+        f.add(c)
+    return f.chosen
 
 
 class Count:

@@ -102,7 +102,8 @@ class SurfaceData:
             self._z = C.elsasser_factors(self.y)
         return self._z
 
-    def split(self, theta: np.ndarray, n_knots: Pair) -> tuple[np.ndarray, np.ndarray]:
+    @staticmethod
+    def split(theta: np.ndarray, n_knots: Pair) -> tuple[np.ndarray, np.ndarray]:
         """``theta`` as its u and v interior knots."""
         return theta[: n_knots[0]], theta[n_knots[0]:]
 
@@ -398,10 +399,7 @@ class SurfaceKind:
     equidistant = staticmethod(equidistant)
     random_start = staticmethod(random_start)
 
-    @staticmethod
-    def parts(theta: np.ndarray, n_knots: Pair) -> tuple[np.ndarray, ...]:
-        """The knot vectors whose gaps are kept ``eps`` apart: u-interior, v-interior."""
-        return theta[: n_knots[0]], theta[n_knots[0]:]
+    parts = staticmethod(SurfaceData.split)  # the knot vectors kept eps apart: u, v
 
     @staticmethod
     def problem(data: SurfaceData, n_knots: Pair, degree: Pair, rational: bool, alpha: float,

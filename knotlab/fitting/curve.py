@@ -398,7 +398,7 @@ class FitRun(R.KnotRun):
                 _check_count(data, 0, s.degree)
             kmax = min(30, max(top - 1, 0)) if s.max_knots is None else min(s.max_knots, top)
             kmax = min(kmax, S.room(s.eps))
-        since, chosen = 0, None
+        forward = R.Forward(s.criterion)
         for n in range(kmax + 1):
             seed = None
             if self._counts and self._counts[-1].best is not None:
@@ -408,13 +408,9 @@ class FitRun(R.KnotRun):
             yield from self._fit_count(n, theta0, () if seed is None else (seed,), target)
             if s.n_knots != "auto":
                 continue
-            value = self._counts[-1].value
-            if chosen is None or R.improves(value, chosen, s.criterion):
-                chosen, since = value, 0
-            else:
-                since += 1
-                if since >= AUTO_PATIENCE:
-                    break
+            forward.add(self._counts[-1])
+            if forward.since >= AUTO_PATIENCE:
+                break
 
     def _make_state(self, rec: S.Record, count: R.Count, rss: float, best_rss: float
                     ) -> FitState:

@@ -391,8 +391,9 @@ class SurfaceFitRun(R.KnotRun):
         kmax = tuple(min(cap[d], top[d], S.room(s.eps)) for d in (0, 1))
         yield from self._fit_count((0, 0), None, ())
         here = self._counts[-1]
-        best_value, since = here.value, 0
-        while since < AUTO_PATIENCE:
+        forward = R.Forward(s.criterion)
+        forward.add(here)
+        while forward.since < AUTO_PATIENCE:
             tried = []
             for d in (0, 1):
                 nk = tuple(here.n_knots[e] + (e == d) for e in (0, 1))
@@ -408,10 +409,7 @@ class SurfaceFitRun(R.KnotRun):
             if not tried:
                 break
             here = min(tried, key=lambda c: c.value)
-            if R.improves(here.value, best_value, s.criterion):
-                best_value, since = here.value, 0
-            else:
-                since += 1
+            forward.add(here)
 
     def _make_state(self, rec: S.Record, count: R.Count, rss: float, best_rss: float
                     ) -> SurfaceFitState:
