@@ -50,7 +50,10 @@ def server():
     port = _free_port()
     cmd = command(port)
     SCREENSHOTS.mkdir(exist_ok=True)
-    log = open(SCREENSHOTS / "server.log", "w")  # closed below (screenshots/ is gitignored)
+    # one log per test session: two suites in one tree (make test beside a loop of tests/ui)
+    # would truncate and interleave each other's log, which the Stop tests read line by line
+    path = SCREENSHOTS / f"server-{os.getpid()}.log"
+    log = open(path, "w")  # closed below (screenshots/ is gitignored)
     start = time.perf_counter()
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT,
                             env=environment(dict(os.environ, PYTHONUNBUFFERED="1")))
@@ -58,15 +61,14 @@ def server():
         deadline = time.time() + 600  # a cold numba cache compiles in --setup: 112 s at load 6
         while not _listening(port):
             if proc.poll() is not None:
-                pytest.fail(f"panel serve exited with {proc.returncode}; "
-                            "see tests/ui/screenshots/server.log")
+                pytest.fail(f"panel serve exited with {proc.returncode}; see {path}")
             if time.time() > deadline:
                 pytest.fail("panel serve did not listen within 600 s")
             time.sleep(0.1)
         yield {"url": f"http://127.0.0.1:{port}/app", "origin": f"http://127.0.0.1:{port}/",
                "start": start,
                "listening": time.perf_counter() - start,
-               "log": SCREENSHOTS / "server.log"}
+               "log": path}
     finally:
         proc.terminate()
         try:
