@@ -123,44 +123,50 @@ def wave_curve(n: int) -> kl.NurbsCurve:
 
 
 def loop_cost(problem: FairingProblem, sampler: Metropolis, n_iter: int,
-              repeat: int = 3) -> tuple[float, float]:
-    """(wall, CPU) seconds per iteration of ``sampler`` on ``problem``, min of ``repeat``."""
+              repeat: int = 3) -> tuple[float, float, float]:
+    """(wall, CPU) seconds per iteration of ``sampler`` on ``problem``, min of ``repeat``, and
+    the energy evaluations per iteration (proposals outside the box are not evaluated)."""
     factor = math.exp(math.log(0.5) / n_iter)
     sch = GeometricCooling(1.0, factor, 0.5)
     list(sampler.states(problem, GeometricCooling(1.0, 0.5, 0.4), 0, every=10))  # warm up
     walls, cpus = [], []
     for _ in range(repeat):
         w, c = time.perf_counter(), time.process_time()
-        for _ in sampler.states(problem, sch, 0, every=10**7):
+        last = None
+        for last in sampler.states(problem, sch, 0, every=10**7):  # noqa: B007
             pass
         walls.append((time.perf_counter() - w) / sch.n_iterations)
         cpus.append((time.process_time() - c) / sch.n_iterations)
-    return min(walls), min(cpus)
+    return min(walls), min(cpus), last.n_evaluations / sch.n_iterations
 
 
 def scaling(quick: bool) -> None:
     print("== 5. Cost per iteration against the size of the shape (curvature, single-knot moves)")
     print("   incremental: the default loop; full: the same knot moves with a full recomputation")
-    print("   per proposal (Metropolis(move='all', blocks=1, block_iterations=1): one knot each)")
+    print("   per proposal (Metropolis(move='all', blocks=1, block_iterations=1): one knot each);")
+    print("   evals/it: energy evaluations per iteration of the incremental loop (a proposal")
+    print("   outside the box is not evaluated), CPU/eval: its CPU time per evaluation")
     full = Metropolis(move="all", blocks=1, block_iterations=1)
     rep = 2 if quick else 3
     for kind, sizes, make, n_iter in (("curve", (7, 25, 100, 400), random_curve, 20000),
                                       ("patch", (7, 15, 30), random_patch, 1500)):
-        unit = 1e6 if kind == "curve" else 1e3
-        label = "us" if kind == "curve" else "ms"
-        print(f"   {kind:5s}  {'size':>7s} {'incremental ' + label + '/it':>22s} "
-              f"{'full ' + label + '/it':>22s} {'x smallest (CPU)':>17s} {'speed-up':>9s}")
-        first = None
+        print(f"   {kind:5s}  {'size':>7s} {'incremental us/it':>22s} {'full us/it':>22s} "
+              f"{'x smallest (CPU)':>17s} {'speed-up':>9s} {'evals/it':>9s} "
+              f"{'CPU/eval':>9s} {'x smallest':>11s}")
+        first = first_eval = None
         for n in sizes:
             pr = FairingProblem(make(n))
-            iw, ic = loop_cost(pr, Metropolis(), n_iter, rep)
-            fw, fc = loop_cost(pr, full, max(50, n_iter // (n * n if kind == "patch" else n)),
-                               rep)
+            iw, ic, evals = loop_cost(pr, Metropolis(), n_iter, rep)
+            fw, fc, _ = loop_cost(pr, full, max(50, n_iter // (n * n if kind == "patch" else n)),
+                                  rep)
             first = ic if first is None else first
+            per_eval = ic / evals
+            first_eval = per_eval if first_eval is None else first_eval
             size = f"{n}" if kind == "curve" else f"{n}x{n}"
-            print(f"          {size:>7s} {iw * unit:9.3f} wall {ic * unit:7.3f} CPU "
-                  f"{fw * unit:9.3f} wall {fc * unit:7.3f} CPU {ic / first:12.2f}x "
-                  f"{fc / ic:8.1f}x")
+            print(f"          {size:>7s} {iw * 1e6:9.2f} wall {ic * 1e6:7.2f} CPU "
+                  f"{fw * 1e6:9.2f} wall {fc * 1e6:7.2f} CPU {ic / first:12.2f}x "
+                  f"{fc / ic:8.1f}x {evals:9.3f} {per_eval * 1e6:9.2f} "
+                  f"{per_eval / first_eval:10.2f}x")
     print(f"   load average now: {os.getloadavg()[0]:.2f}")
 
 

@@ -14,9 +14,13 @@ Three record classes (see :mod:`knotlab.fairing._metric` for the interface), bui
 Moving a u-knot ``t_K`` changes the patch on the strip ``[t_{K-p}, t_{K+p}] x [v0, v1]``:
 only the rows of the grid (the cells) in that strip are recomputed, with the contraction along
 ``v`` reused as it is. A v-knot move recomputes the columns of the strip across ``u``, the
-contraction ``q`` for those columns first. Normals and angles of a v-move are updated by the
-same code as a u-move, on transposed views of the arrays (the normal's orientation restored by
-swapping the diagonals), so both give the very numbers of a full evaluation.
+contraction ``q`` for those columns first. Normals and angles of either move are computed by
+the same code as a full evaluation, in memory order (rows outer, the contiguous columns inner:
+a v-move's block of columns is read row by row, never along a stride), so both give the very
+numbers of a full evaluation; the change of the energy is summed afterwards in a fixed order
+(line by line along the moved direction), so it does not depend on the loop order either.
+A move touches exactly the lines strictly inside ``(t_{K-p}, t_{K+p})`` (the spans ``K - p ..
+K + p - 1`` that depend on ``t_K``), the facets beside them and the angles between those.
 
 Grid points are computed exactly as :func:`knotlab.geometry._kernels.surface_points` computes
 them (``Bu @ (Pw @ Bv^T)``, the same order of operations), with three coordinates (zeros beyond
@@ -208,11 +212,31 @@ def _basis_at(knots, p, grid, i0, i1, spans, basis, buf, ndu, sa, left, right):
 
 @helper
 def _contract(cpw, pv, span_v, basis_v, b0, b1, q):
-    """``q[r, c, b] = sum_j N_j(v_b) cpw[r, span - p + j, c]`` for the columns ``b0..b1``."""
+    """``q[r, c, b] = sum_j N_j(v_b) cpw[r, span - p + j, c]`` for the columns ``b0..b1`` (each
+    sum over ``j`` in order; the sums of the first four components interleaved)."""
+    nc = cpw.shape[2]  # dim + 1 >= 2
     for r in range(cpw.shape[0]):
         for b in range(b0, b1 + 1):
             rv = span_v[b] - pv
-            for c in range(cpw.shape[2]):
+            s0 = 0.0
+            s1 = 0.0
+            s2 = 0.0
+            s3 = 0.0
+            for j in range(pv + 1):
+                f = basis_v[b, j]
+                s0 += f * cpw[r, rv + j, 0]
+                s1 += f * cpw[r, rv + j, 1]
+                if nc > 2:
+                    s2 += f * cpw[r, rv + j, 2]
+                if nc > 3:
+                    s3 += f * cpw[r, rv + j, 3]
+            q[r, 0, b] = s0
+            q[r, 1, b] = s1
+            if nc > 2:
+                q[r, 2, b] = s2
+            if nc > 3:
+                q[r, 3, b] = s3
+            for c in range(4, nc):  # dim > 3
                 acc = 0.0
                 for j in range(pv + 1):
                     acc += basis_v[b, j] * cpw[r, rv + j, c]
@@ -221,22 +245,27 @@ def _contract(cpw, pv, span_v, basis_v, b0, b1, q):
 
 @helper
 def _grid_points(dim, pu, span_u, basis_u, q, a0, a1, b0, b1, out):
-    """Points at the grid rows ``a0..a1`` and columns ``b0..b1`` into ``out``."""
+    """Points at the grid rows ``a0..a1`` and columns ``b0..b1`` into ``out`` (the first three
+    coordinates; each sum over ``i`` in order, the coordinates' sums interleaved)."""
     for a in range(a0, a1 + 1):
         ru = span_u[a] - pu
         for b in range(b0, b1 + 1):
             w = 0.0
+            x = 0.0
+            y = 0.0
+            z = 0.0
             for i in range(pu + 1):
-                w += basis_u[a, i] * q[ru + i, dim, b]
+                f = basis_u[a, i]
+                w += f * q[ru + i, dim, b]
+                x += f * q[ru + i, 0, b]
+                if dim > 1:
+                    y += f * q[ru + i, 1, b]
+                if dim > 2:
+                    z += f * q[ru + i, 2, b]
             inv = 1.0 / w
-            for c in range(3):
-                if c < dim:
-                    acc = 0.0
-                    for i in range(pu + 1):
-                        acc += basis_u[a, i] * q[ru + i, c, b]
-                    out[a, b, c] = acc * inv
-                else:
-                    out[a, b, c] = 0.0
+            out[a, b, 0] = x * inv
+            out[a, b, 1] = y * inv if dim > 1 else 0.0
+            out[a, b, 2] = z * inv if dim > 2 else 0.0
 
 
 @helper
@@ -256,83 +285,121 @@ def _all_points(knots_u, pu, grid_u, span_u, basis_u, knots_v, pv, grid_v, span_
 # the curvature integral
 # --------------------------------------------------------------------------------------------
 @helper
-def _g3(X, d, a, b, c):
-    """``X[a, b, c]`` along u (``d == 0``), ``X[b, a, c]`` along v."""
-    return X[a, b, c] if d == 0 else X[b, a, c]
+def _copy3(dst, src, a0, a1, b0, b1):
+    """``dst[a0:a1+1, b0:b1+1] = src[...]`` for C-contiguous 3-D arrays of one shape, as a loop
+    over the flat memory (an array slice assignment compiles numba's shape-error formatting:
+    seconds of compile time)."""
+    nb = dst.shape[1]
+    nc = dst.shape[2]
+    fd = dst.reshape(dst.size)
+    fs = src.reshape(src.size)
+    for a in range(a0, a1 + 1):
+        for k in range((a * nb + b0) * nc, (a * nb + b1 + 1) * nc):
+            fd[k] = fs[k]
 
 
 @helper
-def _g2(X, d, a, b):
-    return X[a, b] if d == 0 else X[b, a]
+def _copy2(dst, src, a0, a1, b0, b1):
+    for a in range(a0, a1 + 1):
+        for b in range(b0, b1 + 1):
+            dst[a, b] = src[a, b]
 
 
 @helper
-def _s2(X, d, a, b, v):
-    if d == 0:
-        X[a, b] = v
-    else:
-        X[b, a] = v
-
-
-@helper
-def _strip(P, N, TA, TB, newP, newN, newTA, newTB, p0, p1, d):
+def _strip(P, N, TU, TV, newP, newN, newTU, newTV, p0, p1, d):
     """Normals and angles after the grid lines ``p0..p1`` along direction ``d`` changed.
 
-    Indices ``(a, b)`` run along ``d`` and across it (``d == 1`` reads every array transposed).
-    ``P`` ``(mu, mv, 3)`` points, ``N`` the facet normals, ``TA`` the angles along ``d`` (the
-    ``turn_u`` of a u-move, ``turn_v`` of a v-move), ``TB`` across it; lines ``p0..p1`` of the
-    points are read from ``newP``; new normals of the facet lines ``f0..f1`` go to ``newN``,
-    new angles to ``newTA`` (lines ``t0..t1``) and ``newTB`` (``f0..f1``). Along v the
-    diagonals' cross product is taken the other way round, so a normal keeps its orientation.
-    Returns ``(f0, f1, t0, t1, old, new)``, the sums of the replaced and the new angles.
+    ``P`` ``(mu, mv, 3)`` points, ``N`` the facet normals, ``TU``, ``TV`` the angles
+    (``turn_u``, ``turn_v``); the lines ``p0..p1`` of the points (rows for ``d == 0``, columns
+    for ``d == 1``) are read from ``newP``; the new normals of the facet lines ``f0..f1`` go
+    to ``newN``, the new angles along ``d`` (lines ``t0..t1``) and across it (``f0..f1``) to
+    ``newTU``, ``newTV``. The line before and the line after the block are copied from ``P``,
+    ``N`` into ``newP``, ``newN`` first (scratch), so the loops read the new arrays only and run
+    in memory order (rows outer, the contiguous columns inner) along both directions.
+    Returns ``(f0, f1, t0, t1, old, new)``, the sums of the replaced and the new angles, summed
+    in the order the angles are listed in by direction: along ``d`` (line by line), then across.
     """
-    fa = N.shape[d]
-    fb = N.shape[1 - d]
-    # no min()/max() (each is one more compilation), no literal component indices for _g3
-    # (each literal is one more specialisation): c0, c1, c2 are variables
+    fu = N.shape[0]
+    fv = N.shape[1]
+    fa = fu if d == 0 else fv
+    # no min()/max() (each is one more compilation)
     f0 = p0 - 1 if p0 > 1 else 0
     f1 = p1 if p1 < fa - 1 else fa - 1
     t0 = p0 - 2 if p0 > 2 else 0
     t1 = p1 if p1 < fa - 2 else fa - 2
-    c0 = np.int64(0)
-    c1 = np.int64(1)
-    c2 = np.int64(2)
-    for a in range(f0, f1 + 1):
-        g0 = newP if p0 <= a <= p1 else P
-        g1 = newP if p0 <= a + 1 <= p1 else P
-        for b in range(fb):
-            dx = _g3(g1, d, a + 1, b + 1, c0) - _g3(g0, d, a, b, c0)
-            dy = _g3(g1, d, a + 1, b + 1, c1) - _g3(g0, d, a, b, c1)
-            dz = _g3(g1, d, a + 1, b + 1, c2) - _g3(g0, d, a, b, c2)
-            ex = _g3(g0, d, a, b + 1, c0) - _g3(g1, d, a + 1, b, c0)
-            ey = _g3(g0, d, a, b + 1, c1) - _g3(g1, d, a + 1, b, c1)
-            ez = _g3(g0, d, a, b + 1, c2) - _g3(g1, d, a + 1, b, c2)
-            if d == 1:
-                dx, dy, dz, ex, ey, ez = ex, ey, ez, dx, dy, dz
-            i, j = (a, b) if d == 0 else (b, a)
-            newN[i, j, 0] = dy * ez - dz * ey
-            newN[i, j, 1] = dz * ex - dx * ez
-            newN[i, j, 2] = dx * ey - dy * ex
+    z = np.int64(0)
+    last = P.shape[1 - d] - 1
+    if d == 0:
+        if f0 < p0:
+            _copy3(newP, P, f0, f0, z, last)
+        if f1 + 1 > p1:
+            _copy3(newP, P, f1 + 1, f1 + 1, z, last)
+        if t0 < f0:
+            _copy3(newN, N, t0, t0, z, fv - 1)
+        if t1 + 1 > f1:
+            _copy3(newN, N, t1 + 1, t1 + 1, z, fv - 1)
+        # normals: rows f0..f1; turn_u: rows t0..t1; turn_v: rows f0..f1, columns 0..fv - 2
+        n0, n1, c0, c1 = f0, f1, z, fv - 1
+        u0, u1, cu0, cu1 = t0, t1, z, fv - 1
+        v0, v1, cv0, cv1 = f0, f1, z, fv - 2
+    else:
+        if f0 < p0:
+            _copy3(newP, P, z, last, f0, f0)
+        if f1 + 1 > p1:
+            _copy3(newP, P, z, last, f1 + 1, f1 + 1)
+        if t0 < f0:
+            _copy3(newN, N, z, fu - 1, t0, t0)
+        if t1 + 1 > f1:
+            _copy3(newN, N, z, fu - 1, t1 + 1, t1 + 1)
+        # normals: columns f0..f1; turn_u: columns f0..f1, rows 0..fu - 2; turn_v: columns t0..t1
+        n0, n1, c0, c1 = z, fu - 1, f0, f1
+        u0, u1, cu0, cu1 = z, fu - 2, f0, f1
+        v0, v1, cv0, cv1 = z, fu - 1, t0, t1
+    # one pass over the rows: the normals of row i, then the angles of row i across (turn_v)
+    # and of row i - 1 along u (turn_u, between rows i - 1 and i)
+    i_end = n1 if n1 > u1 + 1 else u1 + 1
+    for i in range(n0, i_end + 1):
+        if i <= n1:
+            for j in range(c0, c1 + 1):
+                dx = newP[i + 1, j + 1, 0] - newP[i, j, 0]
+                dy = newP[i + 1, j + 1, 1] - newP[i, j, 1]
+                dz = newP[i + 1, j + 1, 2] - newP[i, j, 2]
+                ex = newP[i, j + 1, 0] - newP[i + 1, j, 0]
+                ey = newP[i, j + 1, 1] - newP[i + 1, j, 1]
+                ez = newP[i, j + 1, 2] - newP[i + 1, j, 2]
+                newN[i, j, 0] = dy * ez - dz * ey
+                newN[i, j, 1] = dz * ex - dx * ez
+                newN[i, j, 2] = dx * ey - dy * ex
+        if v0 <= i <= v1:
+            for j in range(cv0, cv1 + 1):
+                newTV[i, j] = angle_deg(newN[i, j, 0], newN[i, j, 1], newN[i, j, 2],
+                                        newN[i, j + 1, 0], newN[i, j + 1, 1], newN[i, j + 1, 2])
+        a = i - 1
+        if u0 <= a <= u1:
+            for j in range(cu0, cu1 + 1):
+                newTU[a, j] = angle_deg(newN[a, j, 0], newN[a, j, 1], newN[a, j, 2],
+                                        newN[i, j, 0], newN[i, j, 1], newN[i, j, 2])
+    # the sums, line by line along d (the order of a full evaluation's lines)
     old = 0.0
     new = 0.0
-    for a in range(t0, t1 + 1):
-        n0 = newN if f0 <= a <= f1 else N
-        n1 = newN if f0 <= a + 1 <= f1 else N
-        for b in range(fb):
-            t = angle_deg(_g3(n0, d, a, b, c0), _g3(n0, d, a, b, c1), _g3(n0, d, a, b, c2),
-                          _g3(n1, d, a + 1, b, c0), _g3(n1, d, a + 1, b, c1),
-                          _g3(n1, d, a + 1, b, c2))
-            old += _g2(TA, d, a, b)
-            new += t
-            _s2(newTA, d, a, b, t)
-    for a in range(f0, f1 + 1):
-        for b in range(fb - 1):
-            t = angle_deg(_g3(newN, d, a, b, c0), _g3(newN, d, a, b, c1), _g3(newN, d, a, b, c2),
-                          _g3(newN, d, a, b + 1, c0), _g3(newN, d, a, b + 1, c1),
-                          _g3(newN, d, a, b + 1, c2))
-            old += _g2(TB, d, a, b)
-            new += t
-            _s2(newTB, d, a, b, t)
+    if d == 0:
+        for a in range(t0, t1 + 1):
+            for b in range(fv):
+                old += TU[a, b]
+                new += newTU[a, b]
+        for a in range(f0, f1 + 1):
+            for b in range(fv - 1):
+                old += TV[a, b]
+                new += newTV[a, b]
+    else:
+        for a in range(t0, t1 + 1):
+            for b in range(fu):
+                old += TV[b, a]
+                new += newTV[b, a]
+        for a in range(f0, f1 + 1):
+            for b in range(fu - 1):
+                old += TU[b, a]
+                new += newTU[b, a]
     return f0, f1, t0, t1, old, new
 
 
@@ -395,33 +462,13 @@ def _turning_delta(M, j, v):
         _contract(M.cpw, M.degree_v, M.new_span_v, M.new_basis_v, p0, p1, M.new_q)
         _grid_points(M.dim, M.degree_u, M.span_u, M.basis_u, M.new_q, z, mu - 1, p0, p1,
                      M.new_points)
-    f0, f1, t0, t1, old, new = _strip(
-        M.points, M.normals, M.turn_u if d == 0 else M.turn_v,
-        M.turn_v if d == 0 else M.turn_u, M.new_points, M.new_normals,
-        M.new_turn_u if d == 0 else M.new_turn_v, M.new_turn_v if d == 0 else M.new_turn_u,
-        p0, p1, d)
+    f0, f1, t0, t1, old, new = _strip(M.points, M.normals, M.turn_u, M.turn_v, M.new_points,
+                                      M.new_normals, M.new_turn_u, M.new_turn_v, p0, p1, d)
     pend[3] = f0
     pend[4] = f1
     pend[5] = t0
     pend[6] = t1
     return 0.5 * (new - old)
-
-
-@helper
-def _copy3(dst, src, a0, a1, b0, b1):
-    """``dst[a0:a1+1, b0:b1+1] = src[...]`` for 3-D arrays as a loop (an array slice assignment
-    compiles numba's shape-error formatting: seconds of compile time)."""
-    for a in range(a0, a1 + 1):
-        for b in range(b0, b1 + 1):
-            for c in range(dst.shape[2]):
-                dst[a, b, c] = src[a, b, c]
-
-
-@helper
-def _copy2(dst, src, a0, a1, b0, b1):
-    for a in range(a0, a1 + 1):
-        for b in range(b0, b1 + 1):
-            dst[a, b] = src[a, b]
 
 
 @helper
