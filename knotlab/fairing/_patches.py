@@ -358,6 +358,10 @@ def _strip(P, N, TU, TV, newP, newN, newTU, newTV, p0, p1, d):
     # one pass over the rows: the normals of row i, then the angles of row i across (turn_v)
     # and of row i - 1 along u (turn_u, between rows i - 1 and i)
     i_end = n1 if n1 > u1 + 1 else u1 + 1
+    # the sums: line by line along d (the order of a full evaluation's lines); along u (d == 0)
+    # the turn_u rows come in that order here, so they are summed on the way
+    old = 0.0
+    new = 0.0
     for i in range(n0, i_end + 1):
         if i <= n1:
             for j in range(c0, c1 + 1):
@@ -377,16 +381,13 @@ def _strip(P, N, TU, TV, newP, newN, newTU, newTV, p0, p1, d):
         a = i - 1
         if u0 <= a <= u1:
             for j in range(cu0, cu1 + 1):
-                newTU[a, j] = angle_deg(newN[a, j, 0], newN[a, j, 1], newN[a, j, 2],
-                                        newN[i, j, 0], newN[i, j, 1], newN[i, j, 2])
-    # the sums, line by line along d (the order of a full evaluation's lines)
-    old = 0.0
-    new = 0.0
+                t = angle_deg(newN[a, j, 0], newN[a, j, 1], newN[a, j, 2], newN[i, j, 0],
+                              newN[i, j, 1], newN[i, j, 2])
+                newTU[a, j] = t
+                if d == 0:
+                    old += TU[a, j]
+                    new += t
     if d == 0:
-        for a in range(t0, t1 + 1):
-            for b in range(fv):
-                old += TU[a, b]
-                new += newTU[a, b]
         for a in range(f0, f1 + 1):
             for b in range(fv - 1):
                 old += TV[a, b]
