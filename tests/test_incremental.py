@@ -12,9 +12,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from numba import njit
 
 import knotlab as kl
 from knotlab import shapes
+from knotlab.fairing._kernels import full_energy
+from knotlab.fairing._metric import delta
 from knotlab.fairing.anneal import GeometricCooling, Metropolis
 from knotlab.fairing.problem import FairingProblem
 
@@ -108,3 +111,77 @@ def test_a_long_run_ends_at_the_full_energy():
     assert res.n_evaluations > 50_000
     assert res.energy == pytest.approx(kl.energy(res.shape), rel=1e-9)
     assert res.energy < res.initial_energy
+
+
+@njit
+def _delta(M, j, v):
+    return delta(M, j, v)
+
+
+def _block(arr, d, lo, hi, drop_last):
+    """Lines ``lo..hi`` of ``arr`` along direction ``d`` (without the unused last line across)."""
+    blk = arr[lo:hi + 1] if d == 0 else arr[:, lo:hi + 1]
+    if drop_last:
+        blk = blk[:, :-1] if d == 0 else blk[:-1]
+    return blk
+
+
+@pytest.mark.parametrize("degrees", [(3, 3), (2, 3), (3, 1)])
+def test_a_patch_move_recomputes_exactly_the_strip_of_its_spans(degrees):
+    """Moving t_K changes the spans K - p .. K + p - 1: the move recomputes the grid lines
+    strictly inside (t_{K-p}, t_{K+p}) (each of which changes, and no other line does but the
+    two at the ends, by rounding), the facets and angles beside them, and gives the very numbers
+    of a full evaluation, along u and along v (a v-move's strip is a block of columns)."""
+    du, dv = degrees
+    s = random_patch(7, du, dv, du + 6, dv + 5)
+    pr = FairingProblem(s, tessellation=4)
+    nfu = s.interior_knots[0].shape[0]
+    rng = np.random.default_rng(0)
+    for j in range(pr.x0.shape[0]):
+        d, p = (0, du) if j < nfu else (1, dv)
+        M = pr.record(pr.x0)
+        e0 = full_energy(M)
+        knots = (M.knots_u if d == 0 else M.knots_v).copy()
+        grid = M.grid_u if d == 0 else M.grid_v
+        v = pr.x0[j] + 0.3 * (rng.random() - 0.5) * pr.spans[j]
+        x1 = pr.x0.copy()
+        x1[j] = v
+        M1 = pr.record(x1)
+        e1 = full_energy(M1)
+        k = p + 1 + (j if d == 0 else j - nfu)
+        inside = np.flatnonzero((grid > knots[k - p]) & (grid < knots[k + p]))
+        de = _delta(M, j, v)
+        p0, p1 = M.pending[1], M.pending[2]
+        assert M.pending[0] == d
+        assert (p0, p1) == (inside[0], inside[-1]), j  # the lines recomputed: exactly these
+        moved = np.abs(M1.points - M.points).max(axis=(1, 2) if d == 0 else (0, 2)) > 0.0
+        ends = np.flatnonzero((grid == knots[k - p]) | (grid == knots[k + p]))
+        assert moved[p0:p1 + 1].all(), j  # each recomputed line changes ...
+        moved[p0:p1 + 1] = False
+        moved[ends] = False
+        assert not moved.any(), j  # ... and no other one
+        sl = (slice(p0, p1 + 1), slice(None)) if d == 0 else (slice(None), slice(p0, p1 + 1))
+        assert np.array_equal(M.new_points[sl], M1.points[sl])
+        f0, f1, t0, t1 = M.pending[3:7]
+        fa = M.normals.shape[d]
+        assert (f0, f1) == (max(p0 - 1, 0), min(p1, fa - 1))
+        assert (t0, t1) == (max(p0 - 2, 0), min(p1, fa - 2))
+        # bit for bit where every point read is recomputed (the lines at the ends moved by
+        # rounding are kept as they were): facets p0..p1 - 1, angles between those
+        for new, ref, lo, hi, drop in (
+                (M.new_normals, M1.normals, p0, p1 - 1, False),
+                (M.new_turn_u if d == 0 else M.new_turn_v, M1.turn_u if d == 0 else M1.turn_v,
+                 p0, p1 - 2, False),
+                (M.new_turn_v if d == 0 else M.new_turn_u, M1.turn_v if d == 0 else M1.turn_u,
+                 p0, p1 - 1, True)):
+            assert np.array_equal(_block(new, d, lo, hi, drop), _block(ref, d, lo, hi, drop)), j
+        for new, ref, lo, hi, drop in (
+                (M.new_normals, M1.normals, f0, f1, False),
+                (M.new_turn_u if d == 0 else M.new_turn_v, M1.turn_u if d == 0 else M1.turn_v,
+                 t0, t1, False),
+                (M.new_turn_v if d == 0 else M.new_turn_u, M1.turn_v if d == 0 else M1.turn_u,
+                 f0, f1, True)):
+            np.testing.assert_allclose(_block(new, d, lo, hi, drop),
+                                       _block(ref, d, lo, hi, drop),
+                                       rtol=1e-12, atol=1e-12)
+        assert de == pytest.approx(e1 - e0, rel=1e-9, abs=1e-9)
