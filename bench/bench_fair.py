@@ -170,6 +170,54 @@ def scaling(quick: bool) -> None:
     print(f"   load average now: {os.getloadavg()[0]:.2f}")
 
 
+def move_costs(quick: bool) -> None:
+    """Per single-knot move of the patch curvature: u- and v-moves, all rejected or all
+    accepted, and the grid lines each move recomputes."""
+    from numba import njit
+
+    from knotlab.fairing._kernels import full_energy
+    from knotlab.fairing._metric import accept, delta, reject
+
+    @njit(cache=True)
+    def drive(M, x, js, vs, acc):
+        lines = 0
+        for i in range(js.shape[0]):
+            j = js[i]
+            delta(M, j, vs[i])
+            lines += M.pending[2] - M.pending[1] + 1
+            if acc[i]:
+                accept(M)
+                x[j] = vs[i]
+            else:
+                reject(M, j, x[j])
+        return lines
+
+    print("   patch curvature per move (min of 5; moves of a random knot by up to +-0.4 of its "
+          "spans): CPU us per move (grid lines recomputed per move)")
+    for n in (7, 30):
+        pr = FairingProblem(random_patch(n))
+        nfu = n - 4
+        cells = []
+        for which in "uv":
+            for p_acc in (0.0, 1.0):
+                n_moves = (20000 if n == 7 else 2000) // (2 if quick else 1)
+                g = np.random.default_rng(1)
+                lo, hi = (0, nfu) if which == "u" else (nfu, pr.ndim)
+                js = g.integers(lo, hi, n_moves)
+                vs = pr.x0[js] + 0.4 * pr.spans[js] * (2.0 * g.random(n_moves) - 1.0)
+                acc = g.random(n_moves) < p_acc
+                best = math.inf
+                for _ in range(5):
+                    M, x = pr.record(pr.x0), pr.x0.copy()
+                    full_energy(M)
+                    t = time.process_time()
+                    lines = drive(M, x, js, vs, acc)
+                    best = min(best, (time.process_time() - t) / n_moves)
+                cells.append(f"{which} {'accepted' if p_acc else 'rejected'} {best * 1e6:6.1f} "
+                             f"({lines / n_moves:.1f})")
+        print(f"   {n}x{n} (grid {M.points.shape[0]}x{M.points.shape[1]}): " + ", ".join(cells))
+
+
 def schedule(quick: bool) -> None:
     print("\n== 6. The schedule on 100-point curves: default call vs a 10x longer schedule")
     seeds = range(4 if quick else 8)
@@ -296,6 +344,7 @@ def main() -> None:
         subspaces(seeds)
     if 5 in only:
         scaling(args.quick)
+        move_costs(args.quick)
     if 6 in only:
         schedule(args.quick)
     if 7 in only:
