@@ -478,7 +478,9 @@ class NurbsCurve:
         t, q = self.knots, self._cpw
         p = self.degree
         for _ in range(times):
-            k = K.find_span(t, p, u)
+            # the span knots[k] <= u < knots[k + 1] (u is strictly inside the domain): a NumPy
+            # search, not the compiled find_span, whose Python entry is one more compilation
+            k = int(np.searchsorted(t, u, side="right")) - 1
             new = np.empty((q.shape[0] + 1, q.shape[1]))
             new[: k - p + 1] = q[: k - p + 1]
             new[k + 1 :] = q[k:]
