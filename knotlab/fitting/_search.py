@@ -5,12 +5,16 @@ Private; :mod:`knotlab.fitting.curve` turns the records into :class:`~.curve.Fit
 * ``strategy="multistart"``: first the fixed-knot fits (true residual) of the start knots
   (``knots0`` or equidistant) and of the seeds, so the fit is never worse than those whatever
   the budget. Then Levenberg-Marquardt in Jupp's log-gap variables on the B-spline's residual
-  (variable projection) from the start knots, the seeds, and ``n_starts - 1`` more starts:
+  (variable projection) from the start knots (``knots0``; equidistant knots come after the
+  seeds, as a scout), the seeds, and ``n_starts - 1`` more starts:
   random knots (Dirichlet gaps) for the first :data:`FIRST_RANDOM` and every other one,
   *hops* in between (one of the :data:`N_HOP_TOP` best optima so far, its log gaps jittered
   by ``N(0, HOP_SIGMA^2)`` or, a curve, one or two knots moved anywhere: basin hopping). A
   scout runs with a loose tolerance and goes on to convergence if it ends within
-  :data:`REFINE_WITHIN` of the best cost so far. A NURBS scouts every other start on
+  :data:`REFINE_WITHIN` of the best cost so far (the equidistant knots' scout after the
+  seeds for that reason: searched first it had nothing to compare with and always ran to
+  convergence, most of the work of a count at 13-20 knots, on Doppler 2-3 times the seed's
+  cost). A NURBS scouts every other start on
   Elsässer's linearised residual (exact on NURBS data), and every end is fitted on its knots
   on the *true* residual (the better of Elsässer's solution and the B-spline, polished), then
   refined on knots, control points and weights together (:data:`JOINT_ITER` steps): its
@@ -330,13 +334,17 @@ def search(data: C.Data, n_knots: int, degree: int, rational: bool, alpha: float
     every = getattr(kind, "every_end", False)
     firsts = [start_knots, *(th for th, _ in seeds)]
     hints = [None, *(h for _, h in seeds)]
-    for i in range(len(firsts) + n_starts - 1):
+    for i in range(len(firsts)):  # the start knots and the seeds: fitted, then searched from
+        yield from _true_fit(s, i, firsts[i], hints[i], best, joint=False)
+    order = list(range(len(firsts) + n_starts - 1))
+    if knots0 is None:  # the seeds (the fit with a knot fewer, plus one) are searched before
+        order[: len(firsts)] = [*range(1, len(firsts)), 0]  # the equidistant knots' scout
+    for i in order:
         k = i % len(probs)
         prob = probs[k]
         if prob.n_solves >= max_evaluations:
             return
-        if i < len(firsts):  # the start knots and the seeds: fitted, then searched from
-            yield from _true_fit(s, i, firsts[i], hints[i], best, joint=False)
+        if i < len(firsts):
             x0, ftol, iters = prob.variables_of(firsts[i]), FTOL, MAX_ITER
             if i == 0 and knots0 is None:  # equidistant knots: a scout like a random start
                 ftol, iters = FTOL_SCOUT, MAX_ITER_SCOUT

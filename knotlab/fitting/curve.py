@@ -521,8 +521,8 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
     strategy : {"multistart", "equidistant"}
         ``"multistart"`` (default): per count of knots (0 up to ``n_knots``, see the module
         docstring), Levenberg-Marquardt in Jupp's log-gap variables on the B-spline's
-        residual (variable projection) from, in this order, the equidistant knots (or
-        ``knots0``), the previous count's fit plus one knot, random knots (Dirichlet gaps;
+        residual (variable projection) from, in this order, ``knots0`` (if given), the
+        previous count's fit plus one knot, the equidistant knots, random knots (Dirichlet gaps;
         the first 4, then every other start) and hops (one of the 3 best optima so far with
         its log gaps jittered, or one or two knots moved anywhere); each scout runs with a
         loose tolerance and goes on to convergence if it comes within 5 % of the best cost
