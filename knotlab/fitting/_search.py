@@ -112,8 +112,16 @@ def separated(theta: np.ndarray, eps: float) -> bool:
     (the ends of ``[0, 1]`` included) is at least ``eps`` (to :data:`GAP_RTOL`): an admissible
     fit's knots. The penalty ``Tail`` of the knot search is soft, so its iterates can come
     closer; such knots are :func:`separate`-d and re-fitted, never a result."""
-    g = np.diff(np.concatenate([[0.0], theta, [1.0]]))
-    return bool(np.all(g > 0) and np.all(g >= eps * (1 - GAP_RTOL)))
+    if theta.shape[0] == 0:
+        return True
+    low = eps * (1 - GAP_RTOL)
+    first, last = float(theta[0]), 1.0 - float(theta[-1])
+    if not (first > 0 and last > 0 and first >= low and last >= low):
+        return False
+    if theta.shape[0] == 1:
+        return True
+    g = float((theta[1:] - theta[:-1]).min())
+    return g > 0 and g >= low
 
 
 def room(eps: float) -> int:
