@@ -137,3 +137,21 @@ def test_a_start_without_a_step_does_not_end_the_search(monkeypatch):
     assert 3 not in starts - {0}  # start 3 recorded nothing ...
     # ... and the starts after it ran: 0 the start knots, 1 the seed, then 7 (n_starts - 1)
     assert max(starts) == 8
+
+
+def test_the_seed_is_searched_before_the_equidistant_scout_and_fitted_whatever_the_budget():
+    # the equidistant knots' scout comes after the seed (the fit with a knot fewer, plus one):
+    # searched first it had no best cost to compare with and always ran to convergence
+    res = kl.fit(X, Y, n_knots=6, degree=3, rational=False, rng=0, n_starts=4)
+    starts = res.trace["start"][res.trace["n_knots"] == 6][:-1]
+    assert list(starts[:2]) == [0, 1]  # the fixed-knot fits: the equidistant knots, the seed
+    blocks = [int(a) for a, _ in itertools.groupby(starts[2:])]
+    assert blocks[:3] == [1, 0, 2], blocks  # then LM from the seed, the scout, the next start
+    assert len(blocks) == len(set(blocks))  # each start's records in one block
+    # both fixed-knot fits come before any LM step: with a budget of one solve the fit is as
+    # good as the better of them (the fit with 5 knots, and the equidistant knots)
+    cut = kl.fit(X, Y, n_knots=6, degree=3, rational=False, rng=0, max_evaluations=1)
+    five = kl.fit(X, Y, n_knots=5, degree=3, rational=False, rng=0)
+    equi = kl.fixed_knot_fit(X, Y, np.linspace(X.min(), X.max(), 8)[1:-1], rational=False)
+    assert cut.rss <= five.rss * (1 + 1e-12)
+    assert cut.rss <= float(np.sum((equi.evaluate(X)[:, 0] - Y) ** 2)) * (1 + 1e-12)
