@@ -18,17 +18,22 @@ take arguments of one type each (no literal or duplicate specialisations) and al
 ``error_model="numpy"``: a division by zero gives inf/NaN, which the engine treats as a
 rejected step, never an exception.
 
-Cold start: three decorators (:data:`._lm._HELPER`, :data:`._lm._ENTRY`, ``inline``). A
-function that only compiled code calls is a *helper*: compiled once, without the CPython and C
-wrappers nobody calls (each costs compile time, most for a function of many arrays). Entry
-points called from Python keep the CPython wrapper only. Only tiny leaf helpers (a few lines,
-no loop nest) are inlined at numba-IR level (``inline="always"``): inlining copies and retypes
-the callee at every call site, which for anything larger costs more compile time than a
-function of its own (measured: ``_lm._propose`` inlined made ``lm_next`` compile in 1.9 s of
-CPU, as a helper in 1.3 s). No ``min``/``max`` builtins (an overload compiled again in every
-calling context) and no literal arguments (a second specialisation). Scalar functions come
-from :mod:`math` (``math.sqrt``, not ``np.sqrt``): numba lowers both to the same code, but a
-NumPy ufunc on a scalar takes longer to type.
+Cold start: three decorators (:data:`._lm._HELPER`, :data:`._lm._ENTRY`, ``inline``), all
+without numba's reference counting (``_nrt=False``: no kernel here allocates an array, and the
+incref/decref of every array handled was about a tenth of the compile time). A function that
+only compiled code calls is a *helper*: compiled once, without the CPython and C wrappers
+nobody calls (each costs compile time, most for a function of many arrays). Entry points called
+from Python keep the CPython wrapper only. Only tiny leaf helpers (a few lines, no loop nest)
+are inlined at numba-IR level (``inline="always"``): inlining copies and retypes the callee at
+every call site, which for anything larger costs more compile time than a function of its own
+(measured: the Levenberg-Marquardt step inlined made ``lm_next`` compile in 1.9 s of CPU, as a
+helper in 1.3 s; ``_knot_jacobian`` inlined into the knot pump cost 6.8 s against 5.2 s for
+the two). A helper with one caller is written out in it instead when that saves the helper's
+own compilation (the step's Cholesky solve in ``_lm._lm_next``: 0.5 s less). No
+``min``/``max`` builtins (an overload compiled again in every calling context) and no literal
+arguments (a second specialisation). Scalar functions come from :mod:`math` (``math.sqrt``,
+not ``np.sqrt``): numba lowers both to the same code, but a NumPy ufunc on a scalar takes
+longer to type.
 
 Unknowns
 --------
@@ -59,8 +64,7 @@ from . import _lm as L
 _RIDGE = 1e-13
 #: smallest pivot (times the largest diagonal entry) of band_chol's ridge-free attempt
 _PIVOT = 1e-12
-_OPTS = {"cache": True, "nogil": True, "error_model": "numpy"}
-_INLINE = {**_OPTS, "inline": "always"}
+_INLINE = L._INLINE
 _HELPER = L._HELPER
 _ENTRY = L._ENTRY
 

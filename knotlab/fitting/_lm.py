@@ -83,13 +83,22 @@ __all__ = [
     "tail",
 ]
 
-_OPTS = {"cache": True, "nogil": True, "error_model": "numpy"}
+#: the curve's kernels and the engine never allocate an array, so they are compiled without
+#: numba's reference counting (``_nrt=False``): no incref/decref of every array they receive,
+#: view or pass on, which was about a tenth of their compile time (the arrays are the caller's,
+#: alive for the whole call)
+_OPTS = {"cache": True, "nogil": True, "error_model": "numpy", "_nrt": False}
 _INLINE = {**_OPTS, "inline": "always"}
 #: functions only compiled code calls: no CPython or C wrapper (compiled, never called, each
 #: costs compile time; most for a function of many arrays)
 _HELPER = {**_OPTS, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 #: entry points called from Python: no C wrapper
 _ENTRY = {**_OPTS, "no_cfunc_wrapper": True}
+#: the same two for kernels that allocate arrays (the surface's), with reference counting; a
+#: function without an explicit ``_nrt`` inherits its caller's, so these set it
+_OPTS_NRT = {"cache": True, "nogil": True, "error_model": "numpy", "_nrt": True}
+_HELPER_NRT = {**_OPTS_NRT, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
+_ENTRY_NRT = {**_OPTS_NRT, "no_cfunc_wrapper": True}
 
 # what the engine needs next (st.i[STATUS]); the last five end the run
 NEED_COST, NEED_NORMAL, CONVERGED, STALLED, MAX_ITER, FAILED, BUDGET = range(7)
@@ -179,9 +188,77 @@ def lm_state(x0: np.ndarray, *, ftol: float, max_iter: int, xtol: float = 1e-9,
 
 
 @njit(**_HELPER)
-def _propose(x, trial, h, g, d, low, step, f, i):
-    """Solve ``(H + mu D) dx = -g`` for the next trial point, raising ``mu`` until it works."""
-    n = g.shape[0]
+def _lm_next(x, trial, h, g, diag, low, step, f, i, cost, rss):
+    """:func:`lm_next` on the state's arrays (compiled helpers take arrays, not records).
+
+    ``NEED_NORMAL`` answered (the pump wrote ``st.h``, ``st.g`` at ``st.x``; ``cost``, ``rss``
+    unused): set the scaling, propose a step. ``NEED_COST`` answered with the penalised
+    ``cost`` and the ``rss`` at ``st.trial``: accept it (returns ``True``) or reject it and
+    propose a more damped step. The first cost (the start point) is always accepted when
+    finite; a start point with a non-finite cost ends the run (``FAILED``).
+    """
+    n = x.shape[0]
+    if i[STATUS] == NEED_NORMAL:
+        dmax = 0.0
+        for r in range(n):
+            if h[r, r] > dmax:
+                dmax = h[r, r]
+        floor = 1e-12 * (1e-300 if 1e-300 > dmax else dmax)  # (no max(): see _kernels)
+        for r in range(n):
+            v = h[r, r]
+            diag[r] = v if v > floor else floor
+        if not math.isfinite(dmax):
+            i[STATUS] = STALLED
+            return False
+    else:  # NEED_COST answered
+        if i[STARTED] == 0:
+            i[STARTED] = 1
+            if not math.isfinite(cost):
+                i[STATUS] = FAILED
+                return False
+            for r in range(n):
+                x[r] = trial[r]
+            f[COST], f[RSS] = cost, rss
+            i[STATUS] = NEED_NORMAL if i[MAX_ITERS] > 0 and rss > f[RSS_FLOOR] else CONVERGED
+            return True
+        old = f[COST]
+        if math.isfinite(cost) and cost < old:
+            if f[NIELSEN] > 0:
+                pred = f[PRED]
+                rho = (old - cost) / pred if pred > 0 else 0.0
+                e = 1.0 - (2.0 * rho - 1.0) ** 3
+                f[MU] *= e if e > 1.0 / 3.0 else 1.0 / 3.0
+            else:
+                mu = f[MU] / 3.0
+                f[MU] = f[MU_MIN] if f[MU_MIN] > mu else mu
+            f[NU] = 2.0
+            big = 0.0
+            dx = 0.0
+            for r in range(n):
+                a = abs(x[r])
+                if a > big:
+                    big = a
+                a = abs(trial[r] - x[r])
+                if a > dx:
+                    dx = a
+            done = old - cost <= f[FTOL] * old or dx <= f[XTOL] * (1.0 + big) \
+                or rss <= f[RSS_FLOOR]
+            for r in range(n):
+                x[r] = trial[r]
+            f[COST], f[RSS] = cost, rss
+            i[N_ITER] += 1
+            if done:
+                i[STATUS] = CONVERGED
+            elif i[N_ITER] >= i[MAX_ITERS]:
+                i[STATUS] = MAX_ITER
+            else:
+                i[STATUS] = NEED_NORMAL
+            return True
+        f[MU] *= f[NU]
+        f[NU] *= 2.0
+    # then a (more damped) step: solve (H + mu D) dx = -g for the next trial point, raising mu
+    # until it works (here, not in a helper of its own: one compiled function less, about
+    # 0.5 s of a cold start)
     while f[NU] < _NU_MAX:
         mu = f[MU]
         ok = True
@@ -189,7 +266,7 @@ def _propose(x, trial, h, g, d, low, step, f, i):
             for c in range(r + 1):
                 s = h[r, c]
                 if r == c:
-                    s += mu * d[r]
+                    s += mu * diag[r]
                 for k in range(c):
                     s -= low[r, k] * low[c, k]
                 if r == c:
@@ -225,83 +302,10 @@ def _propose(x, trial, h, g, d, low, step, f, i):
                     trial[r] = x[r] + step[r]
                 f[PRED] = pred
                 i[STATUS] = NEED_COST
-                return
+                return False
         f[MU] = mu * f[NU]
         f[NU] *= 2.0
     i[STATUS] = STALLED
-
-
-@njit(**_HELPER)
-def _lm_next(x, trial, h, g, diag, low, step, f, i, cost, rss):
-    """:func:`lm_next` on the state's arrays (compiled helpers take arrays, not records).
-
-    ``NEED_NORMAL`` answered (the pump wrote ``st.h``, ``st.g`` at ``st.x``; ``cost``, ``rss``
-    unused): set the scaling, propose a step. ``NEED_COST`` answered with the penalised
-    ``cost`` and the ``rss`` at ``st.trial``: accept it (returns ``True``) or reject it and
-    propose a more damped step. The first cost (the start point) is always accepted when
-    finite; a start point with a non-finite cost ends the run (``FAILED``).
-    """
-    n = x.shape[0]
-    if i[STATUS] == NEED_NORMAL:
-        dmax = 0.0
-        for r in range(n):
-            if h[r, r] > dmax:
-                dmax = h[r, r]
-        floor = 1e-12 * (1e-300 if 1e-300 > dmax else dmax)  # (no max(): see _kernels)
-        for r in range(n):
-            v = h[r, r]
-            diag[r] = v if v > floor else floor
-        if not math.isfinite(dmax):
-            i[STATUS] = STALLED
-        else:
-            _propose(x, trial, h, g, diag, low, step, f, i)
-        return False
-    if i[STARTED] == 0:
-        i[STARTED] = 1
-        if not math.isfinite(cost):
-            i[STATUS] = FAILED
-            return False
-        for r in range(n):
-            x[r] = trial[r]
-        f[COST], f[RSS] = cost, rss
-        i[STATUS] = NEED_NORMAL if i[MAX_ITERS] > 0 and rss > f[RSS_FLOOR] else CONVERGED
-        return True
-    old = f[COST]
-    if math.isfinite(cost) and cost < old:
-        if f[NIELSEN] > 0:
-            pred = f[PRED]
-            rho = (old - cost) / pred if pred > 0 else 0.0
-            e = 1.0 - (2.0 * rho - 1.0) ** 3
-            f[MU] *= e if e > 1.0 / 3.0 else 1.0 / 3.0
-        else:
-            mu = f[MU] / 3.0
-            f[MU] = f[MU_MIN] if f[MU_MIN] > mu else mu
-        f[NU] = 2.0
-        big = 0.0
-        dx = 0.0
-        for r in range(n):
-            a = abs(x[r])
-            if a > big:
-                big = a
-            a = abs(trial[r] - x[r])
-            if a > dx:
-                dx = a
-        done = old - cost <= f[FTOL] * old or dx <= f[XTOL] * (1.0 + big) \
-            or rss <= f[RSS_FLOOR]
-        for r in range(n):
-            x[r] = trial[r]
-        f[COST], f[RSS] = cost, rss
-        i[N_ITER] += 1
-        if done:
-            i[STATUS] = CONVERGED
-        elif i[N_ITER] >= i[MAX_ITERS]:
-            i[STATUS] = MAX_ITER
-        else:
-            i[STATUS] = NEED_NORMAL
-        return True
-    f[MU] *= f[NU]
-    f[NU] *= 2.0
-    _propose(x, trial, h, g, diag, low, step, f, i)
     return False
 
 

@@ -44,7 +44,7 @@ from . import _lm as L
 SOLVES, WORK = FK.SOLVES, FK.WORK
 LAM, TL, SSUM = FK.LAM, FK.TL, FK.SSUM
 COL = 0  # ws.ic: the next Jacobian column to compute
-_OPTS = {"cache": True, "nogil": True, "error_model": "numpy"}
+_OPTS = L._OPTS_NRT  # these kernels allocate their scratch: reference counting on
 _INLINE = {**_OPTS, "inline": "always"}  # small helpers: no compiled function of their own
 #: a u row with at least this many points is summed first (T_i), fewer are added directly
 ROW_SUMS = 3
@@ -86,7 +86,7 @@ def _v_range(bs, pv, lay, k0, k1):
     return lo - pv, hi
 
 
-@njit(**L._HELPER)
+@njit(**L._HELPER_NRT)
 def _cells(bs, pu, pv, nbu, nbv, lay):
     """The points of rows with fewer than :data:`ROW_SUMS` points, grouped by knot cell
     (pair of non-empty spans): cell ``c`` holds ``pts[ptr[c]:ptr[c+1]]`` (a counting sort)."""
@@ -118,7 +118,7 @@ def _cells(bs, pu, pv, nbu, nbv, lay):
     return pts, count
 
 
-@njit(**L._HELPER)
+@njit(**L._HELPER_NRT)
 def _assemble_bspline(bs, pu, pv, nbu, nbv, lay, y_data):
     """Gram band ``(nb, bw + 1)`` and right-hand sides ``N^T y`` ``(nb, dim)``."""
     dim = y_data.shape[1]
@@ -192,7 +192,7 @@ def _assemble_bspline(bs, pu, pv, nbu, nbv, lay, y_data):
     return g, r
 
 
-@njit(**L._HELPER)
+@njit(**L._HELPER_NRT)
 def _assemble_nurbs(bs, pu, pv, nbu, nbv, lay, f_data):
     """Elsässer's bands ``A``, ``B`` ``(nb q, (bw + 1) q)`` and right-hand side ``r``.
 
@@ -317,7 +317,7 @@ def _net_point(bs, pu, pv, nbv, i, j, coef, q, acc):
                 acc[c] += nn * coef[off + c]
 
 
-@njit(**L._HELPER)
+@njit(**L._HELPER_NRT)
 def residuals(bs, pu, pv, nbv, lay, y_data, coef, rational, res):
     """``res[k] = S(u_k, v_k) - y_k`` for coefficients ``coef`` (homogeneous if ``rational``);
     returns ``False`` if a rational point has a weight sum that is not positive."""
@@ -339,7 +339,7 @@ def residuals(bs, pu, pv, nbv, lay, y_data, coef, rational, res):
     return ok
 
 
-@njit(**L._ENTRY)
+@njit(**L._ENTRY_NRT)
 def solve(bs, pu, pv, nbu, nbv, lay, y_data, f_data, lam0, wtol, coef, res):
     """Least-squares coefficients and residuals on the basis tables ``bs``.
 
@@ -363,7 +363,7 @@ def solve(bs, pu, pv, nbu, nbv, lay, y_data, f_data, lam0, wtol, coef, res):
     return lam
 
 
-@njit(**L._ENTRY)
+@njit(**L._ENTRY_NRT)
 def lambda0(bs, pu, pv, nbu, nbv, lay, f_data, lam_rel):
     """Elsässer's starting ``lambda``: ``lam_rel * trace(A) / trace(B)`` on the tables ``bs``."""
     a_band, b_band, _ = _assemble_nurbs(bs, pu, pv, nbu, nbv, lay, f_data)
@@ -375,7 +375,7 @@ def lambda0(bs, pu, pv, nbu, nbv, lay, f_data, lam_rel):
     return lam_rel * ta / max(tb, 1e-300)
 
 
-@njit(**L._ENTRY)
+@njit(**L._ENTRY_NRT)
 def surface_residuals(ku, pu, kv, pv, lay, y_data, coef, rational, res):
     """:func:`residuals` on the knot vectors ``ku, kv`` (the basis evaluated here)."""
     bs = Basis(np.empty(lay.ut.shape[0], np.int64), np.empty((lay.ut.shape[0], pu + 1)),
@@ -518,7 +518,7 @@ def _knot_normal(st, ws, alpha, n_res):
                        ws.sc[TL], ws.tgrad_vars, alpha)
 
 
-@njit(**L._ENTRY)
+@njit(**L._ENTRY_NRT)
 def run_knots(st, ws, rec, lay, y_data, f_data, pu, pv, alpha, eps, lam0, wtol, h, max_solves,
               w_solve, w_normal, budget):
     """Levenberg-Marquardt over both knot vectors (Jupp's log gaps) for ``budget`` work units.
@@ -614,7 +614,7 @@ def _rational_row(nb, idx, w, pts, nw, x):
     return big_w
 
 
-@njit(**L._HELPER)
+@njit(**L._HELPER_NRT)
 def _moved_tables(kn, p, t, h, spans, vals, lo, hi, step, work):
     """For each interior knot ``r``: the basis on the table ``t`` with that knot moved by a
     forward-difference step (``step[r]``, 0 if none keeps the order) into ``spans[r], vals[r]``,
@@ -636,7 +636,7 @@ def _moved_tables(kn, p, t, h, spans, vals, lo, hi, step, work):
         kt[j] = kn[j]
 
 
-@njit(**L._HELPER)
+@njit(**L._HELPER_NRT)
 def true_normal(ws, pu, pv, lay, n_free, h, pts, logw, y_data, want_jac):
     """Cost ``sum |S(u_k, v_k) - y_k|^2`` of the NURBS ``(knots, P, w = exp(logw))`` and, if
     ``want_jac``, ``JtJ``, ``Jtr``, column sums and residual sum of its residuals.
@@ -744,7 +744,7 @@ def _chains(ws):
             ws.dmat[nku + a, nku + b] = ws.dm_v[a, b]
 
 
-@njit(**L._ENTRY)
+@njit(**L._ENTRY_NRT)
 def run_true(st, ws, rec, lay, y_data, pu, pv, n_free, alpha, eps, h, log_wmax, w_cost,
              w_normal, budget):
     """Levenberg-Marquardt on the true residual of the NURBS for ``budget`` work units.
