@@ -62,6 +62,17 @@ def test_fixed_nurbs_reproduces_nurbs_data(dim):
     assert np.all(f.weights > 0)
 
 
+def test_fixed_nurbs_keeps_the_better_of_both_polishes():
+    """On titanium's best 3-knot knots Elsässer's solution is the better start, but its polish
+    ends in a local minimum of the weights (rss 0.028); the B-spline fit's polish reaches
+    0.0012. The fixed-knot fit polishes both and keeps the better."""
+    t, y = kl.data.titanium()
+    knots = [865.7, 895.8, 923.9]
+    rss = {r: float(np.sum((kl.fixed_knot_fit(t, y, knots, rational=r).evaluate(t).ravel()
+                            - y) ** 2)) for r in (True, False)}
+    assert rss[True] < 0.0013 < 0.02 < rss[False]
+
+
 @FAST
 @given(seed=st.integers(0, 10**6), n_int=st.integers(1, 6))
 def test_nurbs_never_worse_than_bspline_on_same_knots(seed, n_int):

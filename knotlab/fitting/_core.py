@@ -582,32 +582,41 @@ def polish(data: Data, kn: np.ndarray, degree: int, y0: np.ndarray, spans: np.nd
 
 
 def nurbs_fixed(yb: np.ndarray, rb: float, dim: int, elsasser: Callable[[], tuple],
-                polisher: Callable[[np.ndarray], Generator], hint: np.ndarray | None
-                ) -> Generator[None, None, tuple[np.ndarray, float]]:
+                polisher: Callable[[np.ndarray], Generator], hint: np.ndarray | None,
+                both: bool = False) -> Generator[None, None, tuple[np.ndarray, float]]:
     """A NURBS on fixed knots: the better of Elsässer's solution (``elsasser()``, which may
     raise ``ValueError``) and the B-spline fit ``(yb, rb)``, polished on the true residual
-    (``polisher(y0)``, a chunked generator); ``hint`` polished too and kept if better."""
+    (``polisher(y0)``, a chunked generator); ``hint`` polished too and kept if better.
+
+    ``both``: the B-spline fit is polished too when Elsässer's solution was the start, and the
+    better polish kept. A polish from Elsässer's solution can end in a local minimum of the
+    weights far above the B-spline start's (titanium, knots 865.7, 895.8, 923.9: rss 0.028
+    against 0.0012); the second polish costs up to as much as the first, so the search, which
+    ranks many knot vectors, does without it, and :func:`~.curve.fixed_knot_fit` uses it."""
     hb = homogeneous(yb, dim)
     try:
         ye, re = elsasser()
     except ValueError:
         ye, re = hb, rb
-    y0 = ye if re < rb else hb
-    y, rss = yield from polisher(y0)
-    if hint is not None:
-        yh, rh = yield from polisher(hint)
-        if rh < rss:
-            y, rss = yh, rh
+    from_elsasser = re < rb
+    y, rss = yield from polisher(ye if from_elsasser else hb)
+    for extra in (hint, hb if both and from_elsasser else None):
+        if extra is not None:
+            ya, ra = yield from polisher(extra)
+            if ra < rss:
+                y, rss = ya, ra
     return y, rss
 
 
 def fixed(data: Data, theta: np.ndarray, degree: int, rational: bool, cnt: np.ndarray,
-          hint: np.ndarray | None = None) -> Generator[None, None, tuple[np.ndarray, float]]:
+          hint: np.ndarray | None = None, both: bool = False
+          ) -> Generator[None, None, tuple[np.ndarray, float]]:
     """The least-squares fit on unit-interval interior knots ``theta``: ``(coef, rss)``.
 
     A B-spline: the Gram solve. A NURBS: the better of Elsässer's solution and the B-spline
     fit, polished on the true residual (so never worse than the B-spline); ``hint``:
-    homogeneous coefficients on these knots, also polished and kept if better. Yields
+    homogeneous coefficients on these knots, also polished and kept if better; ``both``: as
+    in :func:`nurbs_fixed`. Yields
     :data:`PROGRESS` between chunks of the polish. Raises ``ValueError`` if singular.
     """
     kn = data.full_knots(theta, degree)
@@ -624,7 +633,7 @@ def fixed(data: Data, theta: np.ndarray, degree: int, rational: bool, cnt: np.nd
 
     return (yield from nurbs_fixed(yb, rb, data.dim, elsasser,
                                    lambda y0: polish(data, kn, degree, y0, spans, vals, cnt),
-                                   hint))
+                                   hint, both))
 
 
 def finish(gen: Generator[Any, None, Any]) -> Any:

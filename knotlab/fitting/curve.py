@@ -263,8 +263,9 @@ def fixed_knot_fit(params: Any, points: Any, knots: Any, degree: int = 3,
         full clamped knot vector ``(n_basis + degree + 1,)`` whose domain covers the data.
     degree : int, optional
     rational : bool, optional
-        ``True``: NURBS (Elsässer's solve, then the polish on the true residual);
-        ``False``: B-spline.
+        ``True``: NURBS (Elsässer's solve and the B-spline fit, each polished on the true
+        residual when Elsässer's is the better start, the better polish kept); ``False``:
+        B-spline.
 
     Returns
     -------
@@ -313,7 +314,7 @@ def fixed_knot_fit(params: Any, points: Any, knots: Any, degree: int = 3,
     validate_knots(user_knots, user_knots.size - degree - 1, degree)
     C.check_schoenberg_whitney(data.t, user_knots, degree)
     theta = (interior - data.a) / data.width
-    y, _ = C.finish(C.fixed(data, theta, degree, rational, C.counter()))
+    y, _ = C.finish(C.fixed(data, theta, degree, rational, C.counter(), both=True))
     return data.curve(theta, y, degree, rational)
 
 
