@@ -23,6 +23,7 @@ Peers
 
 from __future__ import annotations
 
+import argparse
 import os
 import resource
 import subprocess
@@ -305,12 +306,27 @@ def main(quick=False):
               f"(target <= 10 s)")
 
 
-if __name__ == "__main__":
-    if "--cases" in sys.argv:
-        cases_table()
-        sys.exit(0)
-    if "--cold" not in sys.argv:
-        main(quick="--quick" in sys.argv)
-        cases_table()
+def cli() -> None:
+    """Parse the options (an unknown one is refused, ``--help`` lists them) and run."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    only = ap.add_mutually_exclusive_group()
+    only.add_argument("--cases", action="store_true", help="the benchmark-set table only")
+    only.add_argument("--cold", action="store_true", help="the cold-start figures only")
+    ap.add_argument("--quick", action="store_true", help="skip the 1e6-point case")
+    ap.add_argument("--repeat", type=int, default=2,
+                    help="fresh-cache runs per cold start (default 2)")
+    ap.add_argument("--peer-seconds", type=float, default=5.0,
+                    help="the SciPy multistart peer's budget per case (default 5)")
+    args = ap.parse_args()
+    if args.cases:
+        cases_table(args.peer_seconds)
+        return
+    if not args.cold:
+        main(quick=args.quick)
+        cases_table(args.peer_seconds)
         stop_latency()
-    cold_start(int(sys.argv[sys.argv.index("--repeat") + 1]) if "--repeat" in sys.argv else 2)
+    cold_start(args.repeat)
+
+
+if __name__ == "__main__":
+    cli()
