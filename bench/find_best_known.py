@@ -232,14 +232,10 @@ def run_case(case, args, command) -> dict:
     cands: list = []  # (rss by fixed_knot_fit, knots, method)
     methods: dict = {}
 
-    def feasible(knots):
-        # the records' feasible set: gaps >= EPS of the domain, ends included (kl.fit's order
-        # penalty is soft, its knots may come a little closer)
-        gaps = np.diff(np.concatenate([[t.min()], np.sort(knots), [t.max()]])) / np.ptp(t)
-        return gaps.min() >= EPS
-
     def add(knots, method):
-        r = rss_fixed(t, y, knots, d, rat) if feasible(knots) else np.inf
+        # the records' feasible set is kl.fit's (fc.feasible): a candidate outside it (a
+        # peer's knots closer than EPS) scores inf
+        r = rss_fixed(t, y, knots, d, rat) if fc.feasible(t, knots) else np.inf
         cands.append((r, np.asarray(knots, float), method))
         return r
 
@@ -303,7 +299,7 @@ def run_case(case, args, command) -> dict:
         fixed = rss_fixed(t, y, r.free_knots, d, rat)
         methods["kl.fit(n_starts=1, knots0=best)"] = {
             "rss_fit": float(r.rss), "rss_fixed_knot_fit": fixed, "from": top[2]}
-        if fixed < top[0] and feasible(r.free_knots):  # credited only if it helped
+        if fixed < top[0] and fc.feasible(t, r.free_knots):  # credited only if it helped
             cands.append((fixed, np.asarray(r.free_knots, float), name))
     except ValueError as exc:
         log(f"  knots0 refinement refused: {exc}")

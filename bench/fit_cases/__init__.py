@@ -46,6 +46,17 @@ RECORDS = HERE / "best_known"
 EPS = 1e-3
 
 
+def feasible(t: np.ndarray, knots: np.ndarray) -> bool:
+    """Whether interior ``knots`` lie in ``kl.fit``'s default feasible set for parameters
+    ``t``: every gap, the ends of ``[t.min(), t.max()]`` included, at least :data:`EPS` of the
+    domain, to ``kl.fit``'s own rounding tolerance (the library's check, so a fit's knots,
+    whose gaps can be ``EPS`` less a few ulps, count as feasible)."""
+    from knotlab.fitting._search import separated
+
+    theta = (np.sort(np.asarray(knots, dtype=float)) - t.min()) / np.ptp(t)
+    return separated(theta, EPS)
+
+
 # --------------------------------------------------------------------------------------------
 # generated data (the stored CSV files are the data; these recipes made them, bit for bit)
 # --------------------------------------------------------------------------------------------
