@@ -78,8 +78,7 @@ def test_best_known_reproduces(name):
     assert kn.shape == (c.n_knots,)
     assert np.all(np.diff(kn) > 0) and t.min() < kn[0] and kn[-1] < t.max()
     # within kl.fit's default feasible set: gaps (ends included) >= eps of the domain
-    gaps = np.diff(np.concatenate([[t.min()], kn, [t.max()]])) / np.ptp(t)
-    assert gaps.min() >= fc.EPS
+    assert fc.feasible(t, kn)
     curve = kl.fixed_knot_fit(t, y, kn, degree=c.degree, rational=c.rational)
     pts = y[:, None] if y.ndim == 1 else y
     rss = float(np.sum((curve.evaluate(t) - pts) ** 2))
@@ -100,17 +99,18 @@ def test_best_known_reproduces(name):
 #: issue's goal is 1.05 for every case; a better search lowers these, a regression fails here.
 #: Every fit keeps its knots 1e-3 of the domain apart, as the records do (before issue 13's
 #: fix titanium degree 4 with 11 knots reached 1.104 at rng=0 with knots 0.91e-3 apart; the
-#: bounds are those of the default budget WORK=4e5);
-#: below 1 (Doppler): the default call beats the record with knots as far apart.
+#: bounds are those of the default budget WORK=4e5, with the seed searched before the
+#: equidistant scout: titanium degree 4 with 11 knots 1.3305 -> 1.0457). Doppler's record was
+#: lowered to the best of kl.fit(n_starts=300) (the default call had beaten the old one).
 DEFAULT_BOUND = {
     "titanium_d3_k5": 1.0001,
-    "titanium_d4_k11": 1.3305,
+    "titanium_d4_k11": 1.0457,
     "titanium_d4_k13": 1.0845,
     "titanium_nurbs_d3_k5": 1.2020,
     "mcycle_d3_k12": 1.2230,
     "humps65_d2_k19": 1.0022,
     "heavisine128_d1_k10": 1.0414,
-    "doppler256_d3_k20": 0.7074,
+    "doppler256_d3_k20": 1.0772,
     "wform_nurbs_d3_k4": 1.0736,
     "ethanol_nurbs_d2_k4": 1.0819,
 }
