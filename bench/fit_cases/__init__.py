@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 import knotlab as kl
+from knotlab.fitting import _search
 
 __all__ = [
     "CASES",
@@ -51,10 +52,8 @@ def feasible(t: np.ndarray, knots: np.ndarray) -> bool:
     ``t``: every gap, the ends of ``[t.min(), t.max()]`` included, at least :data:`EPS` of the
     domain, to ``kl.fit``'s own rounding tolerance (the library's check, so a fit's knots,
     whose gaps can be ``EPS`` less a few ulps, count as feasible)."""
-    from knotlab.fitting._search import separated
-
     theta = (np.sort(np.asarray(knots, dtype=float)) - t.min()) / np.ptp(t)
-    return separated(theta, EPS)
+    return _search.separated(theta, EPS)
 
 
 # --------------------------------------------------------------------------------------------

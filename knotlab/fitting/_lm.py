@@ -94,11 +94,11 @@ _INLINE = {**_OPTS, "inline": "always"}
 _HELPER = {**_OPTS, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 #: entry points called from Python: no C wrapper
 _ENTRY = {**_OPTS, "no_cfunc_wrapper": True}
-#: the same two for kernels that allocate arrays (the surface's), with reference counting; a
-#: function without an explicit ``_nrt`` inherits its caller's, so these set it
-_OPTS_NRT = {"cache": True, "nogil": True, "error_model": "numpy", "_nrt": True}
-_HELPER_NRT = {**_OPTS_NRT, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
-_ENTRY_NRT = {**_OPTS_NRT, "no_cfunc_wrapper": True}
+#: the same three for kernels that allocate arrays (the surface's), with reference counting;
+#: a function without an explicit ``_nrt`` inherits its caller's, so these set it
+_INLINE_NRT = {**_INLINE, "_nrt": True}
+_HELPER_NRT = {**_HELPER, "_nrt": True}
+_ENTRY_NRT = {**_ENTRY, "_nrt": True}
 
 # what the engine needs next (st.i[STATUS]); the last five end the run
 NEED_COST, NEED_NORMAL, CONVERGED, STALLED, MAX_ITER, FAILED, BUDGET = range(7)

@@ -44,8 +44,9 @@ from . import _lm as L
 SOLVES, WORK = FK.SOLVES, FK.WORK
 LAM, TL, SSUM = FK.LAM, FK.TL, FK.SSUM
 COL = 0  # ws.ic: the next Jacobian column to compute
-_OPTS = L._OPTS_NRT  # these kernels allocate their scratch: reference counting on
-_INLINE = {**_OPTS, "inline": "always"}  # small helpers: no compiled function of their own
+#: small helpers: no compiled function of their own (these kernels allocate their scratch:
+#: reference counting on, as in every decorator here)
+_INLINE = L._INLINE_NRT
 #: a u row with at least this many points is summed first (T_i), fewer are added directly
 ROW_SUMS = 3
 
