@@ -104,7 +104,7 @@ def _copy(dst, src):
 @njit(**_INLINE)
 def _first_at_least(u, v):
     """The first index ``i`` with ``u[i] >= v`` (``u`` sorted)."""
-    lo, hi = 0, u.shape[0]
+    lo, hi = np.int64(0), u.shape[0]  # (not ``0``: a literal is retyped)
     while lo < hi:
         mid = (lo + hi) >> 1
         if u[mid] < v:
@@ -117,7 +117,7 @@ def _first_at_least(u, v):
 @njit(**_INLINE)
 def _first_above(u, v):
     """The first index ``i`` with ``u[i] > v`` (``u`` sorted)."""
-    lo, hi = 0, u.shape[0]
+    lo, hi = np.int64(0), u.shape[0]  # (not ``0``: a literal is retyped)
     while lo < hi:
         mid = (lo + hi) >> 1
         if u[mid] <= v:
@@ -147,7 +147,9 @@ def band_chol(band, low):
     if not (big > 0.0 and big < np.inf):
         return False
     for attempt in range(4):
-        ridge = 0.0 if attempt == 0 else _RIDGE * big * (1e4 ** (attempt - 1))
+        # (a table, not ``1e4 ** (attempt - 1)``: an integer power compiles a function more)
+        ridge = 0.0 if attempt == 0 else _RIDGE * big * (
+            1.0 if attempt == 1 else (1e4 if attempt == 2 else 1e8))
         floor = _PIVOT * big if attempt == 0 else ridge * 1e-3
         ok = True
         for i in range(n):
@@ -507,8 +509,8 @@ def _knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res
     rational = z_data.shape[0] > 0
     q = dim + 1 if rational else dim
     nq = n_basis * q
-    n_solves = 0
-    spent = 0
+    n_solves = np.int64(0)
+    spent = np.int64(0)
     if prog[0] == 0 and prog[1] == 0:
         _assemble(spans, vals, p, y_data, z_data, q, a_band, b_band, rhs)
         _fill(jtj, 0.0)
@@ -888,7 +890,7 @@ def run_knots(st, ws, rec, u, y_data, z_data, degree, raw, alpha, eps, lam0, wto
     p = degree
     n_res = m * dim
     x_sc, cnt = ws.sc, ws.cnt
-    spent = 0
+    spent = np.int64(0)
     while spent < budget:
         status = st.i[L.STATUS]
         if status != L.NEED_COST and status != L.NEED_NORMAL:
@@ -975,7 +977,7 @@ def run_joint(st, ws, rec, u, y_data, degree, alpha, eps, h, log_wmax, w_cost, w
     w0 = nf + n * dim
     n_res = m * dim
     x_sc, cnt, js = ws.sc, ws.cnt, ws.jac
-    spent = 0
+    spent = np.int64(0)
     while spent < budget:
         status = st.i[L.STATUS]
         if status == L.NEED_COST:

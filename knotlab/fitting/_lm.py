@@ -261,7 +261,7 @@ def _lm_next(x, trial, h, g, diag, low, step, f, i, cost, rss):
     # 0.5 s of a cold start)
     while f[NU] < _NU_MAX:
         mu = f[MU]
-        ok = True
+        ok = np.bool_(True)  # (not ``True``: a literal retypes the function once more)
         for r in range(n):  # Cholesky of H + mu D, lower triangle
             for c in range(r + 1):
                 s = h[r, c]
@@ -470,7 +470,7 @@ def jupp_to_knots(z, out, gaps):
     for j in range(k + 1):
         gaps[j] = math.exp(gaps[j] - top)
         total += gaps[j]
-    small = 0
+    small = np.int64(0)
     rest = 0.0
     for j in range(k + 1):
         gaps[j] /= total
@@ -547,7 +547,7 @@ def raw_chain(x, dmat):
         for c in range(k):
             dmat[r, c] = 0.0
     for c in range(k):
-        rank = 0
+        rank = np.int64(0)
         for j in range(k):
             if x[j] < x[c] or (x[j] == x[c] and j < c):
                 rank += 1

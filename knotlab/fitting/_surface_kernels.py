@@ -537,7 +537,7 @@ def run_knots(st, ws, rec, lay, y_data, f_data, pu, pv, alpha, eps, lam0, wtol, 
     nbv = ws.kv.shape[0] - pv - 1
     n_res = m * dim
     sc, cnt = ws.sc, ws.cnt
-    spent = 0
+    spent = np.int64(0)
     while spent < budget:
         status = st.i[L.STATUS]
         if status != L.NEED_COST and status != L.NEED_NORMAL:
@@ -763,7 +763,7 @@ def run_true(st, ws, rec, lay, y_data, pu, pv, n_free, alpha, eps, h, log_wmax, 
     sc, cnt = ws.sc, ws.cnt
     no_dmat = np.zeros((0, 0))
     no_grad = np.zeros(0)
-    spent = 0
+    spent = np.int64(0)
     while spent < budget:
         status = st.i[L.STATUS]
         if status == L.NEED_COST:

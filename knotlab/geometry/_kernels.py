@@ -41,7 +41,7 @@ __all__ = [
 ]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cfunc_wrapper=True)
 def find_span(knots, degree, u):
     """Index ``i`` of the non-empty span ``knots[i] <= u < knots[i+1]`` (right end included).
 
@@ -82,7 +82,7 @@ def check_params(u, lo, hi, tol):
     return code
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, no_cfunc_wrapper=True)
 def basis_funs(knots, degree, span, u, out, work):
     """The ``degree + 1`` non-zero basis values at ``u`` on ``span`` into ``out``.
 
