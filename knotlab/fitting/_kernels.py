@@ -84,7 +84,7 @@ def basis_rows(knots, degree, u, spans, vals, work):
         basis_funs(knots, degree, s, u[i], vals[i], work)
 
 
-@njit(**_INLINE)
+@njit(**_HELPER)
 def _fill(a, value):
     """Every entry of the 1-d or 2-d array ``a`` set to ``value`` (loops: no shape checks)."""
     b = a.reshape(a.size)
@@ -92,7 +92,7 @@ def _fill(a, value):
         b[i] = value
 
 
-@njit(**_INLINE)
+@njit(**_HELPER)
 def _copy(dst, src):
     """``dst[...] = src`` for C-contiguous arrays of one size (loops: no shape checks)."""
     d = dst.reshape(dst.size)
@@ -101,7 +101,7 @@ def _copy(dst, src):
         d[i] = s[i]
 
 
-@njit(**_INLINE)
+@njit(**_HELPER)
 def _first_at_least(u, v):
     """The first index ``i`` with ``u[i] >= v`` (``u`` sorted)."""
     lo, hi = np.int64(0), u.shape[0]  # (not ``0``: a literal is retyped)
@@ -114,7 +114,7 @@ def _first_at_least(u, v):
     return lo
 
 
-@njit(**_INLINE)
+@njit(**_HELPER)
 def _first_above(u, v):
     """The first index ``i`` with ``u[i] > v`` (``u`` sorted)."""
     lo, hi = np.int64(0), u.shape[0]  # (not ``0``: a literal is retyped)
@@ -829,7 +829,7 @@ LAM, TL, SSUM = 0, 1, 2
 SOLVES, WORK = 0, 1
 
 
-@njit(**_INLINE)
+@njit(**_HELPER)
 def residual_sums(res):
     """``(sum r^2, sum r)`` of the residuals ``res`` ``(m, dim)`` (a pump's trial cost)."""
     rss = 0.0
