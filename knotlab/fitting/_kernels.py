@@ -23,17 +23,25 @@ without numba's reference counting (``_nrt=False``: no kernel here allocates an 
 incref/decref of every array handled was about a tenth of the compile time). A function that
 only compiled code calls is a *helper*: compiled once, without the CPython and C wrappers
 nobody calls (each costs compile time, most for a function of many arrays). Entry points called
-from Python keep the CPython wrapper only. Only tiny leaf helpers (a few lines, no loop nest)
-are inlined at numba-IR level (``inline="always"``): inlining copies and retypes the callee at
-every call site, which for anything larger costs more compile time than a function of its own
-(measured: the Levenberg-Marquardt step inlined made ``lm_next`` compile in 1.9 s of CPU, as a
-helper in 1.3 s; ``_knot_jacobian`` inlined into the knot pump cost 6.8 s against 5.2 s for
-the two). A helper with one caller is written out in it instead when that saves the helper's
-own compilation (the step's Cholesky solve in ``_lm._lm_next``: 0.5 s less). No
-``min``/``max`` builtins (an overload compiled again in every calling context) and no literal
-arguments (a second specialisation). Scalar functions come from :mod:`math` (``math.sqrt``,
-not ``np.sqrt``): numba lowers both to the same code, but a NumPy ufunc on a scalar takes
-longer to type.
+from Python keep the CPython wrapper only. Only loop-free wrappers and one-liners (the record
+unpacking of ``solve_knots``, ``knot_jacobian``, ``lm_next``; ``_fd_step``) and loops with a
+single call site are inlined at numba-IR level (``inline="always"``): inlining re-reads the
+callee's bytecode and retypes it at every call site, which costs more compile time than a
+function of its own, even for a three-line loop (measured: ``_fill``, ``_copy``, the two
+bisections and ``residual_sums`` as helpers instead of inlined at their ~20 call sites, 0.5 s
+of CPU less; ``_point_value`` or ``_record`` inlined, 0.3-0.5 s more; the Levenberg-Marquardt
+step inlined made ``lm_next`` compile in 1.9 s, as a helper in 1.3 s; ``_knot_jacobian``
+inlined into the knot pump cost 6.8 s against 5.2 s for the two). LLVM inlines the small
+helpers at -O3 all the same (warm speed unchanged). A helper with one caller is written out in
+it instead when that saves the helper's own compilation (the step's Cholesky solve in
+``_lm._lm_next``: 0.5 s less). No ``min``/``max`` builtins (an overload compiled again in every
+calling context), no literal arguments (a second specialisation) and no integer power with a
+variable exponent (numba compiles a function for it). Integer and boolean loop variables start
+as ``np.int64(0)``/``np.bool_(True)``, not ``0``/``True``: a literal that the loop's back edge
+widens to ``int64`` costs the whole function one more round of type inference (all
+constraints resolved again). Scalar functions come from :mod:`math` (``math.sqrt``, not
+``np.sqrt``): numba lowers both to the same code, but a NumPy ufunc on a scalar takes longer to
+type.
 
 Unknowns
 --------
