@@ -24,10 +24,12 @@ incref/decref of every array handled was about a tenth of the compile time). A f
 only compiled code calls is a *helper*: compiled once, without the CPython and C wrappers
 nobody calls (each costs compile time, most for a function of many arrays). Entry points called
 from Python keep the CPython wrapper only. Only loop-free wrappers and one-liners (the record
-unpacking of ``solve_knots``, ``knot_jacobian``, ``lm_next``; ``_fd_step``) and loops with a
-single call site are inlined at numba-IR level (``inline="always"``): inlining re-reads the
-callee's bytecode and retypes it at every call site, which costs more compile time than a
-function of its own, even for a three-line loop (measured: ``_fill``, ``_copy``, the two
+unpacking of ``solve_knots``, ``knot_jacobian``, ``lm_next``; ``_fd_step``) and a few loops
+with one call site per compiled function (``add_block``, ``_centre_clip``, ``_lm.finite``,
+``_lm.raw_knots``, ``_lm.raw_chain``: as helpers, not faster) are inlined at numba-IR level
+(``inline="always"``); inlining re-reads the callee's bytecode and retypes it at every call
+site, which costs more compile time than a function of its own, even for a three-line loop
+(measured: ``_fill``, ``_copy``, the two
 bisections and ``residual_sums`` as helpers instead of inlined at their ~20 call sites, 0.5 s
 of CPU less; ``_point_value`` or ``_record`` inlined, 0.3-0.5 s more; the Levenberg-Marquardt
 step inlined made ``lm_next`` compile in 1.9 s, as a helper in 1.3 s; ``_knot_jacobian``
