@@ -167,8 +167,11 @@ pd.DataFrame([
 # %% [markdown]
 # ## How many knots?
 #
-# `n_knots="auto"` fits 0, 1, 2, ... knots and keeps the count with the smallest BIC
-# (residual against the number of parameters).
+# `n_knots="auto"` scans 0, 1, 2, ... knots, each count with one start (the previous fit plus
+# one knot where the residual is largest; no random start, so the scan is the same for every
+# seed), and picks a count by BIC (residual against the number of parameters): a count wins
+# over the one before it only if its BIC is lower by more than 2, and the scan stops after two
+# counts that do not. Then that count gets the full multi-start fit (here with 4 starts).
 
 # %%
 auto = fit(x, y, n_knots="auto", rational=False, rng=0, n_starts=4)

@@ -461,9 +461,13 @@ def test_fit_states_auto_and_knots0():
     run = kl.fit_states(t, y, n_knots="auto", rational=False, rng=0, max_knots=3, n_starts=1)
     states = list(run)
     res = run.result()
-    # the whole scan is streamed: every count in turn, then the chosen count's fit
+    # the whole selection scan is streamed, every count in turn, then the fit of the count
+    # picked (coarse to fine: its counts in turn), then that fit again
     counts = [s.n_knots for s in states[:-1]]
-    assert counts == sorted(counts) and set(counts) == {0, 1, 2, 3}
+    cut = next(i for i in range(1, len(counts)) if counts[i] < counts[i - 1])
+    scan, fit = counts[:cut], counts[cut:]
+    assert scan == sorted(scan) and set(scan) == {0, 1, 2, 3}
+    assert fit == sorted(fit) and set(fit) == set(range(res.n_knots + 1))
     assert all(s.free_knots.shape == (s.n_knots,) for s in states)
     assert list(res.criterion["n_knots"]) == [0, 1, 2, 3]
     assert states[-1].n_knots == res.n_knots and states[-1].rss == res.rss

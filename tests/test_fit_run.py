@@ -103,10 +103,13 @@ def test_issue_10_auto_titanium_stream_ends_at_the_fit():
         # (the search's iterates may come closer: the penalty is soft; they are no fit)
         assert states[-1].rss == res.rss == min(
             s.rss for s in states if s.n_knots == res.n_knots and _separated(s, x))
-        # every count of the scan was streamed, in order
+        # every count of the selection scan was streamed, in order, then the fit of the
+        # count picked (coarse to fine: the counts up to it, in order)
         counts = [s.n_knots for s in states[:-1]]
-        assert counts == sorted(counts)
-        assert list(np.unique(counts)) == list(res.criterion["n_knots"])
+        cut = next(i for i in range(1, len(counts)) if counts[i] < counts[i - 1])
+        assert counts[:cut] == sorted(counts[:cut]) and counts[cut:] == sorted(counts[cut:])
+        assert list(np.unique(counts[:cut])) == list(res.criterion["n_knots"])
+        assert list(np.unique(counts[cut:])) == list(range(res.n_knots + 1))
 
 
 def test_result_of_a_partly_consumed_run_is_its_best_state():

@@ -72,18 +72,30 @@ def test_rss_never_increases_with_the_count(rational):
 
 
 def test_auto_picks_the_same_count_for_every_seed():
-    # issue 13: the whole default scan, with each case's degree and kind: titanium cubic and
-    # degree 4 B-splines (7, 14, 7, 11, 7 and 7, 7, 7, 14, 7 by seed with a look-ahead of 4
-    # counts), HeaviSine (8 or 10 with a look-ahead of 1), the W-form, mcycle, ethanol
-    runs = [(X, Y, 3, False), (X, Y, 4, False)]
+    # issue 13: the whole default scan, with each case's degree and kind: titanium NURBS (the
+    # default; 3, 3, 4, 3, 4 by seed when the scan searched each count with random starts),
+    # cubic and degree 4 B-splines (7, 14, 7, 11, 7 and 7, 7, 7, 14, 7 with a look-ahead of
+    # 4 counts), HeaviSine (8 or 10 with a look-ahead of 1), the W-form, mcycle, ethanol,
+    # Doppler (14, 14, 14, 11, 11 with random starts): the scan draws nothing at random, so
+    # its criterion is the same for every seed, bit for bit
+    runs = [(X, Y, 3, True), (X, Y, 3, False), (X, Y, 4, False)]
     for name in ("heavisine128_d1_k10", "wform_nurbs_d3_k4", "mcycle_d3_k12",
-                 "ethanol_nurbs_d2_k4"):
+                 "ethanol_nurbs_d2_k4", "doppler256_d3_k20"):
         c = fc.case(name)
         runs.append((*c.load(), c.degree, c.rational))
     for t, y, degree, rational in runs:
-        counts = {kl.fit(t, y, n_knots="auto", degree=degree, rational=rational,
-                         rng=s).n_knots for s in range(5)}
-        assert len(counts) == 1, (degree, rational, counts)
+        res = [kl.fit(t, y, n_knots="auto", degree=degree, rational=rational, rng=s)
+               for s in range(5)]
+        assert len({r.n_knots for r in res}) == 1, (degree, rational)
+        for r in res[1:]:
+            for key in ("n_knots", "rss", "bic"):
+                assert np.array_equal(r.criterion[key], res[0].criterion[key])
+        # the fit is the default fit with that count, or the scan's if that is better
+        scan_rss = res[0].criterion["rss"][list(res[0].criterion["n_knots"]).index(
+            res[0].n_knots)]
+        for s, r in enumerate(res):
+            fixed = kl.fit(t, y, n_knots=r.n_knots, degree=degree, rational=rational, rng=s)
+            assert r.rss == min(fixed.rss, scan_rss)
 
 
 def test_auto_is_forward_selection_on_the_criterion():
@@ -98,7 +110,9 @@ def test_auto_is_forward_selection_on_the_criterion():
     assert res.n_knots == n[chosen]
     # the scan stopped after AUTO_PATIENCE (2) counts in a row that were not taken
     assert len(n) - 1 - chosen == CV.AUTO_PATIENCE == 2
-    assert res.rss == pytest.approx(crit["rss"][chosen])
+    # the fit is the default fit with that count (here better than the scan's own fit)
+    fixed = kl.fit(X, Y, n_knots=res.n_knots, rational=False, rng=0)
+    assert res.rss == fixed.rss < crit["rss"][chosen] and res.curve == fixed.curve
     # a count lower by less than the gain was not taken: the choice is not the least BIC
     assert R.pick([_C(0.0), _C(-1.5)], "bic").value == 0.0
     assert R.pick([_C(0.0), _C(-2.5), _C(-4.0)], "bic").value == -2.5

@@ -124,6 +124,14 @@ def test_auto_finds_the_knot_counts_of_a_bspline_surface():
     assert res.n_knots == (2, 1)
     assert res.n_knots == tuple(crit["n_knots"][np.argmin(crit["bic"])])
     assert (0, 0) in map(tuple, crit["n_knots"])
+    # the walk draws nothing at random: the same for another seed, bit for bit; the pair it
+    # picks gets the default fit of that pair (or the walk's own fit, if better)
+    other = kl.fit_surface(u, v, z, n_knots="auto", rational=False, rng=1)
+    for key in ("n_knots", "rss", "bic"):
+        assert np.array_equal(other.criterion[key], crit[key])
+    fixed = kl.fit_surface(u, v, z, n_knots=(2, 1), rational=False, rng=1)
+    walk = crit["rss"][[tuple(n) for n in crit["n_knots"]].index((2, 1))]
+    assert other.rss == min(fixed.rss, walk)
 
 
 # --------------------------------------------------------------------------------------------

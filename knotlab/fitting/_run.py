@@ -8,10 +8,14 @@ this run with their own states and results. What they share lives here once:
   (:func:`._search.search` with the subclass's kind), every record turned into a state, the
   best admissible state on all points and the best on a thinned copy kept, then the count's
   criterion value (:func:`._core.information`);
+* ``n_knots="auto"``: a selection scan over counts (``_fit_count(..., select=True)``: one
+  start per count, no random draw, so the same for every seed) by forward selection, the
+  count picked being the last that :func:`improves` on the count chosen before it
+  (:func:`pick`); then the fit of that count, as for a fixed count;
 * the choice: for a fixed count its best state (stopped on the counts below it, the best
-  state so far); for ``n_knots="auto"`` forward selection: the best state of the last count
-  of the scan that :func:`improves` on the count chosen before it (:func:`pick`; stopped
-  early, the latest count's best); the stream's last state is that choice;
+  state so far); for ``"auto"`` the fit of the count picked, or the scan's own fit of that
+  count if it is better (while the scan runs, the best state of the count picked so far);
+  the stream's last state is that choice;
 * the trace: one entry per state of ``iteration``, ``rss``, ``n_evaluations``, ``start``,
   ``best_rss``, ``n_knots``, ``n_points``, ``work`` and the list of ``free_knots``.
 """
@@ -147,6 +151,18 @@ def pick(counts: list, criterion: str) -> Any:
     return f.chosen
 
 
+def _latest_pick(scan: list, criterion: str) -> Any:
+    """The best state of the count :func:`pick` takes among the complete counts of a
+    selection scan still running (before the first is complete, the latest count's best)."""
+    done = [c for c in scan if c.complete and c.best is not None]
+    if done:
+        return pick(done, criterion).best
+    for c in reversed(scan):
+        if c.best is not None or c.best_coarse is not None:
+            return c.best if c.best is not None else c.best_coarse
+    return None
+
+
 class Count:
     """What the run knows about one count of knots: its best state, whether it is complete."""
 
@@ -178,7 +194,9 @@ class KnotRun(Iterator[Any]):
     def __init__(self, data: Any, s: Any, rng: np.random.Generator, knots0: np.ndarray | None):
         self._data, self._s, self._rng, self._knots0 = data, s, rng, knots0
         self._states: list[Any] = []
-        self._counts: list[Count] = []
+        self._counts: list[Count] = []  # the counts fitted
+        self._scan: list[Count] = []  # n_knots="auto": the counts of the selection scan ...
+        self._picked: Count | None = None  # ... and the one it picked, once it is done
         self._seconds = 0.0
         self._iteration = -1
         self._cnt = C.counter()
@@ -211,22 +229,27 @@ class KnotRun(Iterator[Any]):
         return C.information(self._data.m * self._data.dim, self._n_par(n_knots), rss)
 
     def _fit_count(self, n_knots: Any, theta0: np.ndarray | None, seeds: tuple,
-                   target: bool = True) -> Iterator[Any]:
+                   target: bool = True, select: bool = False) -> Iterator[Any]:
         """The states of the search for one count of knots; then its criterion value.
 
         ``n_starts`` and ``max_evaluations`` apply to a ``target`` count; a count on the way
-        to a larger one (``target=False``) gets the default search."""
+        to a larger one (``target=False``) gets the default search. A count of the selection
+        scan of ``n_knots="auto"`` (``select``) gets one start (``theta0`` or the equidistant
+        knots, and the seeds) and no random draw, whatever ``rng``."""
         s, data = self._s, self._data
         self._check_count(n_knots)
         ns = s.n_starts if target and s.n_starts is not None else self._default_starts(n_knots)
         budget = s.max_evaluations if target and s.max_evaluations is not None else 10**9
+        rng = self._rng
+        if select:
+            ns, budget, rng = 1, 10**9, None
         count = Count(n_knots)
-        self._counts.append(count)
+        (self._scan if select else self._counts).append(count)
         # linear solves and work continue from the previous counts (the run's totals)
         cnt = self._cnt = C.counter(self._states[-1].n_evaluations if self._states else 0,
                                     int(self._cnt[1]))
         budget += int(cnt[0])
-        for rec in S.search(data, n_knots, s.degree, s.rational, s.alpha, s.eps, self._rng,
+        for rec in S.search(data, n_knots, s.degree, s.rational, s.alpha, s.eps, rng,
                             self._strategy, ns, budget, theta0, seeds, cnt, self._kind):
             state = self._state(rec, count)
             if state is not None:
@@ -264,22 +287,26 @@ class KnotRun(Iterator[Any]):
         return self._chosen()
 
     def _chosen(self) -> Any:
-        """The best state of the count the criterion picks (among the complete counts)."""
-        done = [c for c in self._counts if c.complete and c.best is not None]
-        if self._s.n_knots != "auto":
-            # a fixed count: its best; stopped before it (on the counts below it), the best
-            # state so far
-            mine = [c for c in self._counts if c.n_knots == self._s.n_knots]
-            if mine and (mine[0].best is not None or mine[0].best_coarse is not None):
-                return mine[0].best if mine[0].best is not None else mine[0].best_coarse
-            bests = [c.best for c in self._counts if c.best is not None]
-            return min(bests, key=lambda b: b.rss) if bests else None
-        if done:
-            return pick(done, self._s.criterion).best
-        for c in reversed(self._counts):
-            if c.best is not None or c.best_coarse is not None:
-                return c.best if c.best is not None else c.best_coarse
-        return None
+        """The best state of the count fitted (a fixed count, or the one ``"auto"`` picked);
+        while ``"auto"`` still scans, the best state of the count picked so far."""
+        if self._s.n_knots == "auto" and self._picked is None:
+            return _latest_pick(self._scan, self._s.criterion)
+        target = self._s.n_knots if self._picked is None else self._picked.n_knots
+        mine = [c for c in self._counts if c.n_knots == target]
+        fit = None
+        if mine and (mine[0].best is not None or mine[0].best_coarse is not None):
+            fit = mine[0].best if mine[0].best is not None else mine[0].best_coarse
+        if self._picked is not None:
+            # "auto": the fit of the count picked, unless the scan's own fit of that count is
+            # better (or the fit has not got that far yet)
+            scan = self._picked.best
+            return fit if fit is not None and fit.n_points == self._data.m and \
+                fit.rss <= scan.rss else scan
+        if fit is not None:
+            return fit
+        # stopped before the count (on the counts below it): the best state so far
+        bests = [c.best for c in self._counts if c.best is not None]
+        return min(bests, key=lambda b: b.rss) if bests else None
 
     def _summary(self, rss_all: Any) -> tuple[Any, float, float, float, dict, dict | None]:
         """``(chosen state, rss, aic, bic, trace, criterion)`` of the states consumed so far;
@@ -298,7 +325,7 @@ class KnotRun(Iterator[Any]):
         trace["free_knots"] = [x.free_knots for x in states]
         criterion = None
         if s.n_knots == "auto":
-            done = [c for c in self._counts if c.complete and c.best is not None]
+            done = [c for c in self._scan if c.complete and c.best is not None]
             criterion = {"n_knots": np.array([c.n_knots for c in done], dtype=np.int64),
                          "rss": np.array([c.best.rss for c in done]),
                          s.criterion: np.array([c.value for c in done]),

@@ -29,14 +29,21 @@ knots*), completed:
   below ``n`` gets the default search, so it is exactly the default fit with that many knots,
   and the rss of the default call never increases with the count (by construction: the
   inserted knot leaves the curve unchanged).
-* ``n_knots="auto"`` is the same scan, every count with the default search (or ``n_starts``),
-  by forward selection: a count is taken over the one chosen before it only if its criterion
-  (BIC, AIC or GCV) is lower by more than :data:`._run.AUTO_GAIN` (2, AIC/BIC) or the fraction
+* ``n_knots="auto"`` first *selects* the count, then fits it. The selection scan fits the
+  counts ``0, 1, ...`` in turn with one start each (the previous count's fit plus one
+  inserted knot, then the equidistant knots' scout; no random start, no hop): it draws
+  nothing from ``rng``, so the count it picks is the same for every seed, by construction. A
+  count is taken over the one chosen before it only if its criterion (BIC, AIC or GCV) is
+  lower by more than :data:`._run.AUTO_GAIN` (2, AIC/BIC) or the fraction
   :data:`._run.AUTO_TOL` (GCV), and the scan stops after :data:`AUTO_PATIENCE` (2) counts in
-  a row that are not (a look-ahead of two counts: a jump of a linear spline needs two knots);
-  so the choice rests on the counts up to it and the two after it, not on how low larger
-  counts get, where the criterion is flat and the search (so the criterion) depends on the
-  seed (not a guarantee: see the README).
+  a row that are not (forward selection with a look-ahead of two counts: a jump of a linear
+  spline needs two knots). Then the count picked gets the default fit with that many knots
+  (exactly ``fit(n_knots=n)`` with the same ``rng``, ``n_starts`` and ``max_evaluations``),
+  unless the scan's own fit of that count is better (then that is the fit). The criterion
+  reported is the scan's; the fit's rss is at most the scan's at that count. When the scan
+  searched every count with the default multi-start search instead, the count depended on
+  the seed where the criterion is flat (titanium NURBS 3, 3, 4, 3, 4; Doppler 14, 14, 14,
+  11, 11 over ``rng=0..4``).
 
 :func:`fit_states` returns the run as a :class:`FitRun`: an iterator of :class:`FitState` whose
 ``result()`` builds the :class:`FitResult` from the states consumed so far; :func:`fit` is that
@@ -76,9 +83,9 @@ COEF_MAX = 1e6
 #: ``n_knots="auto"`` stops once this many counts in a row did not improve on the chosen one
 #: (:func:`._run.improves`): forward selection with a look-ahead of two counts, since some
 #: features need two knots before the criterion drops (a jump of a linear spline: HeaviSine
-#: picks 8 or 10 knots by seed with a look-ahead of one). A longer look-ahead reaches counts
-#: where the criterion is flat and the search's noise decides (4: titanium 7, 14, 7, 11, 7
-#: knots by seed; 2: 7 for every seed)
+#: picks 8 knots with a look-ahead of one, 10 with two; mcycle 0 and 4). A longer look-ahead
+#: reaches counts where the criterion is flat (4: Doppler 19 knots instead of 14, the least
+#: BIC of the scan to 20 knots)
 AUTO_PATIENCE = 2
 
 
@@ -126,7 +133,8 @@ class FitResult:
         Number of interior knots.
     criterion : dict or None
         For ``n_knots="auto"``: arrays ``n_knots``, ``rss`` and the criterion's values (key is
-        its name) of every count scanned to its end, and ``name``.
+        its name) of every count the selection scan fitted to its end (one start each, the
+        same for every seed), and ``name``.
     seconds : float
         Wall time spent computing the states.
     """
@@ -383,35 +391,50 @@ class FitRun(R.KnotRun):
 
     # -- the stream -----------------------------------------------------------------------
     def _stream_counts(self) -> Iterator[FitState]:
-        s, data = self._s, self._data
-        chain = s.strategy == "multistart" and data.m <= S.SUBSAMPLE
-        if s.n_knots != "auto" and not chain:
-            yield from self._fit_count(s.n_knots, self._knots0, ())
-            return
+        s = self._s
         if s.n_knots != "auto":
-            # coarse to fine: every count 0 .. n_knots, each seeded with the previous one's
-            # fit plus one inserted knot (the default search at every count below n_knots,
-            # so that part is exactly the default fit with fewer knots: rss(n + 1) <= rss(n))
-            kmax = s.n_knots
-        else:
-            top = np.unique(data.u).shape[0] - s.degree - 1
-            if top < 0:
-                _check_count(data, 0, s.degree)
-            kmax = min(30, max(top - 1, 0)) if s.max_knots is None else min(s.max_knots, top)
-            kmax = min(kmax, S.room(s.eps))
+            yield from self._fit(s.n_knots)
+            return
+        yield from self._select()
+        if self._picked is not None and s.strategy == "multistart":
+            yield from self._fit(self._picked.n_knots)
+
+    def _fit(self, n_knots: int) -> Iterator[FitState]:
+        """The states of the fit with ``n_knots`` (what ``fit(n_knots=n_knots)`` streams)."""
+        s, data = self._s, self._data
+        if s.strategy != "multistart" or data.m > S.SUBSAMPLE:
+            yield from self._fit_count(n_knots, self._knots0, ())
+            return
+        # coarse to fine: every count 0 .. n_knots, each seeded with the previous one's fit
+        # plus one inserted knot (the default search at every count below n_knots, so that
+        # part is exactly the default fit with fewer knots: rss(n + 1) <= rss(n))
+        for n in range(n_knots + 1):
+            seed = self._seed(self._counts)
+            theta0 = self._knots0 if n == n_knots else None
+            yield from self._fit_count(n, theta0, seed, n == n_knots)
+
+    def _seed(self, counts: list[R.Count]) -> tuple:
+        """The seeds of the next count after ``counts``: the last one's fit plus one knot."""
+        if not counts or counts[-1].best is None:
+            return ()
+        return (_insert_seed(self._data, counts[-1].best, self._s.eps, self._s.rational),)
+
+    def _select(self) -> Iterator[FitState]:
+        """``n_knots="auto"``'s scan (module docstring): the counts ``0, 1, ...`` with one
+        start each, no random draw, by forward selection; sets ``self._picked``."""
+        s, data = self._s, self._data
+        top = np.unique(data.u).shape[0] - s.degree - 1
+        if top < 0:
+            _check_count(data, 0, s.degree)
+        kmax = min(30, max(top - 1, 0)) if s.max_knots is None else min(s.max_knots, top)
+        kmax = min(kmax, S.room(s.eps))
         forward = R.Forward(s.criterion)
         for n in range(kmax + 1):
-            seed = None
-            if self._counts and self._counts[-1].best is not None:
-                seed = _insert_seed(data, self._counts[-1].best, s.eps, s.rational)
-            target = s.n_knots == "auto" or n == s.n_knots
-            theta0 = self._knots0 if n == s.n_knots else None
-            yield from self._fit_count(n, theta0, () if seed is None else (seed,), target)
-            if s.n_knots != "auto":
-                continue
-            forward.add(self._counts[-1])
+            yield from self._fit_count(n, None, self._seed(self._scan), select=True)
+            forward.add(self._scan[-1])
             if forward.since >= AUTO_PATIENCE:
                 break
+        self._picked = forward.chosen if forward.chosen.best is not None else None
 
     def _make_state(self, rec: S.Record, count: R.Count, rss: float, best_rss: float
                     ) -> FitState:
@@ -500,11 +523,13 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
         The data ``M_i``; their squared distances to their mean must add up to at most
         ``1e300`` (so every residual sum of squares is a finite float).
     n_knots : int or "auto"
-        Number of free interior knots; ``"auto"`` tries ``0, 1, ...`` and keeps the last
+        Number of free interior knots; ``"auto"`` scans ``0, 1, ...`` with one start per
+        count and no random draw (the count is the same for every ``rng``), keeps the last
         count whose ``criterion`` is lower than the count kept before it by more than
         :data:`._run.AUTO_GAIN` (AIC, BIC; GCV: the fraction :data:`._run.AUTO_TOL`),
         stopping after :data:`AUTO_PATIENCE` (2) counts in a row that are not (or at
-        ``max_knots``): forward selection with a look-ahead of two counts.
+        ``max_knots``): forward selection with a look-ahead of two counts; then fits that
+        count as ``n_knots=n`` would (module docstring).
     degree : int, optional
         Polynomial degree (default 3, cubic).
     rational : bool, optional
@@ -536,10 +561,10 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
         effort (same ``rng``). ``"equidistant"``: the paper's method, LM on the knots from
         equidistant knots (one count, no scan).
     n_starts : int, optional
-        Starts of the search at the count ``n_knots``: the start knots and ``n_starts - 1``
-        random starts and hops (the previous count's seed comes on top; the counts below
-        ``n_knots`` always get the default). Default ``WORK / (m n_knots q^2 25)`` clipped
-        to ``[1, 30]``, ``WORK = 4e5``, ``q`` =
+        Starts of the search at the count ``n_knots`` (for ``"auto"``, the count picked): the
+        start knots and ``n_starts - 1`` random starts and hops (the previous count's seed
+        comes on top; the counts below ``n_knots`` always get the default). Default
+        ``WORK / (m n_knots q^2 25)`` clipped to ``[1, 30]``, ``WORK = 4e5``, ``q`` =
         unknowns per control point (``dim``, or ``dim + 1`` for a NURBS), ``m`` at most
         10 000: about the same work at every count, so the default call costs about
         ``n_knots + 1`` times one count's search. On this project's 2-core machine that is
@@ -547,7 +572,8 @@ def fit(params: Any, points: Any, *, n_knots: int | str, degree: int = 3,
         up to 20 knots; ``bench/bench_fit.py --cases`` prints the figures).
     max_evaluations : int, optional
         Budget of linear solves of the search at the count ``n_knots`` (each Jacobian column
-        is one; per count for ``n_knots="auto"``); default unlimited. The search stops where
+        is one; for ``n_knots="auto"`` at the count picked, not in the selection scan);
+        default unlimited. The search stops where
         the budget ends (what it found so far is kept).
     knots0 : array_like, shape (n_knots,), optional
         First start instead of the equidistant knots, at least ``eps`` of the domain apart

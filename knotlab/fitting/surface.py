@@ -18,11 +18,14 @@ its method on tensor-product patches, built from the curve fit's parts (:mod:`.c
   (:mod:`._search`: the start knots, random starts, the best refined, the final choice of a
   NURBS on its true residual with a joint refinement of knots, control points and weights).
 * ``n_knots="auto"`` walks the pairs from ``(0, 0)``, each step adding a knot in u or in v
-  (both tried, each seeded by the previous fit with one knot inserted where the residual is
-  largest) and keeping the better by the curve's criterion (BIC, AIC or GCV); it stops once the
-  criterion has not improved on the pair chosen (:func:`._run.improves`: by more than
-  :data:`._run.AUTO_GAIN` for AIC/BIC) for :data:`~.curve.AUTO_PATIENCE` steps, and takes
-  the pair :func:`._run.pick` chooses (forward selection over the pairs in the order fitted).
+  (both tried, each with one start: the previous fit with one knot inserted where the
+  residual is largest; no random start, so the walk is the same for every seed) and keeping
+  the better by the curve's criterion (BIC, AIC or GCV); it stops once the criterion has not
+  improved on the pair chosen (:func:`._run.improves`: by more than :data:`._run.AUTO_GAIN`
+  for AIC/BIC) for :data:`~.curve.AUTO_PATIENCE` steps, and picks the pair
+  :func:`._run.pick` chooses (forward selection over the pairs in the order fitted). That
+  pair then gets the default fit (exactly ``fit_surface(n_knots=pair)``), unless the walk's
+  own fit of it is better.
 
 :func:`fit_surface_states` returns the run as a :class:`SurfaceFitRun` (an iterator of
 :class:`SurfaceFitState` with ``result()``); :func:`fit_surface` is that run exhausted. States
@@ -117,7 +120,8 @@ class SurfaceFitResult:
         Whether the data were gridded.
     criterion : dict or None
         For ``n_knots="auto"``: arrays ``n_knots`` ``(n, 2)``, ``rss`` and the criterion's
-        values (key: its name) of every pair fitted to its end, and ``name``.
+        values (key: its name) of every pair the walk fitted to its end (one start each, the
+        same for every seed), and ``name``.
     seconds : float
         Wall time spent computing the states.
     """
@@ -380,17 +384,20 @@ class SurfaceFitRun(R.KnotRun):
             yield from self._fit_count(s.n_knots, self._knots0, ())
         else:
             yield from self._auto()
+            if self._picked is not None:
+                yield from self._fit_count(self._picked.n_knots, None, ())
 
     def _auto(self) -> Iterator[SurfaceFitState]:
-        """The greedy walk over pairs of counts (module docstring)."""
+        """The greedy walk over pairs of counts, one start each and no random draw (module
+        docstring); sets ``self._picked``."""
         s, data = self._s, self._data
         top = tuple(data.shape[d] - s.degree[d] - 1 for d in (0, 1))
         if min(top) < 0:
             _check_count(data, (0, 0), s.degree)
         cap = s.max_knots or (AUTO_MAX, AUTO_MAX)
         kmax = tuple(min(cap[d], top[d], S.room(s.eps)) for d in (0, 1))
-        yield from self._fit_count((0, 0), None, ())
-        here = self._counts[-1]
+        yield from self._fit_count((0, 0), None, (), select=True)
+        here = self._scan[-1]
         forward = R.Forward(s.criterion)
         forward.add(here)
         while forward.since < AUTO_PATIENCE:
@@ -404,12 +411,14 @@ class SurfaceFitRun(R.KnotRun):
                 except ValueError:
                     continue
                 seed = _insert_seed(data, here.best, d, s.eps, s.degree, s.rational)
-                yield from self._fit_count(nk, seed[0], () if seed[1] is None else (seed,))
-                tried.append(self._counts[-1])
+                yield from self._fit_count(nk, seed[0], () if seed[1] is None else (seed,),
+                                           select=True)
+                tried.append(self._scan[-1])
             if not tried:
                 break
             here = min(tried, key=lambda c: c.value)
             forward.add(here)
+        self._picked = forward.chosen if forward.chosen.best is not None else None
 
     def _make_state(self, rec: S.Record, count: R.Count, rss: float, best_rss: float
                     ) -> SurfaceFitState:
@@ -493,8 +502,8 @@ def fit_surface(u: Any, v: Any, z: Any, *, n_knots: Any, degree: Any = 3,
         Finite; their squared distances to their mean must add up to at most ``1e300``.
     n_knots : int, (int, int) or "auto"
         Interior knots in u and v (an int: the same in both); ``"auto"``: the pair chosen by
-        ``criterion`` (module docstring), each pair with a third of the default starts unless
-        ``n_starts`` is given.
+        ``criterion`` in a walk with one start per pair and no random draw (the same for
+        every ``rng``), then fitted as that pair (module docstring).
     degree : int or (int, int), optional
         Degrees in u and v (default 3, bicubic).
     rational : bool, optional
@@ -519,8 +528,8 @@ def fit_surface(u: Any, v: Any, z: Any, *, n_knots: Any, degree: Any = 3,
         ``grid`` it is taken as a grid (``u`` and ``v`` must then increase strictly; if they
         do not, the ``ValueError`` asks for ``grid=False``).
     max_evaluations : int, optional
-        Budget of linear solves of the knot search (per pair for ``"auto"``); default
-        unlimited.
+        Budget of linear solves of the knot search (for ``"auto"``, of the pair picked, not
+        of the walk); default unlimited.
     criterion : {"bic", "aic", "gcv"}
         For ``n_knots="auto"``.
     max_knots : int or (int, int), optional
