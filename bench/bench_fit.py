@@ -2,8 +2,8 @@
 
 Run: ``.venv/bin/python bench/bench_fit.py`` (add ``--quick`` to skip the 1e6-point case,
 ``--cold`` for the cold-start figures only (``--repeat N`` fresh caches each, default 2),
-``--cases`` for the benchmark-set table only:
-``bench/fit_cases``, issue 13). Prints README-ready Markdown tables, the scaling
+``--cases`` for the benchmark-set table only (``bench/fit_cases``, issue 13), ``--auto`` for
+the ``n_knots="auto"`` picks per seed only). Prints README-ready Markdown tables, the scaling
 figures, the seconds between two states of a large fit (how soon a Stop takes effect) and the
 cold-start times of ``knotlab fit`` in fresh, empty ``NUMBA_CACHE_DIR``s; asserts nothing.
 
@@ -229,6 +229,37 @@ def cases_table(peer_seconds=5.0, repeats=3):
           f"{os.getloadavg()[0]:.1f}")
 
 
+def auto_table(seeds=5):
+    """``n_knots="auto"`` per seed: the count picked, median CPU seconds and rss per call, on
+    titanium (NURBS, the default, and cubic and degree 4 B-splines) and the benchmark set's
+    data with each case's degree and kind."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import fit_cases as fc
+
+    x, y = kl.data.titanium()
+    kl.fit(x, y, n_knots=2, rational=False, rng=0)  # load the compiled kernels first
+    kl.fit(x, y, n_knots=2, rng=0)
+    runs = [("titanium, cubic NURBS", x, y, 3, True), ("titanium, cubic B-spline", x, y, 3, False),
+            ("titanium, degree 4 B-spline", x, y, 4, False)]
+    for c in fc.CASES:
+        if not c.name.startswith("titanium"):
+            runs.append((c.name, *c.load(), c.degree, c.rational))
+    print(f"\n## n_knots='auto' over rng=0..{seeds - 1} (1-minute load average "
+          f"{os.getloadavg()[0]:.1f}, 2 cores)\n")
+    print("| data | picks | CPU s per call (median) | rss (median) |")
+    print("|---|---|---:|---:|")
+    for name, t, yy, d, r in runs:
+        picks, cpu, rss = [], [], []
+        for s in range(seeds):
+            c0 = time.process_time()
+            res = kl.fit(t, yy, n_knots="auto", degree=d, rational=r, rng=s)
+            cpu.append(time.process_time() - c0)
+            picks.append(res.n_knots)
+            rss.append(res.rss)
+        print(f"| {name} | {', '.join(map(str, picks))} | {np.median(cpu):.2f} | "
+              f"{np.median(rss):.6g} |", flush=True)
+
+
 def main(quick=False):
     rng = np.random.default_rng(0)
     x, y = kl.data.titanium()
@@ -312,6 +343,7 @@ def cli() -> None:
     only = ap.add_mutually_exclusive_group()
     only.add_argument("--cases", action="store_true", help="the benchmark-set table only")
     only.add_argument("--cold", action="store_true", help="the cold-start figures only")
+    only.add_argument("--auto", action="store_true", help="the n_knots='auto' table only")
     ap.add_argument("--quick", action="store_true", help="skip the 1e6-point case")
     ap.add_argument("--repeat", type=int, default=2,
                     help="fresh-cache runs per cold start (default 2)")
@@ -321,9 +353,13 @@ def cli() -> None:
     if args.cases:
         cases_table(args.peer_seconds)
         return
+    if args.auto:
+        auto_table()
+        return
     if not args.cold:
         main(quick=args.quick)
         cases_table(args.peer_seconds)
+        auto_table()
         stop_latency()
     cold_start(args.repeat)
 

@@ -207,7 +207,7 @@ def fitpack(t, y, case) -> dict:
 # --------------------------------------------------------------------------------------------
 def default_calls(t, y, case, repeats, clock=time.perf_counter) -> dict:
     """The default call at ``rng=0..4``: rss, seconds (min of ``repeats`` on ``clock``)."""
-    rss, secs = [], []
+    rss, secs, knots = [], [], []
     for s in range(5):
         times = []
         for _ in range(repeats):
@@ -217,12 +217,34 @@ def default_calls(t, y, case, repeats, clock=time.perf_counter) -> dict:
             times.append(clock() - t0)
         rss.append(float(r.rss))
         secs.append(min(times))
+        knots.append(np.asarray(r.free_knots, float).tolist())
     return {"call": f"kl.fit(t, y, n_knots={case.n_knots}, degree={case.degree}, "
                     f"rational={case.rational}, rng=s)",
-            "rng": list(range(5)), "rss": rss, "median": float(np.median(rss)),
+            "rng": list(range(5)), "rss": rss, "interior_knots": knots,
+            "median": float(np.median(rss)),
             "min": float(min(rss)), "max": float(max(rss)),
             "seconds_min_of_repeats": secs, "repeats": repeats,
             "load_average": list(os.getloadavg())}
+
+
+def _credit_default(rec: dict, t, y, case, command: str) -> None:
+    """A default call of ``rec["default"]`` that beats the record is the new best known (a
+    record is the best that any method found, the default call included); lower by more
+    than rounding (a relative 1e-9), so the same optimum keeps its provenance."""
+    d = rec["default"]
+    for s, knots in zip(d["rng"], d["interior_knots"], strict=True):
+        r = rss_fixed(t, y, knots, case.degree, case.rational) if fc.feasible(t, knots) \
+            else np.inf
+        if r < rec["best"]["rss"] * (1 - 1e-9):
+            gaps = np.diff(np.concatenate([[t.min()], knots, [t.max()]])) / np.ptp(t)
+            rec["best"] = {"rss": r, "interior_knots": list(knots),
+                           "method": f"the default call kl.fit(rng={s})",
+                           "min_gap": float(gaps.min()), "command": command,
+                           "date": dt.datetime.now().isoformat(timespec="seconds")}
+            rec["top"] = sorted([{"rss": r, "interior_knots": list(knots),
+                                  "method": rec["best"]["method"]}, *rec["top"]],
+                                key=lambda c: c["rss"])[:5]
+            log(f"{case.name}: the default call with rng={s} beats the record: {r:.7g}")
 
 
 def run_case(case, args, command) -> dict:
@@ -418,6 +440,7 @@ def main(argv: list[str] | None = None) -> int:
             rec["default"]["command"] = command
             rec["fitpack"] = fitpack(t, y, case)
             rec["fitpack"]["command"] = command
+            _credit_default(rec, t, y, case, command)
             write_json(case.record_path, rec)
             d = rec["default"]
             log(f"{case.name}: default median {d['median']:.7g}, "
