@@ -1,7 +1,8 @@
 """Free-knot surface benchmarks: exactness, knot recovery, FITPACK as a peer in the same run,
 cost against the number of points, the cold start.
 
-Run: ``.venv/bin/python bench/bench_fit_surface.py`` (``--quick``: one repeat, no cold start).
+Run: ``.venv/bin/python bench/bench_fit_surface.py`` (``--quick``: one repeat, no cold start;
+``--auto``: the ``n_knots="auto"`` table only).
 Prints README-ready Markdown; asserts nothing. Times are the minimum of repeats (wall clock);
 the load average is printed with them.
 
@@ -142,6 +143,26 @@ print(f"{t1 - t0:.1f} {t2 - t1:.1f} {t3 - t2:.1f}")
 """
 
 
+def auto_table(seeds: int = 3) -> None:
+    """``n_knots="auto"`` over ``rng=0..seeds-1`` on the 33 x 33 Franke grid: the pair picked,
+    rss and CPU seconds (median) per call, B-spline and NURBS."""
+    u, v, z = franke_grid(33)
+    print(f"\n`n_knots='auto'`, Franke 33 x 33 grid, max_knots=6, rng=0..{seeds - 1} "
+          f"({load()}):\n")
+    print("| kind | pairs | rss (median) | CPU s per call (median) |")
+    print("|---|---|---:|---:|")
+    for rational in (False, True):
+        pairs, rss, cpu = [], [], []
+        for s in range(seeds):
+            c0 = time.process_time()
+            r = kl.fit_surface(u, v, z, n_knots="auto", rational=rational, rng=s, max_knots=6)
+            cpu.append(time.process_time() - c0)
+            pairs.append(r.n_knots)
+            rss.append(r.rss)
+        print(f"| {'NURBS' if rational else 'B-spline'} | {', '.join(map(str, pairs))} | "
+              f"{np.median(rss):.6g} | {np.median(cpu):.2f} |", flush=True)
+
+
 def cold_start() -> None:
     print(f"\nCold start (a fresh NUMBA_CACHE_DIR, {load()}):\n")
     with tempfile.TemporaryDirectory() as cache:
@@ -167,9 +188,13 @@ def main(quick: bool = False) -> None:
     exactness()
     franke_table(repeat)
     scaling(repeat)
+    auto_table(1 if quick else 3)
     if not quick:
         cold_start()
 
 
 if __name__ == "__main__":
-    main(quick="--quick" in sys.argv)
+    if "--auto" in sys.argv:
+        auto_table()
+    else:
+        main(quick="--quick" in sys.argv)
