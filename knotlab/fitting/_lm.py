@@ -423,7 +423,7 @@ def _normal_equations(h, g, jd, cs, tv, jtj, jtr, colsum, ressum, rss, n_res, dm
 # --------------------------------------------------------------------------------------------
 # knot variables: the order penalty and Jupp's log gaps
 # --------------------------------------------------------------------------------------------
-@njit(**_HELPER)
+@njit(**_ENTRY)
 def tail(raw, eps, grad):
     """``Tail`` (eq. 18) of the interior knots ``raw`` with the ends 0, 1; gradient into ``grad``.
 
@@ -497,7 +497,7 @@ def finite(a):
     return True
 
 
-@njit(**_HELPER)
+@njit(**_ENTRY)
 def jupp_chain(gaps, tgrad_knots, dmat, tgrad_vars):
     """``d theta / d z`` into ``dmat`` ``(n, n)`` and ``d Tail / d z`` into ``tgrad_vars``.
 
