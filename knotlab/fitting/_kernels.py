@@ -23,17 +23,27 @@ without numba's reference counting (``_nrt=False``: no kernel here allocates an 
 incref/decref of every array handled was about a tenth of the compile time). A function that
 only compiled code calls is a *helper*: compiled once, without the CPython and C wrappers
 nobody calls (each costs compile time, most for a function of many arrays). Entry points called
-from Python keep the CPython wrapper only. Only tiny leaf helpers (a few lines, no loop nest)
-are inlined at numba-IR level (``inline="always"``): inlining copies and retypes the callee at
-every call site, which for anything larger costs more compile time than a function of its own
-(measured: the Levenberg-Marquardt step inlined made ``lm_next`` compile in 1.9 s of CPU, as a
-helper in 1.3 s; ``_knot_jacobian`` inlined into the knot pump cost 6.8 s against 5.2 s for
-the two). A helper with one caller is written out in it instead when that saves the helper's
-own compilation (the step's Cholesky solve in ``_lm._lm_next``: 0.5 s less). No
-``min``/``max`` builtins (an overload compiled again in every calling context) and no literal
-arguments (a second specialisation). Scalar functions come from :mod:`math` (``math.sqrt``,
-not ``np.sqrt``): numba lowers both to the same code, but a NumPy ufunc on a scalar takes
-longer to type.
+from Python keep the CPython wrapper only. Only loop-free wrappers and one-liners (the record
+unpacking of ``solve_knots``, ``knot_jacobian``, ``lm_next``; ``_fd_step``) and a few loops
+with one call site per compiled function (``add_block``, ``_centre_clip``, ``_lm.finite``,
+``_lm.raw_knots``, ``_lm.raw_chain``: as helpers, not faster) are inlined at numba-IR level
+(``inline="always"``); inlining re-reads the callee's bytecode and retypes it at every call
+site, which costs more compile time than a function of its own, even for a three-line loop
+(measured: ``_fill``, ``_copy``, the two
+bisections and ``residual_sums`` as helpers instead of inlined at their ~20 call sites, 0.5 s
+of CPU less; ``_point_value`` or ``_record`` inlined, 0.3-0.5 s more; the Levenberg-Marquardt
+step inlined made ``lm_next`` compile in 1.9 s, as a helper in 1.3 s; ``_knot_jacobian``
+inlined into the knot pump cost 6.8 s against 5.2 s for the two). LLVM inlines the small
+helpers at -O3 all the same (warm speed unchanged). A helper with one caller is written out in
+it instead when that saves the helper's own compilation (the step's Cholesky solve in
+``_lm._lm_next``: 0.5 s less). No ``min``/``max`` builtins (an overload compiled again in every
+calling context), no literal arguments (a second specialisation) and no integer power with a
+variable exponent (numba compiles a function for it). Integer and boolean loop variables start
+as ``np.int64(0)``/``np.bool_(True)``, not ``0``/``True``: a literal that the loop's back edge
+widens to ``int64`` costs the whole function one more round of type inference (all
+constraints resolved again). Scalar functions come from :mod:`math` (``math.sqrt``, not
+``np.sqrt``): numba lowers both to the same code, but a NumPy ufunc on a scalar takes longer to
+type.
 
 Unknowns
 --------
@@ -84,7 +94,7 @@ def basis_rows(knots, degree, u, spans, vals, work):
         basis_funs(knots, degree, s, u[i], vals[i], work)
 
 
-@njit(**_INLINE)
+@njit(**_HELPER)
 def _fill(a, value):
     """Every entry of the 1-d or 2-d array ``a`` set to ``value`` (loops: no shape checks)."""
     b = a.reshape(a.size)
@@ -92,7 +102,7 @@ def _fill(a, value):
         b[i] = value
 
 
-@njit(**_INLINE)
+@njit(**_HELPER)
 def _copy(dst, src):
     """``dst[...] = src`` for C-contiguous arrays of one size (loops: no shape checks)."""
     d = dst.reshape(dst.size)
@@ -101,10 +111,10 @@ def _copy(dst, src):
         d[i] = s[i]
 
 
-@njit(**_INLINE)
+@njit(**_HELPER)
 def _first_at_least(u, v):
     """The first index ``i`` with ``u[i] >= v`` (``u`` sorted)."""
-    lo, hi = 0, u.shape[0]
+    lo, hi = np.int64(0), u.shape[0]  # (not ``0``: a literal is retyped)
     while lo < hi:
         mid = (lo + hi) >> 1
         if u[mid] < v:
@@ -114,10 +124,10 @@ def _first_at_least(u, v):
     return lo
 
 
-@njit(**_INLINE)
+@njit(**_HELPER)
 def _first_above(u, v):
     """The first index ``i`` with ``u[i] > v`` (``u`` sorted)."""
-    lo, hi = 0, u.shape[0]
+    lo, hi = np.int64(0), u.shape[0]  # (not ``0``: a literal is retyped)
     while lo < hi:
         mid = (lo + hi) >> 1
         if u[mid] <= v:
@@ -147,7 +157,9 @@ def band_chol(band, low):
     if not (big > 0.0 and big < np.inf):
         return False
     for attempt in range(4):
-        ridge = 0.0 if attempt == 0 else _RIDGE * big * (1e4 ** (attempt - 1))
+        # (a table, not ``1e4 ** (attempt - 1)``: an integer power compiles a function more)
+        ridge = 0.0 if attempt == 0 else _RIDGE * big * (
+            1.0 if attempt == 1 else (1e4 if attempt == 2 else 1e8))
         floor = _PIVOT * big if attempt == 0 else ridge * 1e-3
         ok = True
         for i in range(n):
@@ -507,8 +519,8 @@ def _knot_jacobian(knots, degree, u, y_data, z_data, lam, h, spans, vals, y, res
     rational = z_data.shape[0] > 0
     q = dim + 1 if rational else dim
     nq = n_basis * q
-    n_solves = 0
-    spent = 0
+    n_solves = np.int64(0)
+    spent = np.int64(0)
     if prog[0] == 0 and prog[1] == 0:
         _assemble(spans, vals, p, y_data, z_data, q, a_band, b_band, rhs)
         _fill(jtj, 0.0)
@@ -827,7 +839,7 @@ LAM, TL, SSUM = 0, 1, 2
 SOLVES, WORK = 0, 1
 
 
-@njit(**_INLINE)
+@njit(**_HELPER)
 def residual_sums(res):
     """``(sum r^2, sum r)`` of the residuals ``res`` ``(m, dim)`` (a pump's trial cost)."""
     rss = 0.0
@@ -888,7 +900,7 @@ def run_knots(st, ws, rec, u, y_data, z_data, degree, raw, alpha, eps, lam0, wto
     p = degree
     n_res = m * dim
     x_sc, cnt = ws.sc, ws.cnt
-    spent = 0
+    spent = np.int64(0)
     while spent < budget:
         status = st.i[L.STATUS]
         if status != L.NEED_COST and status != L.NEED_NORMAL:
@@ -975,7 +987,7 @@ def run_joint(st, ws, rec, u, y_data, degree, alpha, eps, h, log_wmax, w_cost, w
     w0 = nf + n * dim
     n_res = m * dim
     x_sc, cnt, js = ws.sc, ws.cnt, ws.jac
-    spent = 0
+    spent = np.int64(0)
     while spent < budget:
         status = st.i[L.STATUS]
         if status == L.NEED_COST:
