@@ -142,6 +142,11 @@ class Forward:
         else:
             self.since += 1
 
+    @property
+    def picked(self) -> Any:
+        """The count chosen, if it has a fit (``None`` if none has)."""
+        return self.chosen if self.chosen is not None and self.chosen.best is not None else None
+
 
 def pick(counts: list, criterion: str) -> Any:
     """The count ``n_knots="auto"`` takes among complete ``counts``: :class:`Forward`."""

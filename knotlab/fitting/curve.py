@@ -434,7 +434,7 @@ class FitRun(R.KnotRun):
             forward.add(self._scan[-1])
             if forward.since >= AUTO_PATIENCE:
                 break
-        self._picked = forward.chosen if forward.chosen.best is not None else None
+        self._picked = forward.picked
 
     def _make_state(self, rec: S.Record, count: R.Count, rss: float, best_rss: float
                     ) -> FitState:

@@ -418,7 +418,7 @@ class SurfaceFitRun(R.KnotRun):
                 break
             here = min(tried, key=lambda c: c.value)
             forward.add(here)
-        self._picked = forward.chosen if forward.chosen.best is not None else None
+        self._picked = forward.picked
 
     def _make_state(self, rec: S.Record, count: R.Count, rss: float, best_rss: float
                     ) -> SurfaceFitState:
