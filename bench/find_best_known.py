@@ -227,6 +227,12 @@ def default_calls(t, y, case, repeats, clock=time.perf_counter) -> dict:
             "load_average": list(os.getloadavg())}
 
 
+def min_gap(t, knots) -> float:
+    """The smallest gap of interior ``knots`` (the ends of ``[t.min(), t.max()]`` included) as a
+    fraction of the domain."""
+    return float((np.diff(np.concatenate([[t.min()], knots, [t.max()]])) / np.ptp(t)).min())
+
+
 def _credit_default(rec: dict, t, y, case, command: str) -> None:
     """A default call of ``rec["default"]`` that beats the record is the new best known (a
     record is the best that any method found, the default call included); lower by more
@@ -236,10 +242,9 @@ def _credit_default(rec: dict, t, y, case, command: str) -> None:
         r = rss_fixed(t, y, knots, case.degree, case.rational) if fc.feasible(t, knots) \
             else np.inf
         if r < rec["best"]["rss"] * (1 - 1e-9):
-            gaps = np.diff(np.concatenate([[t.min()], knots, [t.max()]])) / np.ptp(t)
             rec["best"] = {"rss": r, "interior_knots": list(knots),
                            "method": f"the default call kl.fit(rng={s})",
-                           "min_gap": float(gaps.min()), "command": command,
+                           "min_gap": min_gap(t, knots), "command": command,
                            "date": dt.datetime.now().isoformat(timespec="seconds")}
             rec["top"] = sorted([{"rss": r, "interior_knots": list(knots),
                                   "method": rec["best"]["method"]}, *rec["top"]],
@@ -329,12 +334,11 @@ def run_case(case, args, command) -> dict:
     finite = [c for c in cands if np.isfinite(c[0])]
     best = min(finite, key=lambda c: c[0])
     now = dt.datetime.now().isoformat(timespec="seconds")
-    gaps = np.diff(np.concatenate([[t.min()], best[1], [t.max()]])) / np.ptp(t)
     rec = {
         "case": case.name, "m": int(t.size), "degree": d, "n_knots": n, "rational": rat,
         "source": case.source,
         "best": {"rss": best[0], "interior_knots": best[1].tolist(), "method": best[2],
-                 "min_gap": float(gaps.min()), "command": command, "date": now},
+                 "min_gap": min_gap(t, best[1]), "command": command, "date": now},
         "top": [{"rss": c[0], "interior_knots": c[1].tolist(), "method": c[2]}
                 for c in _distinct_top(finite, 5)],
         "methods": methods, "default": default, "fitpack": fp,
