@@ -2,10 +2,12 @@
 
 Run: ``.venv/bin/python bench/bench_fit.py`` (add ``--quick`` to skip the 1e6-point case,
 ``--cold`` for the cold-start figures only (``--repeat N`` fresh caches each, default 2),
-``--cases`` for the benchmark-set table only (``bench/fit_cases``, issue 13), ``--auto`` for
-the ``n_knots="auto"`` picks per seed only). Prints README-ready Markdown tables, the scaling
-figures, the seconds between two states of a large fit (how soon a Stop takes effect) and the
-cold-start times of ``knotlab fit`` in fresh, empty ``NUMBA_CACHE_DIR``s; asserts nothing.
+``--cases`` for the benchmark-set table only (``bench/fit_cases``, issue 13; ``--seeds N``
+adds the share of ``rng=0..N-1`` within 5 % of the best known), ``--effort`` for what more
+starts buy there, ``--auto`` for the ``n_knots="auto"`` picks per seed only). Prints
+README-ready Markdown tables, the scaling figures, the seconds between two states of a large
+fit (how soon a Stop takes effect) and the cold-start times of ``knotlab fit`` in fresh,
+empty ``NUMBA_CACHE_DIR``s; asserts nothing.
 
 Peers
 -----
@@ -186,20 +188,34 @@ def stop_latency(m=100_000, repeat=2):
               f"{len(g)} states; load {os.getloadavg()[0]:.1f})")
 
 
-def cases_table(peer_seconds=5.0, repeats=3):
-    """The benchmark set: knotlab's default call against the best known, FITPACK, the peer."""
+def _ratios(t, y, case, best, seeds, **kw):
+    """rss / ``best`` and CPU seconds of ``kl.fit`` at ``rng=seeds`` (``kw``: more options)."""
+    ratios, cpu = [], []
+    for s in seeds:
+        c0 = time.process_time()
+        res = kl.fit(t, y, n_knots=case.n_knots, degree=case.degree, rational=case.rational,
+                     rng=s, **kw)
+        cpu.append(time.process_time() - c0)
+        ratios.append(res.rss / best)
+    return np.array(ratios), np.array(cpu)
+
+
+def cases_table(peer_seconds=5.0, repeats=3, seeds=5):
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     import find_best_known as fbk
     import fit_cases as fc
 
+    """The benchmark set: knotlab's default call against the best known, FITPACK, the peer;
+    with ``seeds > 5`` also the share of ``rng=0..seeds-1`` within 5 % of the best known."""
     x, y = kl.data.titanium()
     kl.fit(x, y, n_knots=5, rational=False, rng=0)  # load the compiled kernels first
     kl.fit(x, y, n_knots=5, rng=0)
     print(f"\n## The benchmark set (bench/fit_cases): default call, median over rng=0..4 "
           f"(1-minute load average {os.getloadavg()[0]:.1f} at the start, 2 cores)\n")
+    more = f" within 5 % (rng=0..{seeds - 1}) | median, rng=0..{seeds - 1} |" if seeds > 5 else ""
     print("| case | degree, knots, m | best known rss | knotlab median / best | spread / best "
-          "| s per fit (CPU) | FITPACK / best | SciPy peer / best (s) |")
-    print("|---|---|---:|---:|---|---:|---:|---:|")
+          "| s per fit (CPU) | FITPACK / best | SciPy peer / best (s) |" + more)
+    print("|---|---|---:|---:|---|---:|---:|---:|" + ("---:|---:|" if seeds > 5 else ""))
     ratios, worst = [], 0.0
     for c in fc.CASES:
         t, yy = c.load()
@@ -219,14 +235,61 @@ def cases_table(peer_seconds=5.0, repeats=3):
         med = float(np.median(rss))
         ratios.append(med / best)
         worst = max(worst, float(np.median(secs)))
+        extra = ""
+        if seeds > 5:
+            r = np.concatenate([np.array(rss) / best,
+                                _ratios(t, yy, c, best, range(5, seeds))[0]])
+            extra = f" {np.sum(r <= 1.05)} of {seeds} | {np.median(r):.3f} |"
         print(f"| {c.name} | {c.degree}, {c.n_knots}, {t.size}"
               f"{', NURBS' if c.rational else ''} | {best:.6g} | {med / best:.3f} | "
               f"{min(rss) / best:.3f}-{max(rss) / best:.3f} | {np.median(secs):.3f} | "
               f"{fp_rss / best:.3f}{fp_note} | {peer_rss / best:.3f} ({peer_s:.1f} s, "
-              f"{runs} runs) |", flush=True)
+              f"{runs} runs) |" + extra, flush=True)
     print(f"\n{sum(r <= 1.05 for r in ratios)} of {len(ratios)} cases within 5 % of the best "
           f"known; slowest median fit {worst:.3f} s CPU; load average at the end "
           f"{os.getloadavg()[0]:.1f}")
+
+
+def effort_table(factors=(1, 3, 10), seeds=5):
+    """What more effort buys on the benchmark set: per case, the share of the default call's
+    CPU time spent on the count asked for (the counts below it are fitted first, each with
+    its default search: ``rss(n + 1) <= rss(n)`` by construction), then the median over
+    ``rng=0..seeds-1`` of rss / best known and the CPU seconds per fit with ``n_starts`` =
+    ``factors`` times the default starts of that count (the counts below keep theirs)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import fit_cases as fc
+
+    from knotlab.fitting import _search as S
+
+    x, y = kl.data.titanium()
+    kl.fit(x, y, n_knots=5, rational=False, rng=0)  # load the compiled kernels first
+    kl.fit(x, y, n_knots=5, rng=0)
+    print(f"\n## More effort on the benchmark set: n_starts of the count asked for, median over "
+          f"rng=0..{seeds - 1} (1-minute load average {os.getloadavg()[0]:.1f} at the start, "
+          "2 cores)\n")
+    print("| case | share of the default call's CPU on the count asked for | "
+          + " | ".join(f"{f}x starts: median / best (CPU s)" for f in factors) + " |")
+    print("|---|---:|" + "---:|" * len(factors))
+    for c in fc.CASES:
+        t, yy = c.load()
+        best = c.best_known().rss
+        dim = 1 if np.ndim(yy) == 1 else np.shape(yy)[1]
+        starts = S.default_starts(min(t.size, S.SUBSAMPLE), c.n_knots, dim + int(c.rational))
+        c0 = prev = time.process_time()
+        mine = 0.0
+        for state in kl.fit_states(t, yy, n_knots=c.n_knots, degree=c.degree,
+                                   rational=c.rational, rng=0):
+            now = time.process_time()
+            if state.free_knots.size == c.n_knots:
+                mine += now - prev
+            prev = now
+        cells = []
+        for f in factors:
+            r, cpu = _ratios(t, yy, c, best, range(seeds), n_starts=f * starts)
+            cells.append(f"{np.median(r):.3f} ({np.median(cpu):.2f})")
+        print(f"| {c.name} ({starts} starts) | {mine / (prev - c0):.0%} | "
+              + " | ".join(cells) + " |", flush=True)
+    print(f"load average at the end {os.getloadavg()[0]:.1f}")
 
 
 def auto_table(seeds=5):
@@ -344,14 +407,23 @@ def cli() -> None:
     only.add_argument("--cases", action="store_true", help="the benchmark-set table only")
     only.add_argument("--cold", action="store_true", help="the cold-start figures only")
     only.add_argument("--auto", action="store_true", help="the n_knots='auto' table only")
+    only.add_argument("--effort", action="store_true",
+                      help="what more starts buy on the benchmark set, only")
+    ap.add_argument("--seeds", type=int, default=5,
+                    help="--cases: seeds rng=0..N-1 for the within-5%% share (default 5)")
     ap.add_argument("--quick", action="store_true", help="skip the 1e6-point case")
     ap.add_argument("--repeat", type=int, default=2,
                     help="fresh-cache runs per cold start (default 2)")
     ap.add_argument("--peer-seconds", type=float, default=5.0,
                     help="the SciPy multistart peer's budget per case (default 5)")
     args = ap.parse_args()
+    if args.seeds < 5:
+        ap.error(f"--seeds must be at least 5 (the median is over rng=0..4), got {args.seeds}")
     if args.cases:
-        cases_table(args.peer_seconds)
+        cases_table(args.peer_seconds, seeds=args.seeds)
+        return
+    if args.effort:
+        effort_table()
         return
     if args.auto:
         auto_table()
