@@ -7,7 +7,7 @@ adds the share of ``rng=0..N-1`` within 5 % of the best known), ``--effort`` for
 starts buy there, ``--auto`` for the ``n_knots="auto"`` picks per seed only). Prints
 README-ready Markdown tables, the scaling figures, the seconds between two states of a large
 fit (how soon a Stop takes effect) and the cold-start times of ``knotlab fit`` in fresh,
-empty ``NUMBA_CACHE_DIR``s; asserts nothing.
+empty ``NUMBA_CACHE_DIR``s (with what each compiles, and LLVM's share); asserts nothing.
 
 Peers
 -----
@@ -126,6 +126,46 @@ def _compiles(label, args, tmp):
           "(own seconds): " + ", ".join(f"{name} {float(t):.2f}" for t, name in rows[:6]))
 
 
+#: ``python -c _LLVM ARGS`` runs ``knotlab ARGS`` with LLVM's share of the compilation timed
+#: (CPU seconds): llvmlite's module and function pass managers, and numba's emission of each
+#: library's machine code (``JITCodeLibrary._finalize_specific``); prints ``name seconds count``
+_LLVM = """
+import contextlib, os, sys, time
+import llvmlite.binding.newpassmanagers as npm
+from numba.core import codegen
+took = {}
+def timed(cls, name, key):
+    orig = getattr(cls, name)
+    def wrapper(*args):
+        t = time.process_time()
+        try:
+            return orig(*args)
+        finally:
+            s, n = took.get(key, (0.0, 0))
+            took[key] = (s + time.process_time() - t, n + 1)
+    setattr(cls, name, wrapper)
+timed(npm.ModulePassManager, "run", "module-passes")
+timed(npm.FunctionPassManager, "run", "function-passes")
+timed(codegen.JITCodeLibrary, "_finalize_specific", "emission")
+from knotlab.cli import main
+with contextlib.redirect_stdout(open(os.devnull, "w")):
+    main(sys.argv[1:])
+for key, (s, n) in took.items():
+    print(key, s, n)
+"""
+
+
+def _llvm_share(label, args, tmp):
+    """LLVM's part of ``knotlab fit ARGS``'s compilation in an empty cache (:data:`_LLVM`)."""
+    out = subprocess.run([sys.executable, "-c", _LLVM, "fit", *args], check=True, text=True,
+                         capture_output=True,
+                         env=dict(os.environ, NUMBA_CACHE_DIR=tempfile.mkdtemp(dir=tmp)))
+    rows = {k: (float(sec), int(n)) for k, sec, n in
+            (line.split() for line in out.stdout.splitlines() if line)}
+    print(f"{label}, LLVM (CPU s): " + ", ".join(f"{k} {sec:.2f} in {n} runs"
+                                                 for k, (sec, n) in rows.items()))
+
+
 def cold_start(repeat=2):
     """``knotlab fit titanium.csv --knots 5`` (NURBS, and ``--bspline``) in empty caches: the
     run of least CPU of ``repeat`` (``--repeat N``), each in a fresh cache, then warm; then
@@ -152,6 +192,7 @@ def cold_start(repeat=2):
                   f"{os.getloadavg()[0]:.1f} |")
         for label, extra in calls:
             _compiles(label, [str(csv), "--knots", "5", *extra], tmp)
+            _llvm_share(label, [str(csv), "--knots", "5", *extra], tmp)
         code = "\n".join([
             "import time", "t = time.perf_counter()", "import knotlab as kl",
             "x, y = kl.data.titanium()", "print('import', time.perf_counter() - t)",
