@@ -242,12 +242,12 @@ def _ratios(t, y, case, best, seeds, **kw):
 
 
 def cases_table(peer_seconds=5.0, repeats=3, seeds=5):
+    """The benchmark set: knotlab's default call against the best known, FITPACK, the peer;
+    with ``seeds > 5`` also the share of ``rng=0..seeds-1`` within 5 % of the best known."""
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     import find_best_known as fbk
     import fit_cases as fc
 
-    """The benchmark set: knotlab's default call against the best known, FITPACK, the peer;
-    with ``seeds > 5`` also the share of ``rng=0..seeds-1`` within 5 % of the best known."""
     x, y = kl.data.titanium()
     kl.fit(x, y, n_knots=5, rational=False, rng=0)  # load the compiled kernels first
     kl.fit(x, y, n_knots=5, rng=0)
