@@ -112,13 +112,19 @@ def _run(args, cache) -> tuple[float, float, str]:
     return time.perf_counter() - t0, _child_cpu() - c0, out
 
 
+def _instrumented(code, args, tmp):
+    """The output lines of ``python -c CODE fit ARGS`` (``knotlab fit ARGS`` with hooks) in a
+    fresh, empty numba cache under ``tmp``."""
+    out = subprocess.run([sys.executable, "-c", code, "fit", *args], check=True, text=True,
+                         capture_output=True,
+                         env=dict(os.environ, NUMBA_CACHE_DIR=tempfile.mkdtemp(dir=tmp)))
+    return [line for line in out.stdout.splitlines() if line]
+
+
 def _compiles(label, args, tmp):
     """The functions ``knotlab fit ARGS`` compiles in an empty cache (numba's compile events,
     :data:`bench_fair._COMPILES`): count, CPU seconds, any compiled twice, the largest."""
-    out = subprocess.run([sys.executable, "-c", _COMPILES, "fit", *args], check=True, text=True,
-                         capture_output=True,
-                         env=dict(os.environ, NUMBA_CACHE_DIR=tempfile.mkdtemp(dir=tmp)))
-    rows = [line.split(" ", 1) for line in out.stdout.splitlines() if line]
+    rows = [line.split(" ", 1) for line in _instrumented(_COMPILES, args, tmp)]
     names = [name for _, name in rows]
     twice = sorted({name for name in names if names.count(name) > 1})
     print(f"\n{label}: {len(rows)} functions compiled, {sum(float(t) for t, _ in rows):.2f} s "
@@ -157,11 +163,8 @@ for key, (s, n) in took.items():
 
 def _llvm_share(label, args, tmp):
     """LLVM's part of ``knotlab fit ARGS``'s compilation in an empty cache (:data:`_LLVM`)."""
-    out = subprocess.run([sys.executable, "-c", _LLVM, "fit", *args], check=True, text=True,
-                         capture_output=True,
-                         env=dict(os.environ, NUMBA_CACHE_DIR=tempfile.mkdtemp(dir=tmp)))
     rows = {k: (float(sec), int(n)) for k, sec, n in
-            (line.split() for line in out.stdout.splitlines() if line)}
+            (line.split() for line in _instrumented(_LLVM, args, tmp))}
     print(f"{label}, LLVM (CPU s): " + ", ".join(f"{k} {sec:.2f} in {n} runs"
                                                  for k, (sec, n) in rows.items()))
 
@@ -300,8 +303,6 @@ def effort_table(factors=(1, 3, 10), seeds=5):
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     import fit_cases as fc
 
-    from knotlab.fitting import _search as S
-
     x, y = kl.data.titanium()
     kl.fit(x, y, n_knots=5, rational=False, rng=0)  # load the compiled kernels first
     kl.fit(x, y, n_knots=5, rng=0)
@@ -314,12 +315,12 @@ def effort_table(factors=(1, 3, 10), seeds=5):
     for c in fc.CASES:
         t, yy = c.load()
         best = c.best_known().rss
-        dim = 1 if np.ndim(yy) == 1 else np.shape(yy)[1]
-        starts = S.default_starts(min(t.size, S.SUBSAMPLE), c.n_knots, dim + int(c.rational))
         c0 = prev = time.process_time()
         mine = 0.0
-        for state in kl.fit_states(t, yy, n_knots=c.n_knots, degree=c.degree,
-                                   rational=c.rational, rng=0):
+        run = kl.fit_states(t, yy, n_knots=c.n_knots, degree=c.degree, rational=c.rational,
+                            rng=0)
+        starts = run._default_starts(c.n_knots)  # the library's own default for that count
+        for state in run:
             now = time.process_time()
             if state.free_knots.size == c.n_knots:
                 mine += now - prev
